@@ -1,0 +1,320 @@
+"""Time integration of Eq. (20) on an exact sample grid.
+
+Classical fourth-order Runge-Kutta with a fixed number of substeps per output sample, so every
+sample lands exactly on t₀ + k/f_s (what the simulator node publishes). The freeplay law makes
+the right-hand side non-smooth at the band edges Δ = Δ±; a substep that crosses an edge is cut
+at the crossing, found by Brent's method on the switching function of the RK4 map, so each
+RK4 step integrates a smooth field and keeps its fourth order (the paper switches torsion bases
+at the same instants, "in a time step fashion").
+
+Divergence: after every sample the measured amplitudes are checked against
+:class:`DivergenceLimits`, and every substep is checked for non-finite values. On divergence the
+run stops and reports when it happened; no NaN or inf sample is ever returned.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import brentq
+
+from .errors import SimulationError
+from .system import BladeSystem
+
+__all__ = ["DivergenceLimits", "Integrator", "SimulationResult", "default_substeps", "simulate"]
+
+FloatArray = NDArray[np.float64]
+
+#: Largest ω_max·h of the RK4 substep (ω_max: highest in-vacuo structural frequency). At 0.3 the
+#: RK4 amplitude error of that mode is ~1e-5 per step and its phase error ~5e-6 rad per step.
+MAX_OMEGA_STEP = 0.3
+
+
+@dataclass(frozen=True)
+class DivergenceLimits:
+    """Amplitudes beyond which the motion is declared divergent (the rig's safety limits).
+
+    Attributes
+    ----------
+    tip_deflection : float
+        |v_t| or |w_t| [m]; default 0.25 m (half the model span).
+    twist : float
+        |φ_t| or |φ_r| [rad]; default 0.7 rad (40°).
+    """
+
+    tip_deflection: float = 0.25
+    twist: float = 0.7
+
+    def __post_init__(self) -> None:
+        for name in ("tip_deflection", "twist"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise SimulationError(f"DivergenceLimits.{name}={value!r} must be finite and > 0")
+
+
+@dataclass
+class SimulationResult:
+    """Samples of one run.
+
+    Attributes
+    ----------
+    time : (K,) sample times [s], exactly t₀ + k/f_s.
+    outputs : (K, C) measured channels, named by ``channels`` (SI).
+    excitation : (K, 3) cam pitch θ [rad], table displacement v_b [m], table acceleration [m/s²].
+    states : (K, 6N+7NN) full states, or None if not recorded.
+    status : ``"completed"`` or ``"diverged"``.
+    divergence_time : time of the first sample (or substep) beyond the limits, else None.
+    message : human-readable reason for the status.
+    freeplay_crossings : number of band-edge events located.
+    wall_time : seconds of wall clock spent integrating.
+    final_state : the last valid state (continue a run from here).
+    """
+
+    time: FloatArray
+    outputs: FloatArray
+    channels: list[str]
+    excitation: FloatArray
+    states: FloatArray | None
+    status: str
+    divergence_time: float | None
+    message: str
+    freeplay_crossings: int
+    wall_time: float
+    final_state: FloatArray
+    sample_rate: float
+    substeps: int
+
+    @property
+    def diverged(self) -> bool:
+        """True if the run stopped on a divergence."""
+        return self.status == "diverged"
+
+    def channel(self, name: str) -> FloatArray:
+        """One output channel by name."""
+        try:
+            return self.outputs[:, self.channels.index(name)]
+        except ValueError:
+            raise KeyError(f"no channel {name!r}; channels are {self.channels}") from None
+
+    @property
+    def realtime_factor(self) -> float:
+        """Simulated seconds per wall second."""
+        simulated = self.time.size / self.sample_rate
+        return simulated / self.wall_time if self.wall_time > 0 else math.inf
+
+
+def default_substeps(system: BladeSystem, sample_rate: float) -> int:
+    """Substeps per sample so that ω_max·h ≤ :data:`MAX_OMEGA_STEP`."""
+    omega_max = 2.0 * math.pi * float(np.max(np.abs(system.structure.natural_frequencies().coupled)))
+    return max(1, math.ceil(omega_max / (sample_rate * MAX_OMEGA_STEP)))
+
+
+@dataclass
+class _Counters:
+    crossings: int = 0
+
+
+class Integrator:
+    """Steps a :class:`BladeSystem` sample by sample (the simulator node drives one of these).
+
+    Parameters
+    ----------
+    system : BladeSystem
+    sample_rate : float
+        Output samples per second f_s [Hz].
+    substeps : int, optional
+        RK4 steps per sample; default :func:`default_substeps`.
+    initial_state : ndarray, optional
+        Default: the undeformed blade at rest.
+    start_time : float
+        t₀ [s].
+    limits : DivergenceLimits
+    """
+
+    def __init__(self, system: BladeSystem, *, sample_rate: float = 1000.0,
+                 substeps: int | None = None, initial_state: FloatArray | None = None,
+                 start_time: float = 0.0, limits: DivergenceLimits | None = None) -> None:
+        if not (math.isfinite(sample_rate) and sample_rate > 0.0):
+            raise SimulationError(f"sample_rate={sample_rate!r} Hz must be finite and > 0")
+        self.system = system
+        self.sample_rate = float(sample_rate)
+        self.substeps = substeps if substeps is not None else default_substeps(system, sample_rate)
+        if self.substeps < 1:
+            raise SimulationError(f"substeps={substeps!r} must be >= 1")
+        y0 = system.zero_state() if initial_state is None else np.array(initial_state, dtype=float)
+        if y0.shape != (system.layout.size,):
+            raise SimulationError(
+                f"initial_state has shape {y0.shape}, expected ({system.layout.size},)")
+        if not np.all(np.isfinite(y0)):
+            raise SimulationError("initial_state contains NaN or inf")
+        self.y = y0
+        self.start_time = float(start_time)
+        self.sample_index = 0
+        self.limits = limits or DivergenceLimits()
+        self.diverged = False
+        self.divergence_time: float | None = None
+        self.message = "not started"
+        self._counters = _Counters()
+        ch = system.output_channels
+        self._deflection_idx = [ch.index("tip_lag"), ch.index("tip_flap")]
+        self._twist_idx = [ch.index("tip_twist"), ch.index("root_pitch")]
+
+    @property
+    def time(self) -> float:
+        """Time of the current state [s] (always on the sample grid)."""
+        return self.start_time + self.sample_index / self.sample_rate
+
+    # ------------------------------------------------------------------------------------------
+    def _rk4(self, t: float, y: FloatArray, h: float) -> FloatArray:
+        f = self.system.rhs
+        k1 = f(t, y)
+        k2 = f(t + 0.5 * h, y + 0.5 * h * k1)
+        k3 = f(t + 0.5 * h, y + 0.5 * h * k2)
+        k4 = f(t + h, y + h * k3)
+        return y + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+
+    def _substep(self, t: float, y: FloatArray, h: float) -> FloatArray:
+        """One RK4 substep of length h, cut at every freeplay band-edge crossing."""
+        switching = self.system.switching_functions
+        remaining = h
+        g_start = switching(t, y)
+        for _ in range(16):  # at most a few edge crossings fit in one substep
+            y_end = self._rk4(t, y, remaining)
+            if g_start.size == 0:
+                return y_end
+            g_end = switching(t + remaining, y_end)
+            active = np.abs(g_start) > 1e-13  # a function sitting on its edge just crossed it
+            crossed = np.flatnonzero(active & (np.sign(g_start) != np.sign(g_end)))
+            if crossed.size == 0:
+                return y_end
+            t_here, y_here = t, y
+
+            def g_at(tau: float, i: int) -> float:
+                return float(switching(t_here + tau, self._rk4(t_here, y_here, tau))[i])
+
+            tau = min(brentq(g_at, 0.0, remaining, args=(int(i),), xtol=1e-13 * h + 1e-15)
+                      for i in crossed)
+            y = self._rk4(t, y, tau)
+            t += tau
+            remaining -= tau
+            self._counters.crossings += 1
+            g_start = switching(t, y)
+            if remaining <= 1e-12 * h:
+                return y
+        raise SimulationError(f"more than 16 freeplay crossings in one substep at t={t:.6g} s")
+
+    def _check(self, t: float, out: FloatArray) -> str | None:
+        deflection = np.max(np.abs(out[self._deflection_idx]))
+        twist = np.max(np.abs(out[self._twist_idx]))
+        if deflection > self.limits.tip_deflection:
+            return (f"tip deflection {deflection:.4g} m exceeded the limit "
+                    f"{self.limits.tip_deflection:.4g} m at t = {t:.4f} s")
+        if twist > self.limits.twist:
+            return (f"twist {math.degrees(twist):.3g} deg exceeded the limit "
+                    f"{math.degrees(self.limits.twist):.3g} deg at t = {t:.4f} s")
+        return None
+
+    def advance(self, samples: int, *, record_states: bool = False
+                ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
+        """Integrate ``samples`` sample periods; returns (time, outputs, excitation, states).
+
+        Stops early, with :attr:`diverged` set, at a divergence; the arrays then hold the valid
+        samples only. The initial state is not repeated: sample k of a call is at the time
+        reached after k + 1 periods.
+        """
+        system = self.system
+        h = 1.0 / (self.sample_rate * self.substeps)
+        times, outputs, excitation = [], [], []
+        states: list[FloatArray] = []
+        for _ in range(samples):
+            if self.diverged:
+                break
+            y = self.y
+            t0 = self.time
+            for k in range(self.substeps):
+                y = self._substep(t0 + k * h, y, h)
+                if not np.all(np.isfinite(y)):
+                    break
+            t1 = self.start_time + (self.sample_index + 1) / self.sample_rate
+            if not np.all(np.isfinite(y)):
+                self._stop(t1, f"the state became non-finite near t = {t1:.4f} s")
+                break
+            out = system.outputs(y)
+            reason = self._check(t1, out)
+            if reason is not None:
+                self._stop(t1, reason)
+                break
+            self.y = y
+            self.sample_index += 1
+            times.append(t1)
+            outputs.append(out)
+            lateral = system.excitation.lateral_at(t1)
+            excitation.append((system.excitation.pitch_at(t1), lateral[0], lateral[2]))
+            if record_states:
+                states.append(y)
+        n_channels = len(system.output_channels)
+        return (np.asarray(times, dtype=float),
+                np.asarray(outputs, dtype=float).reshape(-1, n_channels),
+                np.asarray(excitation, dtype=float).reshape(-1, 3),
+                np.asarray(states).reshape(-1, system.layout.size) if record_states else None)
+
+    def _stop(self, t: float, reason: str) -> None:
+        self.diverged = True
+        self.divergence_time = t
+        self.message = "diverged: " + reason
+
+    @property
+    def freeplay_crossings(self) -> int:
+        """Band-edge events located so far."""
+        return self._counters.crossings
+
+
+def simulate(system: BladeSystem, duration: float, *, sample_rate: float = 1000.0,
+             substeps: int | None = None, initial_state: FloatArray | None = None,
+             limits: DivergenceLimits | None = None, record_states: bool = False
+             ) -> SimulationResult:
+    """Integrate ``system`` for ``duration`` seconds on the grid k/f_s, k = 0..K.
+
+    The first sample is the initial state at t = 0.
+
+    Raises
+    ------
+    SimulationError
+        Bad duration, sample rate, substeps or initial state. A divergence is *not* an error:
+        it is reported in the result (``status == "diverged"``).
+    """
+    if not (math.isfinite(duration) and duration > 0.0):
+        raise SimulationError(f"duration={duration!r} s must be finite and > 0")
+    integrator = Integrator(system, sample_rate=sample_rate, substeps=substeps,
+                            initial_state=initial_state, limits=limits)
+    y0 = integrator.y.copy()
+    samples = int(round(duration * sample_rate))
+    start = _time.perf_counter()
+    t, out, exc, states = integrator.advance(samples, record_states=record_states)
+    wall = _time.perf_counter() - start
+    lateral0 = system.excitation.lateral_at(0.0)
+    exc0 = np.array([[system.excitation.pitch_at(0.0), lateral0[0], lateral0[2]]])
+    status = "diverged" if integrator.diverged else "completed"
+    message = integrator.message if integrator.diverged else (
+        f"completed {samples} samples ({duration:g} s) at {sample_rate:g} Hz")
+    return SimulationResult(
+        time=np.concatenate([[0.0], t]),
+        outputs=np.vstack([system.outputs(y0)[None, :], out]),
+        channels=list(system.output_channels),
+        excitation=np.vstack([exc0, exc]),
+        states=None if states is None else np.vstack([y0[None, :], states]),
+        status=status,
+        divergence_time=integrator.divergence_time,
+        message=message,
+        freeplay_crossings=integrator.freeplay_crossings,
+        wall_time=wall,
+        final_state=integrator.y.copy(),
+        sample_rate=sample_rate,
+        substeps=integrator.substeps,
+    )
+
+
