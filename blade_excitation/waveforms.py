@@ -5,8 +5,9 @@ Each waveform is a frozen dataclass called as ``w(t) -> (x, ẋ, ẍ)``, the
 m for the shake-table displacement v_b); frequencies are Hz; times are s. The paper's
 θ = θ_c cos Ωt is ``Sine(theta_c, Omega / 2π, phase=π/2)``.
 
-Start and stop edges can be softened by a raised-cosine envelope of length ``ramp``
-so that the commanded acceleration stays finite.
+Start and stop edges can be softened by a quintic-smoothstep envelope of length ``ramp``, which
+keeps the commanded acceleration continuous (the shake-table acceleration is a force on the blade).
+Without a ramp a sine starts with a jump in velocity.
 """
 
 from __future__ import annotations
@@ -28,8 +29,14 @@ def _check(name: str, value: float, *, positive: bool = False, nonneg: bool = Fa
         raise ValueError(f"{name}={value!r} must be >= 0")
 
 
+def _smoothstep(u: float) -> tuple[float, float, float]:
+    """Quintic smoothstep S(u) = 10u³ − 15u⁴ + 6u⁵ on [0, 1] with S', S'' (zero at both ends)."""
+    return (u**3 * (10.0 - 15.0 * u + 6.0 * u * u), 30.0 * u * u * (1.0 - u) ** 2,
+            60.0 * u * (1.0 - u) * (1.0 - 2.0 * u))
+
+
 def _envelope(t: float, start: float, stop: float, ramp: float) -> tuple[float, float, float]:
-    """Raised-cosine on/off envelope: 0 before start, 1 in between, 0 after stop."""
+    """On/off envelope: 0 before start, 1 in between, 0 after stop, C² quintic ramps."""
     if t < start or t > stop:
         return 0.0, 0.0, 0.0
     if ramp <= 0.0:
@@ -37,9 +44,8 @@ def _envelope(t: float, start: float, stop: float, ramp: float) -> tuple[float, 
     for edge, direction in ((start, 1.0), (stop, -1.0)):
         s = (t - edge) * direction  # time since the start / until the stop
         if 0.0 <= s < ramp:
-            w = math.pi / ramp
-            return (0.5 - 0.5 * math.cos(w * s), direction * 0.5 * w * math.sin(w * s),
-                    0.5 * w * w * math.cos(w * s))
+            e, de, dde = _smoothstep(s / ramp)
+            return e, direction * de / ramp, dde / ramp**2
     return 1.0, 0.0, 0.0
 
 
@@ -149,7 +155,7 @@ class LogSweep:
 
 @dataclass(frozen=True)
 class Step:
-    """A step of ``amplitude`` at ``time`` with a raised-cosine rise of ``rise_time`` (0 = ideal)."""
+    """A step of ``amplitude`` at ``time`` with a C² quintic rise of ``rise_time`` (0 = ideal)."""
 
     amplitude: float
     time: float = 0.0
@@ -165,10 +171,9 @@ class Step:
         s = t - self.time
         if s >= self.rise_time:
             return self.amplitude, 0.0, 0.0
-        w = math.pi / self.rise_time
+        e, de, dde = _smoothstep(s / self.rise_time)
         a = self.amplitude
-        return (a * (0.5 - 0.5 * math.cos(w * s)), a * 0.5 * w * math.sin(w * s),
-                a * 0.5 * w * w * math.cos(w * s))
+        return a * e, a * de / self.rise_time, a * dde / self.rise_time**2
 
 
 @dataclass(frozen=True)

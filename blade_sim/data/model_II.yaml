@@ -28,7 +28,7 @@ environment:
 airfoil:
   name: NACA 0012
   lift_curve_slope: 5.73           # 1/rad
-  stall_angle: 0.2268928           # rad (13 deg, the paper's alpha_st)
+  stall_angle: 0.2268928028        # rad (13 deg, the paper's alpha_st)
   zero_lift_drag: 0.012
   attached_drag_quadratic: 0.5     # 1/rad^2
   zero_lift_moment: 0.0
