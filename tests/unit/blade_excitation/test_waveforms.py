@@ -61,3 +61,11 @@ def test_invalid_waveforms_are_rejected():
         Sine(0.01, 1.0, start=1.0, stop=0.5)
     with pytest.raises(ValueError, match="f0 != f1"):
         LogSweep(0.01, 5.0, 5.0, duration=1.0)
+
+
+@pytest.mark.parametrize("signal", SIGNALS, ids=lambda s: type(s).__name__)
+def test_vectorised_evaluation_equals_the_scalar_call(signal):
+    t = np.linspace(-0.1, 1.3, 301)
+    x, dx, ddx = signal.evaluate(t)
+    scalar = np.array([signal(tt) for tt in t])
+    np.testing.assert_array_equal(np.column_stack([x, dx, ddx]), scalar)
