@@ -7,6 +7,11 @@ at the crossing, found by Brent's method on the switching function of the RK4 ma
 RK4 step integrates a smooth field and keeps its fourth order (the paper switches torsion bases
 at the same instants, "in a time step fashion").
 
+Two backends run the same equations: ``"numba"`` (default) integrates blocks of samples in the
+compiled kernel of :mod:`blade_sim.kernel`; ``"numpy"`` steps the readable
+:meth:`BladeSystem.rhs <blade_sim.system.BladeSystem.rhs>` (the reference). A sample in which a
+freeplay edge is crossed, or that fails a check, is always integrated by the Python path below.
+
 Divergence: after every sample the measured amplitudes are checked against
 :class:`DivergenceLimits`, and every substep is checked for non-finite values. On divergence the
 run stops and reports when it happened; no NaN or inf sample is ever returned.
@@ -28,6 +33,9 @@ from .system import BladeSystem
 __all__ = ["DivergenceLimits", "Integrator", "SimulationResult", "default_substeps", "simulate"]
 
 FloatArray = NDArray[np.float64]
+
+#: Samples per call of the compiled kernel (bounds the excitation buffer).
+_BLOCK_SAMPLES = 4096
 
 #: Largest ω_max·h of the RK4 substep (ω_max: highest in-vacuo structural frequency). At 0.3 the
 #: RK4 amplitude error of that mode is ~1e-5 per step and its phase error ~5e-6 rad per step.
@@ -107,6 +115,19 @@ class SimulationResult:
         return simulated / self.wall_time if self.wall_time > 0 else math.inf
 
 
+def _evaluate(signal: object, times: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(x, ẋ, ẍ) of an excitation signal at many times: vectorised when it offers ``evaluate``."""
+    if signal is None:
+        zero = np.zeros_like(times)
+        return zero, zero, zero
+    vectorised = getattr(signal, "evaluate", None)
+    if vectorised is not None:
+        x, dx, ddx = vectorised(times)
+        return np.asarray(x, dtype=float), np.asarray(dx, dtype=float), np.asarray(ddx, dtype=float)
+    values = np.array([signal(t) for t in times], dtype=float).reshape(-1, 3)  # type: ignore[operator]
+    return values[:, 0], values[:, 1], values[:, 2]
+
+
 def default_substeps(system: BladeSystem, sample_rate: float) -> int:
     """Substeps per sample so that ω_max·h ≤ :data:`MAX_OMEGA_STEP`."""
     omega_max = 2.0 * math.pi * float(np.max(np.abs(system.structure.natural_frequencies().coupled)))
@@ -133,11 +154,17 @@ class Integrator:
     start_time : float
         t₀ [s].
     limits : DivergenceLimits
+    backend : {"numba", "numpy"}
+        Compiled kernel (default) or the readable reference right-hand side.
     """
 
     def __init__(self, system: BladeSystem, *, sample_rate: float = 1000.0,
                  substeps: int | None = None, initial_state: FloatArray | None = None,
-                 start_time: float = 0.0, limits: DivergenceLimits | None = None) -> None:
+                 start_time: float = 0.0, limits: DivergenceLimits | None = None,
+                 backend: str = "numba") -> None:
+        if backend not in ("numba", "numpy"):
+            raise SimulationError(f"backend={backend!r} must be 'numba' or 'numpy'")
+        self.backend = backend
         if not (math.isfinite(sample_rate) and sample_rate > 0.0):
             raise SimulationError(f"sample_rate={sample_rate!r} Hz must be finite and > 0")
         self.system = system
@@ -162,6 +189,27 @@ class Integrator:
         ch = system.output_channels
         self._deflection_idx = [ch.index("tip_lag"), ch.index("tip_flap")]
         self._twist_idx = [ch.index("tip_twist"), ch.index("root_pitch")]
+        self._packed: object | None = None
+        self._packed_key: tuple[float, bool] | None = None
+        self._rhs = system.rhs if backend == "numpy" else self._compiled_rhs
+
+    def _kernel_model(self) -> object:
+        """The packed model, re-packed if θ₀ or the aero switch changed since the last call."""
+        from . import kernel
+
+        key = (self.system.setting_angle, self.system.aerodynamics_on)
+        if self._packed is None or key != self._packed_key:
+            self._packed = kernel.pack(self.system)
+            self._packed_key = key
+        return self._packed
+
+    def _compiled_rhs(self, t: float, y: FloatArray) -> FloatArray:
+        from . import kernel
+
+        exc = self.system.excitation
+        _vb, vb_dot, vb_ddot = exc.lateral_at(t)
+        return kernel.rhs(self._kernel_model(), self.system.airspeed, y, exc.pitch_at(t),
+                          vb_dot, vb_ddot)
 
     @property
     def time(self) -> float:
@@ -170,7 +218,16 @@ class Integrator:
 
     # ------------------------------------------------------------------------------------------
     def _rk4(self, t: float, y: FloatArray, h: float) -> FloatArray:
-        f = self.system.rhs
+        if self.backend == "numba":
+            from . import kernel
+
+            exc = self.system.excitation
+            stages = np.empty((3, 3))
+            for row, ts in enumerate((t, t + 0.5 * h, t + h)):
+                _vb, vb_dot, vb_ddot = exc.lateral_at(ts)
+                stages[row] = exc.pitch_at(ts), vb_dot, vb_ddot
+            return kernel.rk4_step(self._kernel_model(), float(self.system.airspeed), y, h, stages)
+        f = self._rhs
         k1 = f(t, y)
         k2 = f(t + 0.5 * h, y + 0.5 * h * k1)
         k3 = f(t + 0.5 * h, y + 0.5 * h * k2)
@@ -227,40 +284,80 @@ class Integrator:
         reached after k + 1 periods.
         """
         system = self.system
-        h = 1.0 / (self.sample_rate * self.substeps)
-        times, outputs, excitation = [], [], []
-        states: list[FloatArray] = []
-        for _ in range(samples):
-            if self.diverged:
-                break
-            y = self.y
-            t0 = self.time
-            for k in range(self.substeps):
-                y = self._substep(t0 + k * h, y, h)
-                if not np.all(np.isfinite(y)):
+        start_index = self.sample_index
+        new_states: list[FloatArray] = []
+        remaining = samples
+        while remaining > 0 and not self.diverged:
+            if self.backend == "numba":
+                block = self._compiled_block(min(remaining, _BLOCK_SAMPLES))
+                new_states.extend(block)
+                remaining -= len(block)
+                if remaining == 0 or self.diverged:
                     break
-            t1 = self.start_time + (self.sample_index + 1) / self.sample_rate
+            y = self._python_sample()
+            if y is None:
+                break
+            new_states.append(y)
+            remaining -= 1
+        count = self.sample_index - start_index
+        times = self.start_time + (np.arange(start_index, self.sample_index) + 1) / self.sample_rate
+        states = np.asarray(new_states, dtype=float).reshape(count, system.layout.size)
+        outputs = states @ system._output_matrix.T  # noqa: SLF001
+        exc = np.zeros((count, 3))
+        if count:
+            exc[:, 0] = _evaluate(system.excitation.pitch, times)[0]
+            lateral = _evaluate(system.excitation.lateral, times)
+            exc[:, 1], exc[:, 2] = lateral[0], lateral[2]
+        return times, outputs, exc, (states if record_states else None)
+
+    def _python_sample(self) -> FloatArray | None:
+        """One sample by the event-locating Python path; None (and stopped) on divergence."""
+        h = 1.0 / (self.sample_rate * self.substeps)
+        y = self.y
+        t0 = self.time
+        for k in range(self.substeps):
+            y = self._substep(t0 + k * h, y, h)
             if not np.all(np.isfinite(y)):
-                self._stop(t1, f"the state became non-finite near t = {t1:.4f} s")
                 break
-            out = system.outputs(y)
-            reason = self._check(t1, out)
-            if reason is not None:
-                self._stop(t1, reason)
-                break
-            self.y = y
-            self.sample_index += 1
-            times.append(t1)
-            outputs.append(out)
-            lateral = system.excitation.lateral_at(t1)
-            excitation.append((system.excitation.pitch_at(t1), lateral[0], lateral[2]))
-            if record_states:
-                states.append(y)
-        n_channels = len(system.output_channels)
-        return (np.asarray(times, dtype=float),
-                np.asarray(outputs, dtype=float).reshape(-1, n_channels),
-                np.asarray(excitation, dtype=float).reshape(-1, 3),
-                np.asarray(states).reshape(-1, system.layout.size) if record_states else None)
+        t1 = self.start_time + (self.sample_index + 1) / self.sample_rate
+        if not np.all(np.isfinite(y)):
+            self._stop(t1, f"the state became non-finite near t = {t1:.4f} s")
+            return None
+        reason = self._check(t1, self.system.outputs(y))
+        if reason is not None:
+            self._stop(t1, reason)
+            return None
+        self.y = y
+        self.sample_index += 1
+        return y
+
+    def _compiled_block(self, samples: int) -> list[FloatArray]:
+        """Up to ``samples`` samples in the kernel; stops before an event or a failing sample."""
+        from . import kernel
+
+        km = self._kernel_model()
+        m = self.substeps
+        h = 1.0 / (self.sample_rate * m)
+        base = self.sample_index * m
+        steps = base + np.arange(samples * m, dtype=float)
+        stage_times = np.stack([steps, steps + 0.5, steps + 1.0], axis=1) * h + self.start_time
+        flat = stage_times.ravel()
+        exc = np.empty((samples * m, 3, 3))
+        exc[:, :, 0] = _evaluate(self.system.excitation.pitch, flat)[0].reshape(-1, 3)
+        _vb, vb_dot, vb_ddot = _evaluate(self.system.excitation.lateral, flat)
+        exc[:, :, 1] = vb_dot.reshape(-1, 3)
+        exc[:, :, 2] = vb_ddot.reshape(-1, 3)
+        size = self.system.layout.size
+        states = np.empty((samples, size))
+        outputs = np.empty((samples, len(self.system.output_channels)))
+        check_events = self.system.switching_functions(self.time, self.y).size > 0
+        done, _status = kernel.integrate_block(
+            km, float(self.system.airspeed), self.y, h, m, samples, exc, check_events,
+            self.limits.tip_deflection, self.limits.twist, states, outputs)
+        if done:
+            self.y = states[done - 1].copy()
+            self.sample_index += done
+        return list(states[:done])
 
     def _stop(self, t: float, reason: str) -> None:
         self.diverged = True
@@ -275,8 +372,8 @@ class Integrator:
 
 def simulate(system: BladeSystem, duration: float, *, sample_rate: float = 1000.0,
              substeps: int | None = None, initial_state: FloatArray | None = None,
-             limits: DivergenceLimits | None = None, record_states: bool = False
-             ) -> SimulationResult:
+             limits: DivergenceLimits | None = None, record_states: bool = False,
+             backend: str = "numba") -> SimulationResult:
     """Integrate ``system`` for ``duration`` seconds on the grid k/f_s, k = 0..K.
 
     The first sample is the initial state at t = 0.
@@ -290,7 +387,7 @@ def simulate(system: BladeSystem, duration: float, *, sample_rate: float = 1000.
     if not (math.isfinite(duration) and duration > 0.0):
         raise SimulationError(f"duration={duration!r} s must be finite and > 0")
     integrator = Integrator(system, sample_rate=sample_rate, substeps=substeps,
-                            initial_state=initial_state, limits=limits)
+                            initial_state=initial_state, limits=limits, backend=backend)
     y0 = integrator.y.copy()
     samples = int(round(duration * sample_rate))
     start = _time.perf_counter()

@@ -44,7 +44,7 @@ def test_sweeps_follow_their_instantaneous_frequency(cls, expected):
     """Zero-crossing spacing near the end of a 2-20 Hz, 2 s sweep gives f(t)."""
     sweep = cls(1.0, 2.0, 20.0, duration=2.0)
     t = np.linspace(1.8, 1.999, 200001)
-    x = np.array([sweep(tt)[0] for tt in t])
+    x = sweep.evaluate(t)[0]
     zeros = t[np.flatnonzero(np.sign(x[:-1]) != np.sign(x[1:]))]
     local = 0.5 / np.diff(zeros)
     mid = 0.5 * (zeros[1:] + zeros[:-1])

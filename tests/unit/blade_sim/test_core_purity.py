@@ -6,7 +6,7 @@ import subprocess
 import sys
 
 CORE_MODULES = ["blade_sim", "blade_sim.params", "blade_sim.modes", "blade_sim.structure",
-                "blade_sim.aero", "blade_sim.root", "blade_sim.system", "blade_sim.integrate",
+                "blade_sim.aero", "blade_sim.root", "blade_sim.system", "blade_sim.integrate", "blade_sim.kernel",
                 "blade_sim.excitation", "blade_sim.polar_fit", "blade_excitation.waveforms"]
 
 

@@ -1,0 +1,434 @@
+"""Compiled fast path: the right-hand side of :class:`blade_sim.system.BladeSystem` and the RK4
+sample loop in numba.
+
+This is the same model, not another one. :func:`pack` copies the matrices, mode values and
+coefficients that :class:`~blade_sim.system.BladeSystem` has already assembled (so parameters and
+Galerkin integrals have one source), and :func:`rhs` re-states the readable
+``BladeSystem.accelerations`` loop by loop. ``tests/unit/blade_sim/test_kernel.py`` compares the
+two on random states to round-off; any change to the equations must change both.
+
+What stays in Python: evaluating the excitation waveforms (they are sampled at the RK4 stage
+times for a block of samples, vectorised) and the rare samples in which a freeplay band edge is
+crossed (the kernel hands such a sample back, and the event-locating Python path integrates it
+with this kernel's right-hand side).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from .aero import AERO_STATES_PER_STRIP
+from .system import BladeSystem
+
+__all__ = ["KernelModel", "pack", "rhs", "rk4_step", "integrate_block",
+           "STATUS_DONE", "STATUS_EVENT", "STATUS_NONFINITE", "STATUS_LIMIT"]
+
+FloatArray = NDArray[np.float64]
+
+STATUS_DONE, STATUS_EVENT, STATUS_NONFINITE, STATUS_LIMIT = 0, 1, 2, 3
+_INFLOW_CODES = {"small_angle": 0, "paper": 1, "exact": 2}
+
+
+class KernelModel(NamedTuple):
+    """Everything the compiled right-hand side needs, as plain arrays and scalars."""
+
+    n: int
+    nn: int
+    mass: FloatArray
+    mass_inverse: FloatArray
+    stiffness: FloatArray
+    damping: FloatArray
+    damped: bool
+    geometric: FloatArray
+    geometric_coefficient: float
+    root: FloatArray
+    has_spring: bool
+    spring_stiffness: float
+    band_lo: float
+    band_hi: float
+    preload: float
+    lateral_inertia: FloatArray
+    aero_enabled: bool
+    span: float
+    chord: float
+    d_ac: float
+    semichord: float
+    density: float
+    theta0: float
+    psi: FloatArray
+    theta: FloatArray
+    project_bending: FloatArray
+    project_torsion: FloatArray
+    coef: FloatArray  # s_l kv_l sigma_l lam alpha_l a0 s_m sigma_m kv_m s_d r0 r2 a0s a2s e0 e2
+    e_paper: bool
+    inflow: int
+    cd0: float
+    kd: float
+    cm0: float
+    stall: bool
+    polar_x: FloatArray
+    polar_c: FloatArray
+    polar_end_slopes: FloatArray  # (2, 3)
+    output_matrix: FloatArray
+    deflection_rows: NDArray[np.int64]
+    twist_rows: NDArray[np.int64]
+
+
+def pack(system: BladeSystem) -> KernelModel:
+    """Copy a system's assembled model into a :class:`KernelModel` (airspeed is passed per call)."""
+    st = system.structure
+    aero = system.aero
+    c = aero.c
+    af = system.model.airfoil
+    spring = st.spring
+    if aero.deficits is not None:
+        spline = aero.deficits._spline  # noqa: SLF001  (the same PCHIP, not a refit)
+        polar_x = np.ascontiguousarray(spline.x, dtype=float)
+        polar_c = np.ascontiguousarray(spline.c, dtype=float)
+        end_slopes = np.ascontiguousarray(aero.deficits._end_slopes, dtype=float)  # noqa: SLF001
+    else:
+        polar_x = np.zeros(2)
+        polar_c = np.zeros((4, 1, 3))
+        end_slopes = np.zeros((2, 3))
+    channels = system.output_channels
+    return KernelModel(
+        n=st.n, nn=system.layout.strips,
+        mass=st.mass.copy(), mass_inverse=np.linalg.inv(st.mass),
+        stiffness=st.stiffness.copy(), damping=st.damping.copy(),
+        damped=bool(np.any(st.damping != 0.0)),
+        geometric=np.ascontiguousarray(st.integrals.geometric),
+        geometric_coefficient=st.geometric_coefficient if st.geometric_nonlinearity else 0.0,
+        root=st.root_vector.copy(), has_spring=spring is not None,
+        spring_stiffness=spring.stiffness if spring else 0.0,
+        band_lo=spring.band[0] if spring else 0.0, band_hi=spring.band[1] if spring else 0.0,
+        preload=spring.preload if spring else 0.0,
+        lateral_inertia=system._lateral_inertia.copy(),  # noqa: SLF001
+        aero_enabled=system.aerodynamics_on,
+        span=system.model.blade.span, chord=system.model.blade.chord,
+        d_ac=system.model.blade.aerodynamic_centre_offset, semichord=aero.semichord,
+        density=system.model.environment.air_density, theta0=system.setting_angle,
+        psi=np.ascontiguousarray(system._psi), theta=np.ascontiguousarray(system._theta),  # noqa: SLF001
+        project_bending=np.ascontiguousarray(system._project_bending),  # noqa: SLF001
+        project_torsion=np.ascontiguousarray(system._project_torsion),  # noqa: SLF001
+        coef=np.array([c.s_lift, c.kv_lift, c.sigma_lift, c.lambda_lift, c.alpha_lift,
+                       c.lift_curve_slope, c.s_moment, c.sigma_moment, c.kv_moment, c.s_drag,
+                       c.stall_r[0], c.stall_r[1], c.stall_a[0], c.stall_a[1],
+                       c.stall_e[0], c.stall_e[1]]),
+        e_paper=c.stall_e_form == "paper", inflow=_INFLOW_CODES[system.model.onera.inflow_angle],
+        cd0=af.zero_lift_drag, kd=af.attached_drag_quadratic, cm0=af.zero_lift_moment,
+        stall=aero.deficits is not None,
+        polar_x=polar_x, polar_c=polar_c, polar_end_slopes=end_slopes,
+        output_matrix=np.ascontiguousarray(system._output_matrix),  # noqa: SLF001
+        deflection_rows=np.array([channels.index("tip_lag"), channels.index("tip_flap")]),
+        twist_rows=np.array([channels.index("tip_twist"), channels.index("root_pitch")]),
+    )
+
+
+@njit(cache=True)
+def _solve(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Gaussian elimination with partial pivoting (small dense systems; copies its inputs)."""
+    n = b.size
+    m = a.copy()
+    x = b.copy()
+    for k in range(n):
+        p = k
+        big = abs(m[k, k])
+        for i in range(k + 1, n):
+            if abs(m[i, k]) > big:
+                big = abs(m[i, k])
+                p = i
+        if p != k:
+            for j in range(n):
+                tmp = m[k, j]
+                m[k, j] = m[p, j]
+                m[p, j] = tmp
+            tmp = x[k]
+            x[k] = x[p]
+            x[p] = tmp
+        pivot = m[k, k]
+        for i in range(k + 1, n):
+            f = m[i, k] / pivot
+            if f != 0.0:
+                for j in range(k, n):
+                    m[i, j] -= f * m[k, j]
+                x[i] -= f * x[k]
+    for k in range(n - 1, -1, -1):
+        s = x[k]
+        for j in range(k + 1, n):
+            s -= m[k, j] * x[j]
+        x[k] = s / m[k, k]
+    return x
+
+
+@njit(cache=True)
+def _deficits(km: KernelModel, alpha: float, value: FloatArray, slope: FloatArray) -> None:
+    """PCHIP ΔC(α) and ∂ΔC/∂α for (lift, drag, moment), linear beyond the table."""
+    x = km.polar_x
+    lo, hi = x[0], x[-1]
+    a = min(max(alpha, lo), hi)
+    i = np.searchsorted(x, a, side="right") - 1
+    i = min(max(i, 0), x.size - 2)
+    d = a - x[i]
+    for z in range(3):
+        c0, c1, c2, c3 = km.polar_c[0, i, z], km.polar_c[1, i, z], km.polar_c[2, i, z], km.polar_c[3, i, z]
+        value[z] = ((c0 * d + c1) * d + c2) * d + c3
+        slope[z] = (3.0 * c0 * d + 2.0 * c1) * d + c2
+    if alpha < lo:
+        for z in range(3):
+            value[z] += km.polar_end_slopes[0, z] * (alpha - lo)
+            slope[z] = km.polar_end_slopes[0, z]
+    elif alpha > hi:
+        for z in range(3):
+            value[z] += km.polar_end_slopes[1, z] * (alpha - hi)
+            slope[z] = km.polar_end_slopes[1, z]
+
+
+@njit(cache=True)
+def rhs(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
+        table_velocity: float, table_acceleration: float) -> FloatArray:
+    """ẏ for state ``y`` with the excitation values (θ, v̇_b, v̈_b) at that instant."""
+    n = km.n
+    n3 = 3 * n
+    nn = km.nn
+    q = y[:n3]
+    qd = y[n3:2 * n3]
+    aero = y[2 * n3:]
+    force = np.empty(n3)
+    for i in range(n3):
+        acc = 0.0
+        for j in range(n3):
+            acc -= km.stiffness[i, j] * q[j]
+        if km.damped:
+            for j in range(n3):
+                acc -= km.damping[i, j] * qd[j]
+        force[i] = acc
+    c = km.geometric_coefficient
+    if c != 0.0:
+        k = km.geometric
+        for i in range(n):
+            for j in range(n):
+                for l in range(n):
+                    kijl = c * k[i, j, l]
+                    force[j] -= kijl * q[2 * n + i] * q[n + l]          # V_j rows
+                    force[n + l] -= kijl * q[2 * n + i] * q[j]          # W_l rows
+                    force[2 * n + i] -= kijl * q[j] * q[n + l]          # Φ_i rows
+    if km.has_spring:
+        twist = -cam_pitch
+        for i in range(n3):
+            twist += km.root[i] * q[i]
+        clipped = min(max(twist, km.band_lo), km.band_hi)
+        nonlinear = km.preload - km.spring_stiffness * clipped
+        for i in range(n3):
+            force[i] += km.root[i] * (km.spring_stiffness * cam_pitch - nonlinear)
+    for i in range(n3):
+        force[i] += km.lateral_inertia[i] * table_acceleration
+
+    ydot = np.empty(y.size)
+    ydot[:n3] = qd
+    if not (km.aero_enabled and airspeed > 0.0):
+        for i in range(n3):
+            acc = 0.0
+            for j in range(n3):
+                acc += km.mass_inverse[i, j] * force[j]
+            ydot[n3 + i] = acc
+        ydot[2 * n3:] = 0.0
+        return ydot
+
+    cf = km.coef
+    s_l, kv_l, sigma_l, lam, alpha_l, a0 = cf[0], cf[1], cf[2], cf[3], cf[4], cf[5]
+    s_m, sigma_m, kv_m, s_d = cf[6], cf[7], cf[8], cf[9]
+    U = airspeed
+    tt = km.semichord / U
+    pressure = 0.5 * km.density * U * U
+    chord = km.chord
+    R = km.span
+    mass = km.mass.copy()
+    alpha_arr = np.empty(nn)
+    alpha_dot0 = np.empty(nn)
+    phi_dot_arr = np.empty(nn)
+    j_alpha = np.zeros((nn, n3))
+    for l in range(nn):
+        vdot = table_velocity
+        wdot = 0.0
+        phi = 0.0
+        phi_dot = 0.0
+        for j in range(n):
+            vdot += R * km.psi[l, j] * qd[j]
+            wdot += R * km.psi[l, j] * qd[n + j]
+            phi += km.theta[l, j] * q[2 * n + j]
+            phi_dot += km.theta[l, j] * qd[2 * n + j]
+        if km.inflow == 0:
+            d = U + vdot
+            inflow = wdot / d
+            d_dw = 1.0 / d
+            d_dv = -wdot / (d * d)
+        elif km.inflow == 1:
+            d = U + vdot + wdot * km.theta0
+            inflow = wdot / d
+            d_dw = (U + vdot) / (d * d)
+            d_dv = -wdot / (d * d)
+        else:
+            cs, sn = np.cos(km.theta0), np.sin(km.theta0)
+            num = wdot * cs + vdot * sn
+            den = U + vdot * cs - wdot * sn
+            r2 = num * num + den * den
+            inflow = np.arctan2(num, den)
+            d_dw = (cs * den + sn * num) / r2
+            d_dv = (sn * den - cs * num) / r2
+        alpha = km.theta0 + phi - inflow
+        a_dot0 = phi_dot - d_dv * table_acceleration
+        alpha_arr[l] = alpha
+        alpha_dot0[l] = a_dot0
+        phi_dot_arr[l] = phi_dot
+        for j in range(n):
+            j_alpha[l, j] = -d_dv * R * km.psi[l, j]
+            j_alpha[l, n + j] = -d_dw * R * km.psi[l, j]
+        states_clg = aero[0 * nn + l]
+        # coefficient parts (C_l, C_d, C_m about c/4)
+        base_l = states_clg + aero[1 * nn + l]
+        base_d = km.cd0 + km.kd * alpha * alpha + aero[3 * nn + l]
+        base_m = km.cm0 + sigma_m * tt * phi_dot + aero[5 * nn + l]
+        da_l, da_d, da_m = s_l * tt, s_d * tt * alpha, s_m * tt
+        dp_l, dp_m = kv_l * tt * tt, kv_m * tt * tt
+        cl0 = base_l + da_l * a_dot0
+        cd0 = base_d + da_d * a_dot0
+        cm0 = base_m + da_m * a_dot0
+        lever = inflow - km.theta0
+        fw0 = pressure * chord * (cl0 - lever * cd0)
+        fv0 = pressure * chord * (-cd0 - lever * cl0)
+        mx0 = pressure * chord * chord * cm0 + km.d_ac * fw0
+        for i in range(n):
+            force[i] += km.project_bending[i, l] * fv0
+            force[n + i] += km.project_bending[i, l] * fw0
+            force[2 * n + i] += km.project_torsion[i, l] * mx0
+        # gradient of the loads with respect to q̈, column by column
+        for col in range(n3):
+            ja = j_alpha[l, col]
+            jp = km.theta[l, col - 2 * n] if col >= 2 * n else 0.0
+            gl = da_l * ja + dp_l * jp
+            gd = da_d * ja
+            gm = da_m * ja + dp_m * jp
+            gw = pressure * chord * (gl - lever * gd)
+            gv = pressure * chord * (-gd - lever * gl)
+            gx = pressure * chord * chord * gm + km.d_ac * gw
+            for i in range(n):
+                mass[i, col] -= km.project_bending[i, l] * gv
+                mass[n + i, col] -= km.project_bending[i, l] * gw
+                mass[2 * n + i, col] -= km.project_torsion[i, l] * gx
+    qdd = _solve(mass, force)
+    ydot[n3:2 * n3] = qdd
+
+    value = np.empty(3)
+    slope = np.empty(3)
+    out = ydot[2 * n3:]
+    for l in range(nn):
+        alpha = alpha_arr[l]
+        a_dot = alpha_dot0[l]
+        phi_dd = 0.0
+        for col in range(n3):
+            a_dot += j_alpha[l, col] * qdd[col]
+        for j in range(n):
+            phi_dd += km.theta[l, j] * qdd[2 * n + j]
+        clg = aero[l]
+        out[l] = (lam * (a0 * alpha + sigma_l * tt * phi_dot_arr[l] - clg)
+                  + alpha_l * (tt * a0 * a_dot + tt * tt * sigma_l * phi_dd)) / tt
+        if not km.stall:
+            for row in range(1, AERO_STATES_PER_STRIP):
+                out[row * nn + l] = 0.0
+            continue
+        _deficits(km, alpha, value, slope)
+        dcl2 = value[0] * value[0]
+        root_r = cf[10] + cf[11] * dcl2
+        r = root_r * root_r
+        damp = cf[12] + cf[13] * dcl2
+        e = cf[14] + cf[15] * dcl2
+        for z in range(3):
+            rate_term = e * tt * slope[z] * a_dot
+            if km.e_paper:
+                forcing = -r * (value[z] + rate_term)
+            else:
+                forcing = -(r * value[z] + rate_term)
+            iv = (1 + 2 * z) * nn + l
+            idv = (2 + 2 * z) * nn + l
+            out[iv] = aero[idv]
+            out[idv] = (forcing - damp * tt * aero[idv] - r * aero[iv]) / (tt * tt)
+    return ydot
+
+
+@njit(cache=True)
+def rk4_step(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArray) -> FloatArray:
+    """One RK4 step; ``exc`` is (3 stages: t, t+h/2, t+h) × (θ, v̇_b, v̈_b)."""
+    size = y.size
+    tmp = np.empty(size)
+    k1 = rhs(km, U, y, exc[0, 0], exc[0, 1], exc[0, 2])
+    for i in range(size):
+        tmp[i] = y[i] + 0.5 * h * k1[i]
+    k2 = rhs(km, U, tmp, exc[1, 0], exc[1, 1], exc[1, 2])
+    for i in range(size):
+        tmp[i] = y[i] + 0.5 * h * k2[i]
+    k3 = rhs(km, U, tmp, exc[1, 0], exc[1, 1], exc[1, 2])
+    for i in range(size):
+        tmp[i] = y[i] + h * k3[i]
+    k4 = rhs(km, U, tmp, exc[2, 0], exc[2, 1], exc[2, 2])
+    out = np.empty(size)
+    for i in range(size):
+        out[i] = y[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+    return out
+
+
+@njit(cache=True)
+def integrate_block(km: KernelModel, U: float, y0: FloatArray, h: float, substeps: int,
+                    samples: int, exc: FloatArray, check_events: bool, limit_deflection: float,
+                    limit_twist: float, states: FloatArray, outputs: FloatArray
+                    ) -> tuple[int, int]:
+    """Integrate up to ``samples`` samples; returns (samples done, status).
+
+    ``exc[k, stage, channel]`` holds the excitation for substep k of the block. ``states`` and
+    ``outputs`` receive one row per completed sample. Status: DONE; EVENT (sample ``done`` crosses
+    a freeplay band edge and was not integrated); NONFINITE or LIMIT (sample ``done`` failed and
+    was not accepted).
+    """
+    y = y0.copy()
+    n3 = 3 * km.n
+    for s in range(samples):
+        event = False
+        for k in range(substeps):
+            e = exc[s * substeps + k]
+            y_new = rk4_step(km, U, y, h, e)
+            if check_events:
+                t0 = -e[0, 0]
+                t1 = -e[2, 0]
+                for i in range(n3):
+                    t0 += km.root[i] * y[i]
+                    t1 += km.root[i] * y_new[i]
+                for edge in (km.band_lo, km.band_hi):
+                    g0, g1 = t0 - edge, t1 - edge
+                    if abs(g0) > 1e-13 and (g0 > 0.0) != (g1 > 0.0):
+                        event = True
+            if event:
+                break
+            y = y_new
+        if event:
+            return s, STATUS_EVENT
+        for i in range(y.size):
+            if not np.isfinite(y[i]):
+                return s, STATUS_NONFINITE
+        out = np.zeros(km.output_matrix.shape[0])
+        for r in range(out.size):
+            acc = 0.0
+            for i in range(y.size):
+                acc += km.output_matrix[r, i] * y[i]
+            out[r] = acc
+        for r in km.deflection_rows:
+            if abs(out[r]) > limit_deflection:
+                return s, STATUS_LIMIT
+        for r in km.twist_rows:
+            if abs(out[r]) > limit_twist:
+                return s, STATUS_LIMIT
+        states[s] = y
+        outputs[s] = out
+    return samples, STATUS_DONE
