@@ -1,0 +1,272 @@
+"""Linear stability about the static equilibrium (Eq. 16): eigenvalues, tracked modes, flutter.
+
+The perturbation equations M(y*) δẏ = (∂f/∂y) δy of Eq. (16) are the Jacobian of the explicit
+right-hand side at the equilibrium, A = ∂ẏ/∂y (since f(y*) = 0, the generalised pair
+(M A, M) has the eigenvalues of A). A is formed by central differences of the compiled
+right-hand side (same equations as :meth:`BladeSystem.rhs`). With attached flow (Case A) the
+state is the paper's 6N + NN (structure plus C_lγ per strip); with stall on, all 6N + 7NN.
+
+Modes are tracked across airspeeds by matching eigenvector shapes (modal assurance criterion on
+the displacement part) and eigenvalue continuity with an optimal assignment, not by sorting.
+The flutter speed is the imaginary-axis crossing of a tracked mode, found by Brent's method on
+its real part; divergence is a real eigenvalue crossing zero.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import brentq, linear_sum_assignment
+
+from . import kernel
+from .errors import BladeSimError
+from .params import BladeModel
+from .statics import StaticEquilibrium, solve_static
+from .system import BladeSystem, OperatingPoint
+
+__all__ = ["FlutterResult", "LinearModes", "flutter_search", "linear_modes", "jacobian"]
+
+#: |Re λ| below this fraction of |λ| counts as neutral (no crossing).
+_NEUTRAL_TOLERANCE = 1e-7
+
+FloatArray = NDArray[np.float64]
+ComplexArray = NDArray[np.complex128]
+
+
+def _kept_states(system: BladeSystem) -> NDArray[np.int64]:
+    """Indices of the states in the linear model: 6N + NN attached, 6N + 7NN with stall."""
+    lay = system.layout
+    if system.aero.stall and system.aerodynamics_on:
+        return np.arange(lay.size)
+    structural = np.arange(6 * lay.modes)
+    circulation = 6 * lay.modes + np.arange(lay.strips)  # C_lγ block comes first
+    if not (system.aerodynamics_on and system.airspeed > 0.0):
+        return structural
+    return np.concatenate([structural, circulation])
+
+
+def jacobian(system: BladeSystem, state: FloatArray) -> FloatArray:
+    """A = ∂ẏ/∂y at ``state`` (central differences of the compiled right-hand side)."""
+    km = kernel.pack(system)
+    U = float(system.airspeed)
+    size = state.size
+    jac = np.empty((size, size))
+    for j in range(size):
+        h = 1e-6 * max(1.0, abs(state[j]))
+        plus, minus = state.copy(), state.copy()
+        plus[j] += h
+        minus[j] -= h
+        jac[:, j] = (kernel.rhs(km, U, plus, 0.0, 0.0, 0.0)
+                     - kernel.rhs(km, U, minus, 0.0, 0.0, 0.0)) / (2.0 * h)
+    return jac
+
+
+@dataclass(frozen=True)
+class LinearModes:
+    """Eigen-solution at one airspeed.
+
+    ``eigenvalues`` [1/s] are the oscillatory roots (Im > 0, one of each pair) followed by the
+    real roots; ``shapes`` are the matching displacement parts of the eigenvectors (3N, unit
+    norm); ``frequency`` [Hz] = Im λ/2π; ``damping`` = −Re λ/|λ| (the damping ratio ζ; the
+    paper's V-g damping is g = 2ζ).
+    """
+
+    airspeed: float
+    eigenvalues: ComplexArray
+    shapes: ComplexArray
+    oscillatory: NDArray[np.bool_]
+    equilibrium: StaticEquilibrium | None
+
+    @property
+    def frequency(self) -> FloatArray:
+        """Im λ / 2π [Hz]."""
+        return self.eigenvalues.imag / (2.0 * np.pi)
+
+    @property
+    def damping(self) -> FloatArray:
+        """ζ = −Re λ / |λ|."""
+        mag = np.abs(self.eigenvalues)
+        return np.where(mag > 0, -self.eigenvalues.real / np.where(mag > 0, mag, 1.0), 0.0)
+
+
+def linear_modes(system: BladeSystem, equilibrium: StaticEquilibrium | None = None) -> LinearModes:
+    """Eigenvalues about the static equilibrium of ``system`` (solved here if not given)."""
+    if equilibrium is None:
+        equilibrium = solve_static(system)
+    keep = _kept_states(system)
+    a = jacobian(system, equilibrium.state)[np.ix_(keep, keep)]
+    values, vectors = np.linalg.eig(a)
+    n3 = 3 * system.structure.n
+    disp = vectors[:n3]
+    # Structural participation: oscillatory roots with a visible displacement part.
+    tol = 1e-9 * np.max(np.abs(values))
+    osc = values.imag > tol
+    real = np.abs(values.imag) <= tol
+    order = np.concatenate([np.flatnonzero(osc)[np.argsort(values.imag[osc])],
+                            np.flatnonzero(real)[np.argsort(-values.real[real])]])
+    shapes = disp[:, order]
+    norms = np.linalg.norm(shapes, axis=0)
+    shapes = shapes / np.where(norms > 0, norms, 1.0)
+    return LinearModes(system.airspeed, values[order], shapes, osc[order], equilibrium)
+
+
+def _mac(a: ComplexArray, b: ComplexArray) -> FloatArray:
+    """Modal assurance criterion matrix |aᴴb|² / (|a|²|b|²) between columns."""
+    num = np.abs(a.conj().T @ b) ** 2
+    den = np.outer(np.sum(np.abs(a) ** 2, axis=0), np.sum(np.abs(b) ** 2, axis=0))
+    return num / np.where(den > 0, den, 1.0)
+
+
+def _match(previous: LinearModes, current: LinearModes) -> NDArray[np.int64]:
+    """For each oscillatory mode of ``previous``, its continuation in ``current``."""
+    prev = np.flatnonzero(previous.oscillatory)
+    curr = np.flatnonzero(current.oscillatory)
+    mac = _mac(previous.shapes[:, prev], current.shapes[:, curr])
+    lp, lc = previous.eigenvalues[prev], current.eigenvalues[curr]
+    distance = np.abs(lp[:, None] - lc[None, :]) / np.maximum(np.abs(lp)[:, None], 1.0)
+    cost = (1.0 - mac) + distance
+    rows, cols = linear_sum_assignment(cost)
+    out = np.full(prev.size, -1)
+    out[rows] = curr[cols]
+    return out
+
+
+@dataclass
+class FlutterResult:
+    """Tracked modes over an airspeed sweep and the instability crossings.
+
+    Attributes
+    ----------
+    airspeeds : (S,) [m/s].
+    frequency, damping : (S, M) tracked oscillatory modes (columns follow one mode each).
+    eigenvalues : (S, M) complex.
+    flutter_speed, flutter_frequency : first imaginary-axis crossing [m/s, Hz], or None.
+    flutter_mode : column of the fluttering mode.
+    divergence_speed : first real-root crossing [m/s], or None.
+    """
+
+    airspeeds: FloatArray
+    eigenvalues: ComplexArray
+    flutter_speed: float | None
+    flutter_frequency: float | None
+    flutter_mode: int | None
+    divergence_speed: float | None
+    mode_labels: list[str] = field(default_factory=list)
+
+    @property
+    def frequency(self) -> FloatArray:
+        """Tracked frequencies [Hz]."""
+        return self.eigenvalues.imag / (2.0 * np.pi)
+
+    @property
+    def damping(self) -> FloatArray:
+        """Tracked damping ratios ζ."""
+        mag = np.abs(self.eigenvalues)
+        return -self.eigenvalues.real / np.where(mag > 0, mag, 1.0)
+
+
+def _label(shape: ComplexArray, mass: FloatArray, n: int) -> str:
+    """Name a mode by the direction holding most of its kinetic energy, and its largest term."""
+    energy = []
+    for k in range(3):
+        block = slice(k * n, (k + 1) * n)
+        energy.append(float(np.real(shape[block].conj() @ mass[block, block] @ shape[block])))
+    names = ("lag", "flap", "torsion")
+    k = int(np.argmax(energy))
+    weights = np.abs(shape[k * n:(k + 1) * n]) ** 2 * np.diag(mass)[k * n:(k + 1) * n]
+    return f"{names[k]} {int(np.argmax(weights)) + 1}"
+
+
+def flutter_search(model: BladeModel, airspeeds: Sequence[float], *, setting_angle: float = 0.0,
+                   geometric_nonlinearity: bool = True, stall: bool = False,
+                   configure: Callable[[BladeModel], BladeModel] | None = None,
+                   xtol: float = 1e-4) -> FlutterResult:
+    """Track the linear modes over ``airspeeds`` and locate flutter and divergence.
+
+    Statics are re-solved at each speed (continuation from the previous speed), so θ₀ ≠ 0
+    linearises about the deformed blade, as Eq. (16) requires.
+
+    Raises
+    ------
+    BladeSimError
+        Fewer than two airspeeds, or non-increasing airspeeds.
+    """
+    speeds = np.asarray(airspeeds, dtype=float)
+    if speeds.size < 2 or np.any(np.diff(speeds) <= 0) or speeds[0] <= 0:
+        raise BladeSimError("airspeeds must be at least two increasing positive values")
+    if configure is not None:
+        model = configure(model)
+
+    def solve_at(U: float, guess: FloatArray | None) -> LinearModes:
+        system = BladeSystem(model, OperatingPoint(airspeed=U, setting_angle=setting_angle,
+                                                   geometric_nonlinearity=geometric_nonlinearity,
+                                                   stall=stall))
+        eq = solve_static(system, guess)
+        return linear_modes(system, eq)
+
+    first = solve_at(speeds[0], None)
+    n_modes = int(np.count_nonzero(first.oscillatory))
+    track = np.flatnonzero(first.oscillatory)
+    eig = np.empty((speeds.size, n_modes), dtype=complex)
+    eig[0] = first.eigenvalues[track]
+    mass = BladeSystem(model, OperatingPoint()).structure.mass
+    labels = [_label(first.shapes[:, i], mass, model.discretisation.modes) for i in track]
+    history = [first]
+    columns = [track]
+    guess = first.equilibrium.state[: 3 * model.discretisation.modes]
+    largest_real = [_largest_real(first)]
+    for k in range(1, speeds.size):
+        modes = solve_at(speeds[k], guess)
+        guess = modes.equilibrium.state[: 3 * model.discretisation.modes]
+        prev = history[-1]
+        mapping = _match(prev, modes)
+        prev_osc = np.flatnonzero(prev.oscillatory)
+        position = {int(p): i for i, p in enumerate(prev_osc)}
+        new_cols = np.array([mapping[position[int(c)]] for c in columns[-1]])
+        eig[k] = np.where(new_cols >= 0, modes.eigenvalues[np.maximum(new_cols, 0)], np.nan)
+        history.append(modes)
+        columns.append(new_cols)
+        largest_real.append(_largest_real(modes))
+
+    flutter_speed = flutter_freq = None
+    flutter_mode = None
+    # A crossing must be clear of round-off: modes with no aerodynamic damping at all (lag at
+    # θ₀ = 0, whose loads use the free-stream ½ρU² as in Eq. 5) sit at Re λ ≈ ±1e-15.
+    margin = _NEUTRAL_TOLERANCE * np.abs(eig)
+    for k in range(1, speeds.size):
+        crossing = np.flatnonzero((eig[k - 1].real < -margin[k - 1]) & (eig[k].real > margin[k]))
+        if crossing.size:
+            col = int(crossing[np.argmin(eig[k, crossing].real)])
+            lo_modes = history[k - 1]
+            target = lo_modes.shapes[:, columns[k - 1][col]]
+            guess_lo = lo_modes.equilibrium.state[: 3 * model.discretisation.modes]
+
+            def real_part(U: float) -> float:
+                m = solve_at(U, guess_lo)
+                osc = np.flatnonzero(m.oscillatory)
+                mac = _mac(target[:, None], m.shapes[:, osc])[0]
+                best = osc[int(np.argmax(mac))]
+                real_part.last = m.eigenvalues[best]  # type: ignore[attr-defined]
+                return float(m.eigenvalues[best].real)
+
+            flutter_speed = float(brentq(real_part, speeds[k - 1], speeds[k], xtol=xtol))
+            real_part(flutter_speed)
+            flutter_freq = float(real_part.last.imag / (2 * np.pi))  # type: ignore[attr-defined]
+            flutter_mode = col
+            break
+
+    divergence = None
+    for k in range(1, speeds.size):
+        if largest_real[k - 1] < 0 <= largest_real[k]:
+            divergence = float(brentq(lambda U: _largest_real(solve_at(U, None)),
+                                      speeds[k - 1], speeds[k], xtol=xtol))
+            break
+    return FlutterResult(speeds, eig, flutter_speed, flutter_freq, flutter_mode, divergence, labels)
+
+
+def _largest_real(modes: LinearModes) -> float:
+    real = modes.eigenvalues[~modes.oscillatory]
+    return float(np.max(real.real)) if real.size else -np.inf

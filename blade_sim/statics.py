@@ -1,0 +1,149 @@
+"""Static equilibrium (Eq. 15 and its nonlinear-aerodynamics version) by Newton-Raphson.
+
+At rest (q̇ = 0, no excitation) the ONERA states take their steady values: C_lγ = a₀α and, with
+stall on, C_zb = −ΔC_z(α), so the loads are the static polar. The 3N residual is the structural
+force of :class:`~blade_sim.system.BladeSystem` evaluated with those states, i.e. the production
+load path, not a separate static formula:
+
+* ``stall=False`` in the operating point gives the paper's Eq. (15), linear static aerodynamics
+  C_l = a₀α, C_d = C_d0 + k_dα², C_m = C_m0;
+* ``stall=True`` gives the nonlinear static aerodynamics (the paper's "3N + 2" system, with C_l
+  and C_m evaluated per strip rather than span-independent, physics.md §3.3).
+
+The Jacobian is formed by central differences (3N columns) and the Newton step is damped by
+backtracking on the residual norm.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .aero import CDB, CLB, CLG, CMB
+from .errors import BladeSimError
+from .system import BladeSystem
+
+__all__ = ["ConvergenceError", "StaticEquilibrium", "solve_static", "steady_state"]
+
+FloatArray = NDArray[np.float64]
+
+
+class ConvergenceError(BladeSimError):
+    """Newton-Raphson did not converge (the message says how far it got)."""
+
+
+@dataclass(frozen=True)
+class StaticEquilibrium:
+    """A static solution.
+
+    Attributes
+    ----------
+    state : the full state y* (velocities zero, aero states steady).
+    tip_flap, tip_lag : w_t, v_t [m].
+    tip_twist, root_pitch, tip_elastic_twist : φ_t, φ_r, φ_te [rad] about θ₀.
+    angle_of_attack : α per strip [rad].
+    iterations : Newton iterations used.
+    residual : final residual norm [J].
+    """
+
+    state: FloatArray
+    tip_flap: float
+    tip_lag: float
+    tip_twist: float
+    root_pitch: float
+    tip_elastic_twist: float
+    angle_of_attack: FloatArray
+    iterations: int
+    residual: float
+
+
+def steady_state(system: BladeSystem, q: FloatArray) -> FloatArray:
+    """The full state at displacements ``q`` with zero rates and steady aero states."""
+    lay = system.layout
+    y = np.zeros(lay.size)
+    y[lay.displacements] = q
+    if not (system.aerodynamics_on and system.airspeed > 0.0):
+        return y
+    n = lay.modes
+    alpha = system.setting_angle + system._theta @ q[2 * n:]  # noqa: SLF001  (φ_λ = 0 at rest)
+    aero = np.zeros((7, lay.strips))
+    aero[CLG] = system.aero.c.lift_curve_slope * alpha
+    if system.aero.deficits is not None:
+        deficit = system.aero.deficits(alpha)[0]
+        aero[CLB], aero[CDB], aero[CMB] = -deficit[0], -deficit[1], -deficit[2]
+    y[lay.aero] = aero.ravel()
+    return y
+
+
+def _residual(system: BladeSystem, q: FloatArray) -> FloatArray:
+    _mass, force, _context = system._affine_parts(0.0, steady_state(system, q))  # noqa: SLF001
+    return force
+
+
+def solve_static(system: BladeSystem, initial: FloatArray | None = None, *,
+                 tolerance: float = 1e-11, max_iterations: int = 60) -> StaticEquilibrium:
+    """Solve the 3N static equations by damped Newton-Raphson.
+
+    Parameters
+    ----------
+    system : BladeSystem
+        Airspeed, θ₀, stall switch (linear or nonlinear static aero) and type 0/1 come from it.
+    initial : ndarray, optional
+        Starting displacements q (3N), e.g. the previous point of a sweep; default zero.
+    tolerance : float
+        Convergence when the Newton step is below ``tolerance`` (in V, W, Φ units) and the
+        residual is below ``tolerance`` × (stiffness scale).
+
+    Raises
+    ------
+    ConvergenceError
+        No convergence within ``max_iterations``, or a non-finite residual.
+    """
+    n3 = 3 * system.structure.n
+    q = np.zeros(n3) if initial is None else np.array(initial, dtype=float)
+    scale = float(np.max(np.abs(np.diag(system.structure.stiffness))))
+    r = _residual(system, q)
+    norm = float(np.linalg.norm(r))
+    for iteration in range(1, max_iterations + 1):
+        jac = np.empty((n3, n3))
+        for j in range(n3):
+            h = 1e-7 * max(1.0, abs(q[j]))
+            dq = np.zeros(n3)
+            dq[j] = h
+            jac[:, j] = (_residual(system, q + dq) - _residual(system, q - dq)) / (2.0 * h)
+        try:
+            step = np.linalg.solve(jac, -r)
+        except np.linalg.LinAlgError as exc:
+            raise ConvergenceError(f"singular static Jacobian at iteration {iteration} "
+                                   f"(U = {system.airspeed:g} m/s): {exc}") from exc
+        factor = 1.0
+        while True:
+            trial = q + factor * step
+            r_trial = _residual(system, trial)
+            norm_trial = float(np.linalg.norm(r_trial))
+            if np.isfinite(norm_trial) and (norm_trial < norm or factor < 1e-4):
+                break
+            factor *= 0.5
+        if not np.isfinite(norm_trial):
+            raise ConvergenceError(f"non-finite static residual at iteration {iteration}")
+        q, r, norm = trial, r_trial, norm_trial
+        if np.max(np.abs(factor * step)) < tolerance and norm < tolerance * scale:
+            return _equilibrium(system, q, iteration, norm)
+    raise ConvergenceError(
+        f"Newton-Raphson did not converge in {max_iterations} iterations at U = "
+        f"{system.airspeed:g} m/s, theta0 = {np.degrees(system.setting_angle):.3g} deg: "
+        f"residual {norm:.3g} J, last step {np.max(np.abs(step)):.3g}")
+
+
+def _equilibrium(system: BladeSystem, q: FloatArray, iterations: int,
+                 residual: float) -> StaticEquilibrium:
+    y = steady_state(system, q)
+    out = dict(zip(system.output_channels, system.outputs(y)))
+    n = system.structure.n
+    alpha = system.setting_angle + system._theta @ q[2 * n:]  # noqa: SLF001
+    return StaticEquilibrium(state=y, tip_flap=out["tip_flap"], tip_lag=out["tip_lag"],
+                             tip_twist=out["tip_twist"], root_pitch=out["root_pitch"],
+                             tip_elastic_twist=out["tip_elastic_twist"], angle_of_attack=alpha,
+                             iterations=iterations, residual=residual)
