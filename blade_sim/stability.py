@@ -120,17 +120,21 @@ def _mac(a: ComplexArray, b: ComplexArray) -> FloatArray:
     return num / np.where(den > 0, den, 1.0)
 
 
-def _match(previous: LinearModes, current: LinearModes) -> NDArray[np.int64]:
-    """For each oscillatory mode of ``previous``, its continuation in ``current``."""
-    prev = np.flatnonzero(previous.oscillatory)
-    curr = np.flatnonzero(current.oscillatory)
-    mac = _mac(previous.shapes[:, prev], current.shapes[:, curr])
-    lp, lc = previous.eigenvalues[prev], current.eigenvalues[curr]
+def _match(previous: LinearModes, tracked: NDArray[np.int64], current: LinearModes
+           ) -> NDArray[np.int64]:
+    """Continuation in ``current`` of each tracked root of ``previous`` (indices into it).
+
+    Candidates are all roots with Im λ ≥ 0, so a mode that turns overdamped (real) stays
+    tracked. Cost: (1 − MAC of the displacement shapes) + relative eigenvalue distance,
+    minimised jointly (Hungarian assignment).
+    """
+    candidates = np.flatnonzero(current.eigenvalues.imag >= 0)
+    mac = _mac(previous.shapes[:, tracked], current.shapes[:, candidates])
+    lp, lc = previous.eigenvalues[tracked], current.eigenvalues[candidates]
     distance = np.abs(lp[:, None] - lc[None, :]) / np.maximum(np.abs(lp)[:, None], 1.0)
-    cost = (1.0 - mac) + distance
-    rows, cols = linear_sum_assignment(cost)
-    out = np.full(prev.size, -1)
-    out[rows] = curr[cols]
+    rows, cols = linear_sum_assignment((1.0 - mac) + distance)
+    out = np.empty(tracked.size, dtype=np.int64)
+    out[rows] = candidates[cols]
     return out
 
 
@@ -221,12 +225,8 @@ def flutter_search(model: BladeModel, airspeeds: Sequence[float], *, setting_ang
     for k in range(1, speeds.size):
         modes = solve_at(speeds[k], guess)
         guess = modes.equilibrium.state[: 3 * model.discretisation.modes]
-        prev = history[-1]
-        mapping = _match(prev, modes)
-        prev_osc = np.flatnonzero(prev.oscillatory)
-        position = {int(p): i for i, p in enumerate(prev_osc)}
-        new_cols = np.array([mapping[position[int(c)]] for c in columns[-1]])
-        eig[k] = np.where(new_cols >= 0, modes.eigenvalues[np.maximum(new_cols, 0)], np.nan)
+        new_cols = _match(history[-1], columns[-1], modes)
+        eig[k] = modes.eigenvalues[new_cols]
         history.append(modes)
         columns.append(new_cols)
         largest_real.append(_largest_real(modes))
@@ -241,20 +241,27 @@ def flutter_search(model: BladeModel, airspeeds: Sequence[float], *, setting_ang
         if crossing.size:
             col = int(crossing[np.argmin(eig[k, crossing].real)])
             lo_modes = history[k - 1]
-            target = lo_modes.shapes[:, columns[k - 1][col]]
+            lo_index = columns[k - 1][col: col + 1]
             guess_lo = lo_modes.equilibrium.state[: 3 * model.discretisation.modes]
 
-            def real_part(U: float) -> float:
+            def tracked_root(U: float) -> complex:
+                """The continuation of the crossing mode from the lower bracket (same rule)."""
                 m = solve_at(U, guess_lo)
-                osc = np.flatnonzero(m.oscillatory)
-                mac = _mac(target[:, None], m.shapes[:, osc])[0]
-                best = osc[int(np.argmax(mac))]
-                real_part.last = m.eigenvalues[best]  # type: ignore[attr-defined]
-                return float(m.eigenvalues[best].real)
+                return complex(m.eigenvalues[_match(lo_modes, lo_index, m)[0]])
 
-            flutter_speed = float(brentq(real_part, speeds[k - 1], speeds[k], xtol=xtol))
-            real_part(flutter_speed)
-            flutter_freq = float(real_part.last.imag / (2 * np.pi))  # type: ignore[attr-defined]
+            def real_part(U: float) -> float:
+                return tracked_root(U).real
+
+            lo, hi = float(speeds[k - 1]), float(speeds[k])
+            if real_part(lo) * real_part(hi) > 0:  # continuation ambiguous over the step: refine
+                grid = np.linspace(lo, hi, 9)
+                values = [real_part(u) for u in grid]
+                sign_change = [i for i in range(8) if values[i] < 0 <= values[i + 1]]
+                if not sign_change:
+                    continue
+                lo, hi = grid[sign_change[0]], grid[sign_change[0] + 1]
+            flutter_speed = float(brentq(real_part, lo, hi, xtol=xtol))
+            flutter_freq = tracked_root(flutter_speed).imag / (2 * np.pi)
             flutter_mode = col
             break
 
