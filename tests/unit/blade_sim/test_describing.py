@@ -21,8 +21,13 @@ def test_describing_function_equals_the_first_harmonic_by_quadrature(amplitude_r
     """δ = (1/(πA K)) ∫ M_k(φ_m + A sin ψ) sin ψ dψ for the dead band."""
     k, amp, mean = 2.0, amplitude_ratio * PHI_A, mean_ratio * PHI_A
     spring = RootSpring(k, PHI_A)
+    kinks = [0.5 * math.pi, 1.5 * math.pi]
+    for edge in (PHI_A, -PHI_A):  # where the twist meets a band edge
+        u = (edge - mean) / amp
+        if abs(u) < 1:
+            kinks += [math.asin(u) % (2 * math.pi), (math.pi - math.asin(u)) % (2 * math.pi)]
     numeric = quad(lambda psi: spring.moment(mean + amp * math.sin(psi)) * math.sin(psi),
-                   0.0, 2 * math.pi, limit=200, points=[0.5 * math.pi, 1.5 * math.pi])[0]
+                   0.0, 2 * math.pi, limit=200, points=sorted(kinks), epsabs=1e-13)[0]
     assert describing_function(amp, PHI_A, mean) == pytest.approx(numeric / (math.pi * amp * k),
                                                                   abs=1e-9)
 
