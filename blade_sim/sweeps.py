@@ -1,0 +1,263 @@
+"""Nonlinear time-domain sweeps (Figs. 3 and 13) and forced response (Fig. 4).
+
+:func:`lco_sweep` integrates Eq. (20) without external forces at each airspeed, from the static
+equilibrium disturbed by a root pitch φ_r(0) (the paper's initial disturbance), and classifies
+the settled motion in an analysis window:
+
+* ``static`` — the motion dies out: the settled amplitude is below ``static_tolerance`` or below
+  5 % of the initial disturbance and not growing (with zero structural damping the lag modes
+  have almost no aerodynamic damping, Eq. 5 using the free-stream ½ρU², and ring on faintly);
+* ``growing`` — still growing at the end of the window (an instability not yet settled);
+* ``lco`` — a bounded oscillation whose successive peaks repeat (periodic);
+* ``aperiodic`` — bounded, with scattered peaks (aperiodic or chaotic);
+* ``diverged`` — an amplitude limit was exceeded (:class:`~blade_sim.integrate.DivergenceLimits`).
+
+LC_u and LC_l are the upper and lower bounds of the chosen channel (default the tip twist, as in
+Fig. 3) over the window. Airspeeds run in parallel over the machine's cores.
+
+:func:`forced_response` gives amplitude (half peak-to-peak, or rms when aperiodic) of flap, lag
+and twist against excitation frequency, for pitch-cam or shake-table excitation, either from the
+perturbation equations about the static equilibrium (the paper's Case A procedure, "static
+nonlinearities are taken into account, but the dynamic response per se is linearized") or by
+nonlinear time integration.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import kernel
+from .errors import BladeSimError
+from .excitation import Excitation
+from .integrate import DivergenceLimits, simulate
+from .params import BladeModel
+from .stability import _kept_states, jacobian
+from .statics import ConvergenceError, solve_static
+from .system import BladeSystem, OperatingPoint
+
+__all__ = ["ForcedResponse", "SweepPoint", "classify_motion", "forced_response", "lco_sweep",
+           "onset_and_divergence"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class SweepPoint:
+    """Settled motion at one airspeed (angles in rad, lengths in m)."""
+
+    airspeed: float
+    status: str
+    upper: float
+    lower: float
+    mean: float
+    amplitude: float
+    frequency: float
+    peak_scatter: float
+    divergence_time: float | None
+    initial_root_pitch: float
+
+
+def classify_motion(x: FloatArray, sample_rate: float, *, disturbance: float = 0.0,
+                    static_tolerance: float = 1e-4, periodic_tolerance: float = 0.01
+                    ) -> tuple[str, float, float]:
+    """(status, dominant frequency [Hz], relative scatter of the local maxima) of a window.
+
+    ``disturbance`` is the size of the initial disturbance in the units of ``x`` (for the 5 %
+    residual rule); see the module docstring for the statuses.
+    """
+    ptp = float(np.ptp(x))
+    quarter = max(4, x.size // 4)
+    first, last = float(np.ptp(x[:quarter])), float(np.ptp(x[-quarter:]))
+    growing = last > 1.2 * first
+    if 0.5 * ptp < static_tolerance or (0.5 * ptp < 0.05 * abs(disturbance) and not growing):
+        return "static", 0.0, 0.0
+    centred = x - np.mean(x)
+    spectrum = np.abs(np.fft.rfft(centred * np.hanning(x.size)))
+    k = int(np.argmax(spectrum[1:])) + 1
+    if 1 <= k < spectrum.size - 1:  # parabolic interpolation of the peak bin
+        a, b, c = np.log(spectrum[k - 1:k + 2] + 1e-300)
+        k = k + 0.5 * (a - c) / (a - 2 * b + c)
+    frequency = float(k * sample_rate / x.size)
+    interior = (x[1:-1] > x[:-2]) & (x[1:-1] >= x[2:])
+    peaks = x[1:-1][interior]
+    scatter = float(np.std(peaks) / ptp) if peaks.size > 2 else 0.0
+    if growing:
+        return "growing", frequency, scatter
+    return ("lco" if scatter < periodic_tolerance else "aperiodic"), frequency, scatter
+
+
+def _sweep_point(args: tuple) -> SweepPoint:
+    (model, U, theta0, geometric, stall, pluck, duration, settle, channel, sample_rate,
+     limits, backend) = args
+    system = BladeSystem(model, OperatingPoint(airspeed=U, setting_angle=theta0,
+                                               geometric_nonlinearity=geometric, stall=stall))
+    try:
+        y0 = solve_static(system).state
+    except ConvergenceError:
+        y0 = system.zero_state()
+    if system.structure.spring is not None:
+        y0 = y0 + system.pluck_state(pluck)
+    result = simulate(system, duration, sample_rate=sample_rate, initial_state=y0,
+                      limits=limits, backend=backend)
+    x = result.channel(channel)
+    if result.diverged:
+        return SweepPoint(U, "diverged", float(np.max(x)), float(np.min(x)), float(np.mean(x)),
+                          0.5 * float(np.ptp(x)), 0.0, 0.0, result.divergence_time, pluck)
+    window = x[int(settle * sample_rate):]
+    status, freq, scatter = classify_motion(window, sample_rate, disturbance=pluck)
+    return SweepPoint(U, status, float(np.max(window)), float(np.min(window)),
+                      float(np.mean(window)), 0.5 * float(np.ptp(window)), freq, scatter, None,
+                      pluck)
+
+
+def _map(function, jobs: list, processes: int | None) -> list:
+    workers = min(len(jobs), processes or os.cpu_count() or 1)
+    if workers <= 1:
+        return [function(job) for job in jobs]
+    context = multiprocessing.get_context("fork" if os.name == "posix" else "spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        return list(pool.map(function, jobs))
+
+
+def lco_sweep(model: BladeModel, airspeeds: Sequence[float], *, setting_angle: float = 0.0,
+              geometric_nonlinearity: bool = True, stall: bool = True,
+              initial_root_pitch: float | Sequence[float] = math.radians(1.0),
+              duration: float = 4.0, settle: float = 2.5, channel: str = "tip_twist",
+              sample_rate: float = 1000.0, limits: DivergenceLimits | None = None,
+              processes: int | None = None, backend: str = "numba") -> list[SweepPoint]:
+    """Settled motion against airspeed (and against φ_r(0) if several are given).
+
+    Returns one :class:`SweepPoint` per (airspeed, initial disturbance), airspeed-major.
+    """
+    if settle >= duration:
+        raise BladeSimError(f"settle={settle} s must be shorter than duration={duration} s")
+    plucks = np.atleast_1d(np.asarray(initial_root_pitch, dtype=float))
+    jobs = [(model, float(U), setting_angle, geometric_nonlinearity, stall, float(p), duration,
+             settle, channel, sample_rate, limits, backend) for U in airspeeds for p in plucks]
+    return _map(_sweep_point, jobs, processes)
+
+
+def onset_and_divergence(points: Sequence[SweepPoint]) -> tuple[float | None, float | None]:
+    """(first airspeed with a sustained oscillation, first airspeed that diverged) of a sweep."""
+    onset = next((p.airspeed for p in points if p.status in ("lco", "aperiodic", "growing")), None)
+    diverged = next((p.airspeed for p in points if p.status == "diverged"), None)
+    return onset, diverged
+
+
+@dataclass(frozen=True)
+class ForcedResponse:
+    """Response amplitudes against excitation frequency.
+
+    ``amplitude[channel]`` is an array over ``frequency`` [Hz]: half peak-to-peak for a periodic
+    response, rms·√2 when aperiodic (the paper plots rms there); ``periodic`` flags which;
+    ``exceeded`` marks frequencies where the response passed the safety limits (amplitude NaN),
+    as near the first twist frequency in the paper's test.
+    """
+
+    frequency: FloatArray
+    amplitude: dict[str, FloatArray]
+    periodic: NDArray[np.bool_]
+    exceeded: NDArray[np.bool_]
+    method: str
+    excitation: str
+
+
+RESPONSE_CHANNELS = ("tip_flap", "tip_lag", "tip_twist", "root_pitch")
+
+
+def _input_vectors(system: BladeSystem, state: FloatArray, keep: NDArray[np.int64]
+                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """∂ẏ/∂θ, ∂ẏ/∂v̇_b, ∂ẏ/∂v̈_b at ``state`` (central differences of the compiled rhs)."""
+    km = kernel.pack(system)
+    U = float(system.airspeed)
+    out = []
+    for col in range(3):
+        e = np.zeros(3)
+        e[col] = 1e-6
+        plus = kernel.rhs(km, U, state, e[0], e[1], e[2])
+        minus = kernel.rhs(km, U, state, -e[0], -e[1], -e[2])
+        out.append(((plus - minus) / 2e-6)[keep])
+    return out[0], out[1], out[2]
+
+
+def _forced_point(args: tuple) -> tuple[dict[str, float], bool, bool]:
+    model, op, kind, amplitude, freq, duration, settle, sample_rate, backend = args
+    from blade_excitation.waveforms import Sine
+
+    signal = Sine(amplitude, freq, ramp=min(0.2, 0.25 * settle))
+    excitation = Excitation(pitch=signal) if kind == "pitch" else Excitation(lateral=signal)
+    system = BladeSystem(model, op, excitation)
+    try:
+        y0 = solve_static(system).state
+    except ConvergenceError:
+        y0 = system.zero_state()
+    result = simulate(system, duration, sample_rate=sample_rate, initial_state=y0,
+                      backend=backend)
+    if result.diverged:
+        return {ch: math.nan for ch in RESPONSE_CHANNELS}, False, True
+    start = int(settle * sample_rate)
+    amps: dict[str, float] = {}
+    periodic = True
+    for channel in RESPONSE_CHANNELS:
+        x = result.channel(channel)[start:]
+        if x.size == 0:
+            amps[channel] = math.nan
+            continue
+        status, _f, _s = classify_motion(x, sample_rate, periodic_tolerance=0.02)
+        if channel == "tip_twist":
+            periodic = status != "aperiodic"
+        amps[channel] = (0.5 * float(np.ptp(x)) if status != "aperiodic"
+                         else math.sqrt(2.0) * float(np.std(x)))
+    return amps, periodic, False
+
+
+def forced_response(model: BladeModel, frequencies: Sequence[float], *, excitation: str = "pitch",
+                    amplitude: float = math.radians(1.0), airspeed: float = 15.6,
+                    setting_angle: float = math.radians(5.0), geometric_nonlinearity: bool = True,
+                    stall: bool = True, method: str = "linearized", duration: float = 4.0,
+                    settle: float = 2.5, sample_rate: float = 1000.0,
+                    processes: int | None = None, backend: str = "numba") -> ForcedResponse:
+    """Forced response to θ = θ_c sin Ωt (``"pitch"``) or v_b = v_bc sin Ωt (``"lateral"``).
+
+    ``method="linearized"`` uses the perturbation equations about the static equilibrium
+    (frequency response of the Jacobian, Eq. 16 with forcing); ``"time"`` integrates Eq. (20).
+    """
+    if excitation not in ("pitch", "lateral"):
+        raise BladeSimError(f"excitation={excitation!r} must be 'pitch' or 'lateral'")
+    freqs = np.asarray(frequencies, dtype=float)
+    op = OperatingPoint(airspeed=airspeed, setting_angle=setting_angle,
+                        geometric_nonlinearity=geometric_nonlinearity, stall=stall)
+    if method == "linearized":
+        system = BladeSystem(model, op)
+        eq = solve_static(system)
+        keep = _kept_states(system)
+        a = jacobian(system, eq.state)[np.ix_(keep, keep)]
+        b_theta, b_vd, b_vdd = _input_vectors(system, eq.state, keep)
+        c = system._output_matrix[:, keep]  # noqa: SLF001
+        idx = [system.output_channels.index(ch) for ch in RESPONSE_CHANNELS]
+        amps = {ch: np.empty(freqs.size) for ch in RESPONSE_CHANNELS}
+        eye = np.eye(a.shape[0])
+        for i, f in enumerate(freqs):
+            w = 2.0 * math.pi * f
+            b = b_theta if excitation == "pitch" else (1j * w * b_vd - w * w * b_vdd)
+            response = c @ np.linalg.solve(1j * w * eye - a, b) * amplitude
+            for ch, j in zip(RESPONSE_CHANNELS, idx):
+                amps[ch][i] = abs(response[j])
+        return ForcedResponse(freqs, amps, np.ones(freqs.size, bool), np.zeros(freqs.size, bool),
+                              method, excitation)
+    if method != "time":
+        raise BladeSimError(f"method={method!r} must be 'linearized' or 'time'")
+    jobs = [(model, op, excitation, amplitude, float(f), duration, settle, sample_rate, backend)
+            for f in freqs]
+    rows = _map(_forced_point, jobs, processes)
+    amps = {ch: np.array([r[0][ch] for r in rows]) for ch in RESPONSE_CHANNELS}
+    return ForcedResponse(freqs, amps, np.array([r[1] for r in rows]),
+                          np.array([r[2] for r in rows]), method, excitation)
