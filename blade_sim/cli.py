@@ -10,6 +10,9 @@ Subcommands
     Natural frequencies of a blade file (uncoupled per direction, and coupled).
 ``simulate BLADE``
     One time history written as CSV (SI units, radians), with a one-line summary.
+``analyze BLADE ANALYSIS``
+    The paper's theory analyses (frequencies, statics, flutter, lco, sweep, forced); see
+    :mod:`blade_sim.analyze_cli`.
 
 Every physical option is SI with angles in degrees on the command line only (converted at once).
 """
@@ -170,6 +173,10 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("--sample-rate", type=float, default=1000.0, help="[Hz]")
     sim.add_argument("--output", default="-", help="CSV file, or - for standard output")
     sim.set_defaults(func=_simulate)
+
+    from .analyze_cli import add_parser
+
+    add_parser(sub)
     return parser
 
 

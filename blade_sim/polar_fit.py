@@ -35,24 +35,35 @@ STALL_WIDTH_DEG = 2.0
 ONSET_BLEND_DEG = 1.0
 
 
-def tang_dowell_naca0012_fit(alpha_deg: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Static (C_l, C_d, C_m about c/4) at ``alpha_deg``; shape (3, n)."""
+def tang_dowell_naca0012_fit(alpha_deg: NDArray[np.float64], *, lift_drop: float = LIFT_DROP,
+                             stall_width_deg: float = STALL_WIDTH_DEG) -> NDArray[np.float64]:
+    """Static (C_l, C_d, C_m about c/4) at ``alpha_deg``; shape (3, n).
+
+    ``lift_drop`` (Δ_l) and ``stall_width_deg`` (α_w) may be varied for sensitivity studies.
+    """
     alpha = np.radians(np.asarray(alpha_deg, dtype=float))
     sign = np.sign(alpha)
     u = np.clip(np.abs(alpha) - np.radians(STALL_ANGLE_DEG), 0.0, None)
     eps = np.radians(ONSET_BLEND_DEG)
     u_smooth = np.where(u < eps, u**2 / (2.0 * eps), u - 0.5 * eps)
-    stall = 1.0 - np.exp(-u_smooth / np.radians(STALL_WIDTH_DEG))
-    cl = LIFT_CURVE_SLOPE * alpha - sign * (LIFT_CURVE_SLOPE * u_smooth + LIFT_DROP * stall)
+    stall = 1.0 - np.exp(-u_smooth / np.radians(stall_width_deg))
+    cl = LIFT_CURVE_SLOPE * alpha - sign * (LIFT_CURVE_SLOPE * u_smooth + lift_drop * stall)
     cd = ZERO_LIFT_DRAG + ATTACHED_DRAG_QUADRATIC * alpha**2 + DRAG_RISE * stall + DRAG_SLOPE * u_smooth
     cm = -sign * MOMENT_DROP * stall
     return np.stack([cl, cd, cm])
 
 
-def table_rows(step_deg: float = 0.25, limit_deg: float = 45.0) -> NDArray[np.float64]:
-    """The shipped table: columns alpha_deg, cl, cd, cm."""
+def table_rows(step_deg: float = 0.25, limit_deg: float = 45.0, **fit: float) -> NDArray[np.float64]:
+    """The shipped table (defaults): columns alpha_deg, cl, cd, cm."""
     alpha = np.arange(-limit_deg, limit_deg + 0.5 * step_deg, step_deg)
-    return np.column_stack([alpha, tang_dowell_naca0012_fit(alpha).T])
+    return np.column_stack([alpha, tang_dowell_naca0012_fit(alpha, **fit).T])
+
+
+def inline_polar(**fit: float) -> dict[str, list[float]]:
+    """A variant of the fit as an inline ``airfoil.static_polar`` mapping (for overrides)."""
+    rows = table_rows(**fit)
+    return {"alpha_deg": rows[:, 0].tolist(), "cl": rows[:, 1].tolist(),
+            "cd": rows[:, 2].tolist(), "cm": rows[:, 3].tolist()}
 
 
 def main() -> None:

@@ -1,0 +1,154 @@
+"""PNG plots of the theory results (matplotlib, headless). Imported lazily by the CLI and report.
+
+Each function takes a result object from :mod:`blade_sim.stability`, :mod:`blade_sim.describing`
+or :mod:`blade_sim.sweeps` and a path, and writes one figure. Angles are shown in degrees.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .describing import FreeplayLCO  # noqa: E402
+from .stability import FlutterResult  # noqa: E402
+from .sweeps import ForcedResponse, SweepPoint  # noqa: E402
+
+__all__ = ["plot_forced", "plot_lco_amplitude", "plot_lco_branches", "plot_psd",
+           "plot_root_locus", "plot_statics", "plot_vg_vf"]
+
+
+def _save(fig: plt.Figure, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_vg_vf(result: FlutterResult, path: str | Path, title: str = "") -> Path:
+    """V-g (g = 2ζ) and V-f of the tracked modes, with the flutter crossing marked."""
+    fig, (ax_g, ax_f) = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
+    for col, label in enumerate(result.mode_labels):
+        ax_g.plot(result.airspeeds, 2 * result.damping[:, col], label=label)
+        ax_f.plot(result.airspeeds, result.frequency[:, col], label=label)
+    ax_g.axhline(0, color="k", lw=0.8)
+    if result.flutter_speed is not None:
+        for ax in (ax_g, ax_f):
+            ax.axvline(result.flutter_speed, color="r", ls="--", lw=0.8)
+        ax_f.plot(result.flutter_speed, result.flutter_frequency, "r*", ms=12,
+                  label=f"flutter {result.flutter_speed:.2f} m/s, {result.flutter_frequency:.2f} Hz")
+    ax_g.set_ylabel("damping g = 2ζ")
+    ax_f.set_ylabel("frequency [Hz]")
+    ax_f.set_xlabel("airspeed U [m/s]")
+    ax_f.set_ylim(0, min(60.0, float(np.nanmax(result.frequency)) * 1.05))
+    ax_g.set_ylim(-0.3, max(0.9, float(np.nanmax(2 * result.damping[:, :3])) * 1.05))
+    ax_f.legend(fontsize=8)
+    ax_g.set_title(title or "V-g and V-f")
+    return _save(fig, path)
+
+
+def plot_root_locus(result: FlutterResult, path: str | Path, title: str = "") -> Path:
+    """Tracked eigenvalues in the complex plane, coloured by airspeed."""
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for col, label in enumerate(result.mode_labels):
+        lam = result.eigenvalues[:, col]
+        ax.plot(lam.real, lam.imag / (2 * math.pi), "-", lw=0.8)
+        sc = ax.scatter(lam.real, lam.imag / (2 * math.pi), c=result.airspeeds, s=10, cmap="viridis")
+        ax.annotate(label, (lam.real[0], lam.imag[0] / (2 * math.pi)), fontsize=7)
+    ax.axvline(0, color="k", lw=0.8)
+    ax.set_xlabel("Re λ [1/s]")
+    ax.set_ylabel("Im λ / 2π [Hz]")
+    ax.set_ylim(0, 60)
+    fig.colorbar(sc, ax=ax, label="U [m/s]")
+    ax.set_title(title or "root locus")
+    return _save(fig, path)
+
+
+def plot_lco_branches(lco: FreeplayLCO, path: str | Path, *,
+                      simulated: Sequence[tuple[float, float]] = (), title: str = "") -> Path:
+    """μ = φ_L/φ_a against U: stable (solid) and unstable (dashed) branches, as in Fig. 8."""
+    fig, ax = plt.subplots(figsize=(7, 5))
+    order = np.argsort(lco.airspeed)
+    for stable, style, name in ((True, "-", "stable LCO"), (False, "--", "unstable LCO")):
+        sel = order[lco.stable[order] == stable]
+        if sel.size:
+            ax.plot(lco.airspeed[sel], lco.mu[sel], style, color="k", label=name)
+    if simulated:
+        u, mu = zip(*simulated)
+        ax.plot(u, mu, "s", mfc="none", color="tab:blue", label="time integration")
+    ax.set_xlabel("airspeed U [m/s]")
+    ax.set_ylabel("μ = φ_L / φ_a")
+    ax.legend()
+    ax.set_title(title or "freeplay LCO, describing function")
+    return _save(fig, path)
+
+
+def plot_lco_amplitude(sweeps: dict[str, Sequence[SweepPoint]], path: str | Path,
+                       title: str = "") -> Path:
+    """LC_u and LC_l of the tip twist against U for several sweeps (Fig. 3 style)."""
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for label, points in sweeps.items():
+        speeds = [p.airspeed for p in points if p.status != "diverged"]
+        upper = [math.degrees(p.upper) for p in points if p.status != "diverged"]
+        lower = [math.degrees(p.lower) for p in points if p.status != "diverged"]
+        line, = ax.plot(speeds, upper, "-", label=f"{label} LC_u")
+        ax.plot(speeds, lower, "--", color=line.get_color(), label=f"{label} LC_l")
+        div = [p.airspeed for p in points if p.status == "diverged"]
+        if div:
+            ax.axvline(div[0], color=line.get_color(), ls=":", lw=1)
+    ax.set_xlabel("airspeed U [m/s]")
+    ax.set_ylabel("tip twist bounds [deg]")
+    ax.legend(fontsize=7)
+    ax.set_title(title or "LCO bounds (dotted: divergence)")
+    return _save(fig, path)
+
+
+def plot_statics(theta0_deg: Sequence[float], curves: dict[str, Sequence[float]],
+                 path: str | Path, title: str = "") -> Path:
+    """Elastic tip twist [deg] against θ₀ [deg] for several (airspeed, aero) curves (Fig. 2)."""
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for label, twist in curves.items():
+        ax.plot(theta0_deg, twist, label=label)
+    ax.axvline(13.0, color="k", ls=":", lw=0.8)
+    ax.set_xlabel("θ₀ [deg]")
+    ax.set_ylabel("elastic tip twist φ_te [deg]")
+    ax.legend(fontsize=8)
+    ax.set_title(title or "static twist")
+    return _save(fig, path)
+
+
+def plot_forced(responses: dict[str, ForcedResponse], channel: str, path: str | Path,
+                scale: float = 1.0, unit: str = "", title: str = "") -> Path:
+    """Response amplitude of one channel against excitation frequency (Fig. 4 style)."""
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for label, resp in responses.items():
+        ax.semilogy(resp.frequency, resp.amplitude[channel] * scale, label=label)
+        if np.any(resp.exceeded):
+            ax.plot(resp.frequency[resp.exceeded], np.full(resp.exceeded.sum(), np.nan), "x")
+    ax.set_xlabel("excitation frequency [Hz]")
+    ax.set_ylabel(f"{channel} amplitude {unit}")
+    ax.legend(fontsize=8)
+    ax.set_title(title or f"forced response: {channel}")
+    return _save(fig, path)
+
+
+def plot_psd(frequency: np.ndarray, spectra: dict[str, np.ndarray], path: str | Path,
+             title: str = "", xlim: float = 30.0) -> Path:
+    """Power spectral densities (semilog)."""
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for label, psd in spectra.items():
+        ax.semilogy(frequency, psd, label=label)
+    ax.set_xlim(0, xlim)
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("PSD")
+    ax.legend(fontsize=8)
+    ax.set_title(title or "PSD")
+    return _save(fig, path)
