@@ -36,14 +36,16 @@ ONSET_BLEND_DEG = 1.0
 
 
 def tang_dowell_naca0012_fit(alpha_deg: NDArray[np.float64], *, lift_drop: float = LIFT_DROP,
-                             stall_width_deg: float = STALL_WIDTH_DEG) -> NDArray[np.float64]:
+                             stall_width_deg: float = STALL_WIDTH_DEG,
+                             stall_angle_deg: float = STALL_ANGLE_DEG) -> NDArray[np.float64]:
     """Static (C_l, C_d, C_m about c/4) at ``alpha_deg``; shape (3, n).
 
-    ``lift_drop`` (Δ_l) and ``stall_width_deg`` (α_w) may be varied for sensitivity studies.
+    ``lift_drop`` (Δ_l), ``stall_width_deg`` (α_w) and ``stall_angle_deg`` (α_st) may be varied
+    for sensitivity studies (then set ``airfoil.stall_angle`` to match).
     """
     alpha = np.radians(np.asarray(alpha_deg, dtype=float))
     sign = np.sign(alpha)
-    u = np.clip(np.abs(alpha) - np.radians(STALL_ANGLE_DEG), 0.0, None)
+    u = np.clip(np.abs(alpha) - np.radians(stall_angle_deg), 0.0, None)
     eps = np.radians(ONSET_BLEND_DEG)
     u_smooth = np.where(u < eps, u**2 / (2.0 * eps), u - 0.5 * eps)
     stall = 1.0 - np.exp(-u_smooth / np.radians(stall_width_deg))

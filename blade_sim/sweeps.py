@@ -5,7 +5,7 @@ equilibrium disturbed by a root pitch φ_r(0) (the paper's initial disturbance),
 the settled motion in an analysis window:
 
 * ``static`` — the motion dies out: the settled amplitude is below ``static_tolerance`` or below
-  5 % of the initial disturbance and not growing (with zero structural damping the lag modes
+  10 % of the initial disturbance and not growing (with zero structural damping the lag modes
   have almost no aerodynamic damping, Eq. 5 using the free-stream ½ρU², and ring on faintly);
 * ``growing`` — still growing at the end of the window (an instability not yet settled);
 * ``lco`` — a bounded oscillation whose successive peaks repeat (periodic);
@@ -48,6 +48,10 @@ __all__ = ["ForcedResponse", "SweepPoint", "classify_motion", "forced_response",
 
 FloatArray = NDArray[np.float64]
 
+#: A settled oscillation smaller than this fraction of the initial disturbance, and not growing,
+#: is residual ringing of the nearly undamped lag modes, not a limit cycle.
+RESIDUAL_FRACTION = 0.10
+
 
 @dataclass(frozen=True)
 class SweepPoint:
@@ -70,14 +74,14 @@ def classify_motion(x: FloatArray, sample_rate: float, *, disturbance: float = 0
                     ) -> tuple[str, float, float]:
     """(status, dominant frequency [Hz], relative scatter of the local maxima) of a window.
 
-    ``disturbance`` is the size of the initial disturbance in the units of ``x`` (for the 5 %
+    ``disturbance`` is the size of the initial disturbance in the units of ``x`` (for the 10 %
     residual rule); see the module docstring for the statuses.
     """
     ptp = float(np.ptp(x))
     quarter = max(4, x.size // 4)
     first, last = float(np.ptp(x[:quarter])), float(np.ptp(x[-quarter:]))
     growing = last > 1.2 * first
-    if 0.5 * ptp < static_tolerance or (0.5 * ptp < 0.05 * abs(disturbance) and not growing):
+    if 0.5 * ptp < static_tolerance or (0.5 * ptp < RESIDUAL_FRACTION * abs(disturbance) and not growing):
         return "static", 0.0, 0.0
     centred = x - np.mean(x)
     spectrum = np.abs(np.fft.rfft(centred * np.hanning(x.size)))

@@ -21,7 +21,7 @@ def test_motion_classification_on_synthetic_signals():
     chaotic = 0.1 * np.sin(2 * np.pi * 12.3 * t) * (1 + 0.3 * np.sin(2 * np.pi * 1.7 * t + 1))
     assert classify_motion(chaotic * (1 - 0.0 * t), fs)[0] == "aperiodic"
     assert classify_motion(0.01 * np.exp(2 * t) * np.sin(2 * np.pi * 12 * t), fs)[0] == "growing"
-    # residual ringing below 5 % of the disturbance counts as static
+    # residual ringing below 10 % of the disturbance counts as static
     assert classify_motion(0.0003 * np.sin(2 * np.pi * 23.5 * t), fs, disturbance=0.0175)[0] == "static"
 
 
