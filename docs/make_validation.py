@@ -282,8 +282,12 @@ def lco_section(out: dict, lines: list[str]) -> None:
         "",
         "![stall LCO](figures/model_II_stall_lco.png)",
         "",
-        "θ₀ = 5° reproduces the paper's narrow type 1 band (onset and divergence each within "
-        "4 %); type 0 goes unstable about 10 % later than the paper. θ₀ = 10° does not: at "
+        f"θ₀ = 5° reproduces the paper's narrow type 1 band (onset {pct(res[(5, 1)][0], 22.5)}, "
+        f"divergence {pct(res[(5, 1)][1], 23.2)}); type 0 goes unstable about "
+        f"{pct(res[(5, 0)][1], 23.7)} later than the paper. In this model that band is bounded by "
+        "the geometric (type 1) nonlinearity below stall: the peak angle of attack inside it stays "
+        "under α_st, so the stall inputs do not change it at all (second table below), whereas the "
+        "paper attributes its LCOs to stall. θ₀ = 10° does not reproduce the paper: at "
         f"14 m/s the static angle of attack is only {alpha14:.1f}°, below α_st = 13°, so the stall "
         "that the paper names as 'the dominant reason for the observed limit cycle' is not engaged "
         "until much higher speeds, and the instability follows the linear-flutter boundary "
@@ -299,8 +303,8 @@ def lco_section(out: dict, lines: list[str]) -> None:
         *stall_rows,
         "",
         "Sensitivity of θ₀ = 5°, type 1 to the uncertain stall inputs (U1, U2) and to damping. "
-        "Onset and divergence hardly move, because the motion passes the 40° limit soon after the "
-        "blade first stalls; the LCO amplitude inside the band does move:",
+        "The stall inputs leave onset, divergence and the LCO amplitude unchanged to the last digit "
+        "(the blade does not stall before it diverges); structural damping moves them:",
         "",
         "| variant | onset [m/s] | divergence [m/s] | LC_u of tip twist at 23.5 m/s |",
         "|---|---|---|---|",

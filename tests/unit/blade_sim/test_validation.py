@@ -1,0 +1,66 @@
+"""The claims of docs/validation.md that the other theory tests do not already assert."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.signal import find_peaks, welch
+
+from blade_excitation.waveforms import Sine
+from blade_sim import BladeSystem, Excitation, OperatingPoint, load_blade, simulate
+from blade_sim.sweeps import lco_sweep, onset_and_divergence
+
+DEG = math.pi / 180.0
+PAPER_PHI_A = 1.5 * DEG
+
+
+def _fig14_flap_peaks(half_width: float) -> tuple[list[tuple[float, float]], int]:
+    """Flap PSD peaks (Hz, height relative to the largest) for θ_c = 1°, Ω = 4.3 Hz, θ₀ = 5°, U = 9."""
+    model = load_blade("model_II", {"root.freeplay_half_width": half_width})
+    system = BladeSystem(model, OperatingPoint(airspeed=9.0, setting_angle=5 * DEG),
+                         Excitation(pitch=Sine(1.0 * DEG, 4.3, phase=math.pi / 2)))
+    result = simulate(system, 12.0)
+    x = result.channel("tip_flap")[2000:]
+    freq, psd = welch(x - x.mean(), fs=1000.0, nperseg=4096)
+    idx, _ = find_peaks(psd, height=0.01 * psd.max())
+    return [(float(freq[i]), float(psd[i] / psd.max())) for i in idx], result.freeplay_crossings
+
+
+def test_fig14_full_width_reading_shows_the_dominant_freeplay_peak():
+    """Full-width φ_a: a dominant peak near the freeplay LCO frequency (paper 11.8 Hz theory,
+    11.25 Hz test; measured 10.74 Hz) beside the 4.3 Hz excitation."""
+    peaks, crossings = _fig14_flap_peaks(0.5 * PAPER_PHI_A)
+    dominant = max(peaks, key=lambda p: p[1])
+    assert 9.5 < dominant[0] < 12.5
+    assert any(abs(f - 4.3) < 0.3 and h > 0.1 for f, h in peaks)
+    assert crossings > 300
+
+
+def test_fig14_half_width_reading_stays_in_contact():
+    """Half-width φ_a: the aerodynamic moment holds the root on the band edge; only 4.3 Hz."""
+    peaks, crossings = _fig14_flap_peaks(PAPER_PHI_A)
+    dominant = max(peaks, key=lambda p: p[1])
+    assert abs(dominant[0] - 4.3) < 0.3
+    assert not any(8.0 < f < 14.0 and h > 0.05 for f, h in peaks)
+    assert crossings < 60  # start-up transient only
+
+
+def test_full_width_reading_matches_the_paper_pluck_threshold():
+    """U = 10.5 m/s, θ₀ = 0: φ_r(0) = 1° stays at the rest point, 2° reaches the LCO (paper)."""
+    model = load_blade("model_II", {"root.freeplay_half_width": 0.5 * PAPER_PHI_A})
+    small, large = lco_sweep(model, [10.5], initial_root_pitch=[1.0 * DEG, 2.0 * DEG],
+                             duration=6.0, settle=4.0, channel="root_pitch")
+    assert small.amplitude < 0.3 * DEG and abs(small.mean) > 0.4 * DEG
+    assert large.status == "lco" and large.amplitude > 1.0 * DEG and abs(large.mean) < 0.1 * DEG
+
+
+def test_theta0_5_type1_band_is_within_ten_percent_of_the_paper(model_ii):
+    """Paper: LCO onset 22.5 m/s, divergence 23.2 m/s (θ₀ = 5°, type 1); measured 23.25, 23.75."""
+    points = lco_sweep(model_ii, np.arange(21.0, 25.01, 0.25), setting_angle=5 * DEG,
+                       duration=6.0, settle=4.0)
+    onset, divergence = onset_and_divergence(points)
+    assert onset == pytest.approx(22.5, rel=0.10)
+    assert divergence == pytest.approx(23.2, rel=0.10)
+    assert onset < divergence
