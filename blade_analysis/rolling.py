@@ -1,0 +1,134 @@
+"""Rolling-window metrics of measured channels (pure; used live by the analyzer node).
+
+Per channel over the last ``window`` seconds: RMS about the mean, peak bounds, Welch PSD
+(scipy.signal.welch, Hann), the dominant frequency (parabolic interpolation of the log-PSD peak),
+and a motion state from the envelope growth rate:
+
+* ``quiet`` — RMS below the channel's noise floor;
+* ``decaying`` / ``steady`` / ``growing`` — the slope σ of log(local peak amplitude) against time,
+  compared with ±``growth_threshold`` [1/s] (steady is an LCO candidate).
+
+The deeper methods (modal identification, flutter prediction, chaos) plug in behind the same
+interface in the signal-analysis issue.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.signal import welch
+
+__all__ = ["ChannelMetrics", "RollingAnalyzer", "channel_metrics", "envelope_growth_rate"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class ChannelMetrics:
+    """Metrics of one channel over one window (channel units; frequencies in Hz)."""
+
+    channel: str
+    samples: int
+    mean: float
+    rms: float
+    maximum: float
+    minimum: float
+    dominant_frequency: float
+    growth_rate: float
+    state: str
+
+
+def envelope_growth_rate(x: FloatArray, sample_rate: float) -> float:
+    """σ [1/s] of a fit log|peak| = σ t + c over the local extrema of x − mean."""
+    centred = x - np.mean(x)
+    mag = np.abs(centred)
+    interior = (mag[1:-1] > mag[:-2]) & (mag[1:-1] >= mag[2:]) & (mag[1:-1] > 0)
+    idx = np.flatnonzero(interior) + 1
+    if idx.size < 4:
+        return 0.0
+    t = idx / sample_rate
+    slope = np.polyfit(t, np.log(mag[idx]), 1)[0]
+    return float(slope)
+
+
+def channel_metrics(name: str, x: FloatArray, sample_rate: float, *, nperseg: int = 1024,
+                    nfft: int = 8192, noise_floor: float = 0.0,
+                    growth_threshold: float = 0.2) -> tuple[ChannelMetrics, FloatArray, FloatArray]:
+    """(metrics, frequency axis, PSD) of one window of one channel."""
+    n = x.size
+    mean = float(np.mean(x))
+    rms = float(np.sqrt(np.mean((x - mean) ** 2)))
+    seg = min(nperseg, n)
+    freq, psd = welch(x, fs=sample_rate, window="hann", nperseg=seg, nfft=max(nfft, seg),
+                      detrend="constant")
+    k = int(np.argmax(psd[1:])) + 1 if psd.size > 2 else 0
+    dominant = float(freq[k]) if k else 0.0
+    if 1 <= k < psd.size - 1 and np.all(psd[k - 1:k + 2] > 0):
+        a, b, c = np.log(psd[k - 1:k + 2])
+        denom = a - 2 * b + c
+        if denom != 0:
+            dominant = float(freq[k] + 0.5 * (a - c) / denom * (freq[1] - freq[0]))
+    sigma = envelope_growth_rate(x, sample_rate)
+    if rms <= noise_floor:
+        state = "quiet"
+    elif sigma > growth_threshold:
+        state = "growing"
+    elif sigma < -growth_threshold:
+        state = "decaying"
+    else:
+        state = "steady"
+    return (ChannelMetrics(name, n, mean, rms, float(np.max(x)), float(np.min(x)), dominant,
+                           sigma, state), freq, psd)
+
+
+class RollingAnalyzer:
+    """Keeps the last ``window`` seconds of each channel and computes metrics on demand."""
+
+    def __init__(self, channels: list[str], sample_rate: float, window: float = 2.0, *,
+                 noise_floor: dict[str, float] | None = None, growth_threshold: float = 0.2) -> None:
+        self.channels = list(channels)
+        self.sample_rate = sample_rate
+        self.capacity = max(8, int(round(window * sample_rate)))
+        self._buffers = {c: deque(maxlen=self.capacity) for c in self.channels}
+        self._stamps: deque[float] = deque(maxlen=self.capacity)
+        self.noise_floor = noise_floor or {}
+        self.growth_threshold = growth_threshold
+        self.received = 0
+        self.gaps = 0
+        self._last_stamp: float | None = None
+
+    def add(self, stamp: float, values: dict[str, float]) -> None:
+        """Append one sample (stamp in s); counts gaps in the sample grid."""
+        if self._last_stamp is not None:
+            expected = self._last_stamp + 1.0 / self.sample_rate
+            if stamp > expected + 0.5 / self.sample_rate:
+                self.gaps += int(round((stamp - self._last_stamp) * self.sample_rate)) - 1
+        self._last_stamp = stamp
+        self._stamps.append(stamp)
+        self.received += 1
+        for c in self.channels:
+            self._buffers[c].append(values.get(c, math.nan))
+
+    @property
+    def full(self) -> bool:
+        """True once a whole window is buffered."""
+        return len(self._stamps) == self.capacity
+
+    def compute(self) -> tuple[list[ChannelMetrics], FloatArray, dict[str, FloatArray]]:
+        """Metrics and PSDs of every channel over the buffered window."""
+        metrics, psds = [], {}
+        freq = np.zeros(0)
+        for c in self.channels:
+            x = np.asarray(self._buffers[c], dtype=float)
+            if x.size < 8 or not np.all(np.isfinite(x)):
+                continue
+            m, freq, psd = channel_metrics(c, x, self.sample_rate,
+                                           noise_floor=self.noise_floor.get(c, 0.0),
+                                           growth_threshold=self.growth_threshold)
+            metrics.append(m)
+            psds[c] = psd
+        return metrics, freq, psds

@@ -1,0 +1,1 @@
+"""ROS 2 adapters of blade_sim (thin nodes around the pure core)."""

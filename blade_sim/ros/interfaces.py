@@ -1,0 +1,81 @@
+"""Topic names, QoS profiles, frame and joint names shared by the three packages' nodes.
+
+Documented in msg_docs/ (one page per topic); change both together.
+"""
+
+from __future__ import annotations
+
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+
+FRAME_ID = "blade_root"
+
+MEASUREMENTS = "/blade/measurements"          # sensor_msgs/JointState, one per sample
+EVENTS = "/blade/events"                      # diagnostic_msgs/DiagnosticArray (safety events)
+AIRSPEED = "/tunnel/airspeed"                 # std_msgs/Float64, per tick
+AIRSPEED_SETPOINT = "/tunnel/airspeed_setpoint"  # std_msgs/Float64
+EXCITATION_COMMAND = "/excitation/command"    # trajectory_msgs/JointTrajectory segments
+PROGRAMME_STATUS = "/excitation/programme"    # diagnostic_msgs/DiagnosticArray
+METRICS = "/analysis/metrics"                 # diagnostic_msgs/DiagnosticArray
+PSD = "/analysis/psd"                         # std_msgs/Float64MultiArray
+CLOCK = "/clock"                              # rosgraph_msgs/Clock
+
+CAM_JOINT = "cam_pitch"          # θ(t) of the spring support [rad]
+TABLE_JOINT = "table_lateral"    # v_b(t) of the shake table [m]
+PLUCK_JOINT = "root_pluck"       # a point = an initial root-pitch disturbance [rad] at its time
+COMMAND_JOINTS = (CAM_JOINT, TABLE_JOINT, PLUCK_JOINT)
+
+#: Measurement streams: reliable so that recorders and tools receive them; deep enough for bursts.
+MEASUREMENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE)
+#: Commands and setpoints: reliable, and the last ones are kept for late-joining subscribers.
+COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Metrics and events.
+STATUS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+#: /clock: reliable depth 10 (rclpy's TimeSource subscribes best-effort, which matches).
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                       reliability=ReliabilityPolicy.RELIABLE)
+
+
+def stamp_to_seconds(stamp: object) -> float:
+    """builtin_interfaces/Time → float seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9  # type: ignore[attr-defined]
+
+
+def seconds_to_stamp(seconds: float, msg_time: object) -> object:
+    """Fill a builtin_interfaces/Time from float seconds, rounding to the nearest nanosecond."""
+    total = int(round(seconds * 1e9))
+    msg_time.sec, msg_time.nanosec = divmod(total, 1_000_000_000)  # type: ignore[attr-defined]
+    return msg_time
+
+
+def run_node(node_class: type, args: list[str] | None = None, *, sim_time: bool = False) -> int:
+    """Standard ``main``: init, spin, exit 0 on SIGINT/SIGTERM, clean up.
+
+    ``sim_time=True`` defaults ``use_sim_time`` to true (a later ``-p use_sim_time:=false``
+    on the command line still wins).
+    """
+    import sys
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    argv = list(sys.argv if args is None else args)
+    if sim_time:
+        argv = [argv[0], "--ros-args", "-p", "use_sim_time:=true", *argv[1:]]
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = node_class()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -1,0 +1,125 @@
+"""The nodes as real processes talking over DDS on loopback; clean exit on SIGINT/SIGTERM.
+
+Also checks what a normal install puts where `ros2 run` looks, in a scratch venv.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import JointState
+
+from blade_sim.ros import interfaces as itf
+
+pytestmark = pytest.mark.timeout(240)
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _start(module: str, *ros_args: str, executable: list[str] | None = None) -> subprocess.Popen:
+    cmd = executable or [sys.executable, "-m", module]
+    return subprocess.Popen([*cmd, "--ros-args", "--log-level", "warn", *ros_args],
+                            env=dict(os.environ), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+
+
+def _stop(procs: list[subprocess.Popen], sig: int) -> list[int]:
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(sig)
+    codes = []
+    for p in procs:
+        try:
+            codes.append(p.wait(timeout=15))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            codes.append(-9)
+    return codes
+
+
+def _listen(seconds: float, predicate) -> tuple[list, list]:
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=int(os.environ["ROS_DOMAIN_ID"]),
+               signal_handler_options=SignalHandlerOptions.NO)
+    ex = SingleThreadedExecutor(context=ctx)
+    node = Node("e2e_probe", context=ctx)
+    samples, metrics = [], []
+    node.create_subscription(JointState, itf.MEASUREMENTS, samples.append, itf.MEASUREMENT_QOS)
+    node.create_subscription(DiagnosticArray, itf.METRICS, metrics.append, itf.STATUS_QOS)
+    ex.add_node(node)
+    deadline = time.monotonic() + seconds
+    try:
+        while time.monotonic() < deadline and not predicate(samples, metrics):
+            ex.spin_once(timeout_sec=0.05)
+    finally:
+        ex.remove_node(node)
+        node.destroy_node()
+        ex.shutdown(timeout_sec=2.0)
+        rclpy.try_shutdown(context=ctx)
+    return samples, metrics
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_three_node_processes_over_dds(sig):
+    procs = [
+        _start("blade_sim.ros.simulator", "-p", "airspeed:=15.0", "-p",
+               "initial_root_pitch:=0.0175"),
+        _start("blade_excitation.ros.excitation", "-p", "type:=sine", "-p", "amplitude:=0.005",
+               "-p", "frequency:=4.3"),
+        _start("blade_analysis.ros.analyzer", "-p", "window:=1.0", "-p", "update_period:=0.5"),
+    ]
+    try:
+        samples, metrics = _listen(40.0, lambda s, m: len(m) >= 2 and len(s) > 500)
+        assert len(samples) > 500, [p.poll() for p in procs]
+        assert len(metrics) >= 2
+        names = {s.name for s in metrics[-1].status}
+        assert "blade_analysis: root_pitch" in names
+    finally:
+        codes = _stop(procs, sig)
+    outputs = [p.stdout.read() for p in procs]
+    assert codes == [0, 0, 0], outputs
+
+
+def test_install_layout_and_ros2_run_launcher(tmp_path):
+    """A normal install into a scratch venv puts the marker, package.xml and launchers in place;
+    the launcher (what `ros2 run` executes) runs the node without an activated venv."""
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
+    site = next((venv / "lib").glob("python3*/site-packages"))
+    # reuse this environment's dependencies (rclpy ...) through a site hook
+    here = next(p for p in map(Path, sys.path) if (p / "rclpy").is_dir())
+    (site / "_outer_site.pth").write_text(f"import site; site.addsitedir({str(here)!r})\n")
+    # --ignore-installed: without it pip uninstalls this environment's copy first
+    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
+                    "--ignore-installed", "--prefix", str(venv), str(REPO)], check=True,
+                   env={**os.environ, "PIP_NO_WARN_SCRIPT_LOCATION": "1"})
+    for pkg, exe in (("blade_sim", "simulator"), ("blade_excitation", "excitation"),
+                     ("blade_analysis", "analyzer")):
+        assert (venv / "share/ament_index/resource_index/packages" / pkg).is_file()
+        assert (venv / "share" / pkg / "package.xml").read_text().count(f"<name>{pkg}</name>") == 1
+        launcher = venv / "lib" / pkg / exe
+        assert os.access(launcher, os.X_OK), launcher
+        assert (venv / "bin" / f"blade-{exe}").is_file()
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("VIRTUAL_ENV", "_ROS_WHEELS_BOOTSTRAP_COMPLETE")}
+    env["PATH"] = "/usr/bin:/bin"
+    proc = subprocess.Popen([str(venv / "lib/blade_sim/simulator"), "--ros-args", "-p",
+                             "airspeed:=10.0"], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    try:
+        samples, _ = _listen(30.0, lambda s, m: len(s) > 100)
+    finally:
+        code = _stop([proc], signal.SIGINT)[0]
+    assert len(samples) > 100, proc.stdout.read()
+    assert code == 0

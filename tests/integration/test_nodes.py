@@ -1,0 +1,161 @@
+"""The three nodes in one process (fresh context and domain id per test)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from blade_analysis.ros.analyzer import AnalyzerNode
+from blade_excitation.ros.excitation import ExcitationNode
+from blade_sim import BladeSystem, OperatingPoint, load_blade
+from blade_sim.ros import interfaces as itf
+from blade_sim.ros.simulator import SimulatorNode
+from blade_sim.stability import linear_modes
+
+pytestmark = pytest.mark.timeout(120)
+
+
+def _collect(probe, topic, msg_type, qos, store):
+    probe.create_subscription(msg_type, topic, store.append, qos)
+    return store
+
+
+def _stamp_ns(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def test_pluck_decays_at_the_linear_model_frequency(ros):
+    """U = 15 m/s, φ_r(0) = 1°: 'decaying', at the linear torsion frequency within 2 %."""
+    ros.add(SimulatorNode, airspeed=15.0, initial_root_pitch=math.radians(1.0))
+    analyzer = ros.add(AnalyzerNode, use_sim_time=True)
+    assert ros.spin_until(lambda: "root_pitch" in analyzer.latest, 15.0)
+    metrics = analyzer.latest["root_pitch"]
+    assert metrics["state"] == "decaying"
+    modes = linear_modes(BladeSystem(load_blade("model_II"), OperatingPoint(airspeed=15.0, stall=False)))
+    frequencies = modes.frequency[modes.oscillatory]
+    measured = float(metrics["dominant_frequency_hz"])
+    nearest = frequencies[np.argmin(np.abs(frequencies - measured))]
+    assert measured == pytest.approx(nearest, rel=0.02)
+    assert 17.0 < nearest < 20.0  # the first torsion mode dominates the root pitch
+
+
+def test_above_flutter_growing_then_safety_event_without_nan(ros):
+    """U = 27 m/s: the analyzer reports 'growing'; the simulator's interlock fires, no NaN."""
+    sim = ros.add(SimulatorNode, airspeed=27.0, initial_root_pitch=math.radians(0.05),
+                  stall=False)
+    ros.add(AnalyzerNode, use_sim_time=True, window=0.6, update_period=0.2)
+    probe = ros.probe()
+    samples, events, metrics = [], [], []
+    _collect(probe, itf.MEASUREMENTS, JointState, itf.MEASUREMENT_QOS, samples)
+    _collect(probe, itf.EVENTS, DiagnosticArray, itf.STATUS_QOS, events)
+    _collect(probe, itf.METRICS, DiagnosticArray, itf.STATUS_QOS, metrics)
+    assert ros.spin_until(lambda: events, 20.0), "no safety event"
+    ros.spin_for(0.3)
+    states = [s.message for m in metrics for s in m.status if s.name == "blade_analysis: root_pitch"]
+    assert "growing" in states
+    event = events[0].status[0]
+    assert event.level == event.ERROR and "divergence" in event.message
+    assert sim.divergences == 1 and sim.tunnel.setpoint == 0.0
+    values = np.array([m.position for m in samples])
+    assert np.all(np.isfinite(values))
+    stamps = np.array([_stamp_ns(m) for m in samples])
+    assert set(np.diff(stamps).tolist()) == {1_000_000}  # the grid survives the interlock
+
+
+def test_sample_grid_is_exact_over_ten_seconds(ros):
+    ros.add(SimulatorNode, airspeed=12.0, rate_factor=2.0)
+    probe = ros.probe(sim_time=False)
+    samples: list = []
+    _collect(probe, itf.MEASUREMENTS, JointState, itf.MEASUREMENT_QOS, samples)
+    assert ros.spin_until(lambda: len(samples) >= 10_000, 30.0)
+    stamps = np.array([_stamp_ns(m) for m in samples[:10_000]])
+    assert stamps[0] == 1_000_000  # the first sample after t = 0
+    assert set(np.diff(stamps).tolist()) == {1_000_000}
+    assert samples[0].header.frame_id == "blade_root"
+
+
+def test_live_airspeed_parameter_and_rejection(ros):
+    sim = ros.add(SimulatorNode, airspeed=10.0, airspeed_ramp_rate=4.0)
+    probe = ros.probe(sim_time=False)
+    speeds: list = []
+    _collect(probe, itf.AIRSPEED, Float64, itf.STATUS_QOS, speeds)
+    client = AsyncParameterClient(probe, "simulator")
+    assert client.wait_for_services(timeout_sec=5.0)
+    future = client.set_parameters([Parameter("airspeed", value=12.0)])
+    assert ros.spin_until(future.done, 5.0) and future.result().results[0].successful
+    assert ros.spin_until(lambda: speeds and speeds[-1].data == 12.0, 3.0)  # 2 m/s at 4 m/s²
+    for bad in (100.0, -1.0, float("nan")):
+        future = client.set_parameters([Parameter("airspeed", value=bad)])
+        assert ros.spin_until(future.done, 5.0)
+        result = future.result().results[0]
+        assert not result.successful and result.reason
+    count = len(speeds)
+    ros.spin_for(0.3)
+    assert len(speeds) > count and sim.tunnel.setpoint == 12.0  # still running, state kept
+
+
+def test_other_nodes_follow_the_clock_in_fast_mode(ros):
+    sim = ros.add(SimulatorNode, airspeed=10.0, rate_factor=3.0)
+    excitation = ros.add(ExcitationNode, use_sim_time=True)
+    analyzer = ros.add(AnalyzerNode, use_sim_time=True)
+    ros.spin_for(1.5)
+    t_sim = sim.integrator.time
+    assert t_sim > 3.0  # ≈ 3× faster than the wall clock
+    for node in (excitation, analyzer):
+        t_node = node.get_clock().now().nanoseconds * 1e-9
+        assert abs(t_node - t_sim) < 0.2
+
+
+def test_excitation_segments_drive_the_cam_exactly(ros):
+    """A 4.3 Hz, 1° cam sine from the excitation node arrives in the RVDT channel."""
+    ros.add(SimulatorNode, airspeed=10.0)
+    ros.add(ExcitationNode, use_sim_time=True, type="sine", amplitude=math.radians(1.0),
+            frequency=4.3, start=0.5)
+    probe = ros.probe()
+    samples: list = []
+    _collect(probe, itf.MEASUREMENTS, JointState, itf.MEASUREMENT_QOS, samples)
+    assert ros.spin_until(lambda: len(samples) >= 2500, 10.0)
+    index = list(samples[0].name).index("cam_pitch")
+    t = np.array([_stamp_ns(m) for m in samples]) * 1e-9
+    cam = np.array([m.position[index] for m in samples])
+    late = t > 1.2  # after the excitation node's first segment has arrived
+    fitted = np.linalg.lstsq(np.column_stack([np.sin(2 * np.pi * 4.3 * t[late]),
+                                              np.cos(2 * np.pi * 4.3 * t[late])]),
+                             cam[late], rcond=None)
+    amplitude = math.hypot(*fitted[0])
+    assert amplitude == pytest.approx(math.radians(1.0), rel=1e-4)
+    assert np.sqrt(fitted[1][0] / late.sum()) < 1e-7  # a pure sine: interpolation is exact
+
+
+def test_programme_drives_the_tunnel(ros, tmp_path):
+    programme = tmp_path / "programme.yaml"
+    programme.write_text("points:\n"
+                         "  - {airspeed: 8.0, dwell: 0.5}\n"
+                         "  - {airspeed: 9.0, dwell: 0.5, excitation: {type: pluck, amplitude: 0.01}}\n")
+    sim = ros.add(SimulatorNode, airspeed=0.0, airspeed_ramp_rate=40.0, rate_factor=2.0)
+    excitation = ros.add(ExcitationNode, use_sim_time=True, programme_file=str(programme))
+    assert ros.spin_until(lambda: sim.tunnel.setpoint == 9.0, 10.0)
+    assert ros.spin_until(lambda: excitation.finished and sim.tunnel.setpoint == 0.0, 10.0)
+
+
+def test_malformed_commands_are_rejected_and_the_node_keeps_running(ros):
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    sim = ros.add(SimulatorNode, airspeed=10.0)
+    probe = ros.probe()
+    pub = probe.create_publisher(JointTrajectory, itf.EXCITATION_COMMAND, itf.COMMAND_QOS)
+    ros.spin_for(0.3)
+    for names, positions in ((["cam_pitch"], [float("nan")]), (["wing_flap"], [0.1])):
+        msg = JointTrajectory(joint_names=names,
+                              points=[JointTrajectoryPoint(positions=positions)])
+        pub.publish(msg)
+    before = sim.samples_published
+    ros.spin_for(0.5)
+    assert sim.cam.size == 0 and sim.samples_published > before
