@@ -74,9 +74,10 @@ class SimulatorNode(Node):
                 _float("noise_deflection", 0.0, "sensor noise std of deflections [m] (live)",
                        0.0, 0.1),
                 _float("noise_strain", 0.0, "sensor noise std of strains [-] (live)", 0.0, 0.01),
-                _float("limit_twist", 0.7, "safety limit on |twist| [rad]", 0.01, 1.5),
-                _float("limit_tip_deflection", 0.25, "safety limit on tip deflection [m]",
-                       0.001, 1.0)):
+                _float("limit_twist", 0.7, "safety limit on the absolute tip or root twist [rad]",
+                       0.01, 1.5, read_only=True),
+                _float("limit_tip_deflection", 0.25, "safety limit on the tip deflection [m]",
+                       0.001, 1.0, read_only=True)):
             self.declare_parameter(name, default, d)
         self.declare_parameter("geometric_nonlinearity", True, desc(
             description="type 1 (true) or type 0 (false)", read_only=True))
