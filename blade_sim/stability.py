@@ -36,6 +36,17 @@ FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
 
 
+def frequency_hz(eigenvalues: ComplexArray) -> FloatArray:
+    """Im λ / 2π [Hz]."""
+    return eigenvalues.imag / (2.0 * np.pi)
+
+
+def damping_ratio(eigenvalues: ComplexArray) -> FloatArray:
+    """ζ = −Re λ / |λ| (0 for λ = 0); the V-g damping is g = 2ζ."""
+    mag = np.abs(eigenvalues)
+    return np.where(mag > 0, -eigenvalues.real / np.where(mag > 0, mag, 1.0), 0.0)
+
+
 def _kept_states(system: BladeSystem) -> NDArray[np.int64]:
     """Indices of the states in the linear model: 6N + NN attached, 6N + 7NN with stall."""
     lay = system.layout
@@ -83,13 +94,12 @@ class LinearModes:
     @property
     def frequency(self) -> FloatArray:
         """Im λ / 2π [Hz]."""
-        return self.eigenvalues.imag / (2.0 * np.pi)
+        return frequency_hz(self.eigenvalues)
 
     @property
     def damping(self) -> FloatArray:
         """ζ = −Re λ / |λ|."""
-        mag = np.abs(self.eigenvalues)
-        return np.where(mag > 0, -self.eigenvalues.real / np.where(mag > 0, mag, 1.0), 0.0)
+        return damping_ratio(self.eigenvalues)
 
 
 def linear_modes(system: BladeSystem, equilibrium: StaticEquilibrium | None = None) -> LinearModes:
@@ -163,13 +173,12 @@ class FlutterResult:
     @property
     def frequency(self) -> FloatArray:
         """Tracked frequencies [Hz]."""
-        return self.eigenvalues.imag / (2.0 * np.pi)
+        return frequency_hz(self.eigenvalues)
 
     @property
     def damping(self) -> FloatArray:
         """Tracked damping ratios ζ."""
-        mag = np.abs(self.eigenvalues)
-        return -self.eigenvalues.real / np.where(mag > 0, mag, 1.0)
+        return damping_ratio(self.eigenvalues)
 
 
 def _label(shape: ComplexArray, mass: FloatArray, n: int) -> str:

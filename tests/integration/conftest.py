@@ -23,9 +23,9 @@ pytestmark = pytest.mark.timeout(120)
 class RosHarness:
     """Nodes, an executor and helpers for one test."""
 
-    def __init__(self) -> None:
+    def __init__(self, args: list[str] | None = None) -> None:
         self.context = Context()
-        rclpy.init(context=self.context, domain_id=int(os.environ["ROS_DOMAIN_ID"]),
+        rclpy.init(args=args, context=self.context, domain_id=int(os.environ["ROS_DOMAIN_ID"]),
                    signal_handler_options=SignalHandlerOptions.NO)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.nodes: list[Node] = []

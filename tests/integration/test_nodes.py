@@ -159,3 +159,21 @@ def test_malformed_commands_are_rejected_and_the_node_keeps_running(ros):
     before = sim.samples_published
     ros.spin_for(0.5)
     assert sim.cam.size == 0 and sim.samples_published > before
+
+
+def test_params_file_configures_the_nodes(tmp_path):
+    from conftest import RosHarness
+
+    params = tmp_path / "params.yaml"
+    params.write_text("simulator:\n  ros__parameters:\n    airspeed: 17.5\n    modes: 3\n"
+                      "    noise_angle: 1.0e-4\n    noise_seed: 7\n"
+                      "analyzer:\n  ros__parameters:\n    window: 1.5\n")
+    harness = RosHarness(["prog", "--ros-args", "--params-file", str(params)])
+    try:
+        sim = harness.add(SimulatorNode)
+        analyzer = harness.add(AnalyzerNode)
+        assert sim.tunnel.airspeed == 17.5 and sim.model.discretisation.modes == 3
+        assert sim.get_parameter("noise_seed").value == 7
+        assert analyzer.analyzer.capacity == 1500
+    finally:
+        harness.close()
