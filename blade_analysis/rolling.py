@@ -22,7 +22,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.signal import welch
 
-__all__ = ["ChannelMetrics", "RollingAnalyzer", "channel_metrics", "envelope_growth_rate"]
+__all__ = ["ChannelMetrics", "RollingAnalyzer", "channel_metrics", "envelope_growth_rate",
+           "format_metrics"]
 
 FloatArray = NDArray[np.float64]
 
@@ -113,6 +114,12 @@ class RollingAnalyzer:
         for c in self.channels:
             self._buffers[c].append(values.get(c, math.nan))
 
+    @staticmethod
+    def update_due(stamp: float, period: float) -> bool:
+        """True on the sample whose stamp lands on the absolute grid k × ``period`` (±½ µs)."""
+        k = round(stamp / period)
+        return k > 0 and abs(stamp - k * period) < 5e-7
+
     @property
     def full(self) -> bool:
         """True once a whole window is buffered."""
@@ -132,3 +139,12 @@ class RollingAnalyzer:
             metrics.append(m)
             psds[c] = psd
         return metrics, freq, psds
+
+
+def format_metrics(m: ChannelMetrics, analyzer: RollingAnalyzer) -> dict[str, str]:
+    """The metric key/value strings of ``/analysis/metrics`` (live and offline use this)."""
+    return {"state": m.state, "samples": str(m.samples), "mean": f"{m.mean:.9g}",
+            "rms": f"{m.rms:.9g}", "max": f"{m.maximum:.9g}", "min": f"{m.minimum:.9g}",
+            "dominant_frequency_hz": f"{m.dominant_frequency:.6g}",
+            "growth_rate_per_s": f"{m.growth_rate:.6g}",
+            "window_s": f"{analyzer.capacity / analyzer.sample_rate:g}"}

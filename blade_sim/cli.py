@@ -13,6 +13,8 @@ Subcommands
 ``analyze BLADE ANALYSIS``
     The paper's theory analyses (frequencies, statics, flutter, lco, sweep, forced); see
     :mod:`blade_sim.analyze_cli`.
+``bag info|recover|analyze BAG``
+    rosbag2 bags offline; see :mod:`blade_analysis.bag_cli`.
 
 Every physical option is SI with angles in degrees on the command line only (converted at once).
 """
@@ -177,6 +179,12 @@ def _parser() -> argparse.ArgumentParser:
     from .analyze_cli import add_parser
 
     add_parser(sub)
+    try:  # the bag commands live with the analyzer package (they need rosbags)
+        from blade_analysis.bag_cli import add_parser as add_bag_parser
+    except ImportError:  # pragma: no cover
+        pass
+    else:
+        add_bag_parser(sub)
     return parser
 
 

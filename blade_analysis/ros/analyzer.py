@@ -1,8 +1,8 @@
 """The ``analyzer`` node: the signal analyzer of the rig, live on the measurement stream.
 
-It buffers the last ``window`` seconds of each chosen channel and, every ``update_period``
-seconds of *sample time* (driven by the message stamps, not by a timer, so the same samples give
-the same numbers live and offline), publishes per-channel metrics as
+It buffers the last ``window`` seconds of each chosen channel and, at every sample whose stamp is
+a multiple of ``update_period`` (driven by the message stamps, not by a timer, so the same
+samples give the same numbers live and offline, whenever either starts), publishes per-channel metrics as
 ``diagnostic_msgs/DiagnosticArray`` on ``/analysis/metrics`` and the Welch PSDs as
 ``std_msgs/Float64MultiArray`` on ``/analysis/psd``. The algorithms live in
 :mod:`blade_analysis.rolling`. Keys: msg_docs/topics/analysis_metrics.md.
@@ -18,7 +18,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from blade_sim.ros import interfaces as itf
 
-from ..rolling import RollingAnalyzer
+from ..rolling import RollingAnalyzer, format_metrics
 
 __all__ = ["AnalyzerNode", "main"]
 
@@ -50,7 +50,6 @@ class AnalyzerNode(Node):
         self.analyzer = RollingAnalyzer(self.channels, p("sample_rate"), p("window"),
                                         noise_floor={c: p("noise_floor") for c in self.channels},
                                         growth_threshold=p("growth_threshold"))
-        self._next_update: float | None = None
         self._index: dict[str, int] | None = None
         self.latest: dict[str, dict[str, str]] = {}
         self.pub_metrics = self.create_publisher(DiagnosticArray, itf.METRICS, itf.STATUS_QOS)
@@ -66,12 +65,8 @@ class AnalyzerNode(Node):
         stamp = itf.stamp_to_seconds(msg.header.stamp)
         values = {c: msg.position[i] for c, i in self._index.items() if c in self.channels}
         self.analyzer.add(stamp, values)
-        if self._next_update is None:
-            self._next_update = stamp + self.update_period
-        if stamp + 1e-9 >= self._next_update:
-            self._next_update += self.update_period
-            if self.analyzer.full:
-                self._publish(stamp)
+        if self.analyzer.update_due(stamp, self.update_period) and self.analyzer.full:
+            self._publish(stamp)
 
     def _publish(self, stamp: float) -> None:
         metrics, freq, psds = self.analyzer.compute()
@@ -90,11 +85,7 @@ class AnalyzerNode(Node):
             level = DiagnosticStatus.WARN if m.state == "growing" else DiagnosticStatus.OK
             status = DiagnosticStatus(level=level, name=f"blade_analysis: {m.channel}",
                                       hardware_id="analyzer", message=m.state)
-            keys = {"state": m.state, "samples": str(m.samples), "mean": f"{m.mean:.9g}",
-                    "rms": f"{m.rms:.9g}", "max": f"{m.maximum:.9g}", "min": f"{m.minimum:.9g}",
-                    "dominant_frequency_hz": f"{m.dominant_frequency:.6g}",
-                    "growth_rate_per_s": f"{m.growth_rate:.6g}",
-                    "window_s": f"{self.analyzer.capacity / self.analyzer.sample_rate:g}"}
+            keys = format_metrics(m, self.analyzer)
             status.values = [KeyValue(key=k, value=v) for k, v in keys.items()]
             array.status.append(status)
             self.latest[m.channel] = keys

@@ -1,0 +1,101 @@
+"""``blade-tunnel bag info|recover|analyze``: bags offline (no ROS needed).
+
+* ``info BAG`` — topics, types, counts, duration and the run metadata.
+* ``recover BAG [--output DIR]`` — rebuild a bag whose recorder was killed.
+* ``analyze BAG [--report FILE.json] [--plot FILE.png] [--window S] [--update-period S]`` —
+  the analyzer's pipeline over the bag (same windows, same numbers as live); report schema in
+  msg_docs/offline_report.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from .bagio import BagError, analyze_bag, bag_info, read_measurements, recover, write_report
+
+__all__ = ["add_parser"]
+
+
+def _info(args: argparse.Namespace) -> int:
+    info = bag_info(args.bag)
+    if args.json:
+        print(json.dumps(info, indent=1))
+        return 0
+    print(f"bag {info['path']}: {info['messages']} messages, {info['duration_s']:.3f} s")
+    for topic, t in sorted(info["topics"].items()):
+        print(f"  {topic:32s} {t['type']:40s} {t['count']:8d}")
+    for key, value in sorted(info["custom_data"].items()):
+        first = value.splitlines()[0] if value else ""
+        more = " …" if value and len(value.splitlines()) > 1 else ""
+        print(f"  {key}: {first}{more}")
+    return 0
+
+
+def _recover(args: argparse.Namespace) -> int:
+    summary = recover(args.bag, args.output)
+    print(f"recovered {summary['total']} messages into {summary['output']}")
+    for topic, n in sorted(summary["messages"].items()):
+        print(f"  {topic:32s} {n:8d}")
+    return 0
+
+
+def _analyze(args: argparse.Namespace) -> int:
+    report = analyze_bag(args.bag, window=args.window, update_period=args.update_period,
+                         sample_rate=args.sample_rate)
+    if args.report:
+        write_report(report, args.report)
+    last = report["updates"][-1]["channels"] if report["updates"] else {}
+    print(f"{args.bag}: {report['received']} samples, {report['missing']} missing, "
+          f"{len(report['updates'])} analyzer updates")
+    for channel, m in last.items():
+        print(f"  {channel:12s} {m['state']:9s} f = {m['dominant_frequency_hz']:>8s} Hz  "
+              f"rms = {m['rms']:>12s}  growth = {m['growth_rate_per_s']:>9s} 1/s")
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        data = read_measurements(args.bag)
+        fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+        for ax, channel in zip(axes, ("root_pitch", "tip_flap")):
+            ax.plot(data.stamps, data.channel(channel))
+            ax.set_ylabel(channel)
+        axes[-1].set_xlabel("time [s]")
+        fig.tight_layout()
+        fig.savefig(args.plot, dpi=100)
+    return 0
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Register ``bag`` on the ``blade-tunnel`` parser."""
+    bag = sub.add_parser("bag", help="rosbag2 bags offline: info, recover, analyze")
+    verbs = bag.add_subparsers(dest="verb", required=True)
+    info = verbs.add_parser("info", help="topics, counts, duration, run metadata")
+    info.add_argument("bag")
+    info.add_argument("--json", action="store_true")
+    info.set_defaults(func=_guard(_info))
+    rec = verbs.add_parser("recover", help="rebuild a bag whose recorder was killed")
+    rec.add_argument("bag")
+    rec.add_argument("--output")
+    rec.set_defaults(func=_guard(_recover))
+    ana = verbs.add_parser("analyze", help="the analyzer's pipeline over a bag")
+    ana.add_argument("bag")
+    ana.add_argument("--report", help="write the JSON report here")
+    ana.add_argument("--plot", help="write a time-history PNG here")
+    ana.add_argument("--window", type=float, default=2.0)
+    ana.add_argument("--update-period", type=float, default=0.5)
+    ana.add_argument("--sample-rate", type=float, default=1000.0)
+    ana.set_defaults(func=_guard(_analyze))
+
+
+def _guard(function):  # noqa: ANN001, ANN202
+    def run(args: argparse.Namespace) -> int:
+        try:
+            return function(args)
+        except BagError as exc:
+            print(f"blade-tunnel: error: {exc}", file=sys.stderr)
+            return 2
+    return run

@@ -1,0 +1,322 @@
+"""rosbag2 bags through the ``rosbags`` library: writing, reading, info, recovery, offline analysis.
+
+No rclpy here: serialized messages come in as bytes (the recorder node passes what its raw
+subscriptions received, unchanged) and go out as bytes (the replay node publishes them raw).
+
+* :class:`BagWriter` — one rosbag2 bag (metadata v9, mcap by default, sqlite3 optional, optional
+  zstd in mcap STORAGE mode so independent readers still work), with per-topic offered QoS,
+  message definitions and type hashes from the Jazzy type store, and custom run metadata.
+* :func:`bag_info` — topics, counts, duration and the custom metadata.
+* :func:`read_measurements` — the ``/blade/measurements`` samples as arrays.
+* :func:`recover` — for a bag whose recorder was killed (no footer, no metadata.yaml): scans the
+  mcap records, keeps every complete schema, channel and message that reached the disk, and
+  writes a readable bag next to it, in the spirit of ``ros2 bag reindex``.
+* :func:`analyze_bag` — runs the analyzer's own pipeline (:class:`~blade_analysis.rolling.
+  RollingAnalyzer`, same window and update schedule, driven by the same stamps) over a bag.
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from io import BytesIO
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from .rolling import RollingAnalyzer, format_metrics
+
+__all__ = ["BagError", "BagWriter", "analyze_bag", "bag_info", "read_measurements", "recover",
+           "MEASUREMENTS_TOPIC"]
+
+MEASUREMENTS_TOPIC = "/blade/measurements"
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+class BagError(ValueError):
+    """A bag cannot be written, read or recovered as asked (the message says why)."""
+
+
+def qos_record(reliable: bool = True, depth: int = 200, transient_local: bool = False) -> Qos:
+    """A rosbags QoS record (what rosbag2 stores as the offered QoS of a topic)."""
+    return Qos(QosHistory.KEEP_LAST, depth,
+               QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,
+               QosDurability.TRANSIENT_LOCAL if transient_local else QosDurability.VOLATILE,
+               QosTime(0, 0), QosTime(0, 0), QosLiveliness.AUTOMATIC, QosTime(0, 0), False)
+
+
+class BagWriter:
+    """A rosbag2 bag being written; use as a context manager or call :meth:`close`.
+
+    Parameters
+    ----------
+    path : the bag directory (must not exist).
+    storage : ``"mcap"`` (default) or ``"sqlite3"``.
+    compress : zstd compression (mcap: STORAGE mode, i.e. compressed chunks; sqlite3: FILE mode).
+    """
+
+    def __init__(self, path: str | Path, *, storage: str = "mcap", compress: bool = False) -> None:
+        if storage not in ("mcap", "sqlite3"):
+            raise BagError(f"storage={storage!r} must be 'mcap' or 'sqlite3'")
+        self.path = Path(path)
+        if self.path.exists():
+            raise BagError(f"{self.path} exists already; not overwriting")
+        plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+        self._writer = Writer(self.path, version=9, storage_plugin=plugin)
+        if compress:
+            mode = CompressionMode.STORAGE if storage == "mcap" else CompressionMode.FILE
+            self._writer.set_compression(mode, CompressionFormat.ZSTD)
+        self._writer.open()
+        self._connections: dict[str, Any] = {}
+        self.messages = 0
+        self.bytes = 0
+        self.closed = False
+
+    def add_topic(self, topic: str, msgtype: str, qos: Sequence[Qos] = ()) -> None:
+        """Register a topic (``msgtype`` like ``sensor_msgs/msg/JointState``) before writing it."""
+        if topic in self._connections:
+            return
+        try:
+            self._connections[topic] = self._writer.add_connection(
+                topic, msgtype, typestore=TYPESTORE, offered_qos_profiles=list(qos))
+        except Exception as exc:  # rosbags raises its own errors for unknown types
+            raise BagError(f"cannot add {topic} ({msgtype}): {exc}") from exc
+
+    def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
+        """Write one serialized message, unchanged."""
+        self._writer.write(self._connections[topic], int(timestamp_ns), bytes(data))
+        self.messages += 1
+        self.bytes += len(data)
+
+    def set_metadata(self, key: str, value: str) -> None:
+        """Custom data stored in metadata.yaml (``custom_data``)."""
+        self._writer.set_custom_data(key, value)
+
+    def close(self) -> None:
+        """Close the storage and write metadata.yaml (idempotent)."""
+        if not self.closed:
+            self.closed = True
+            self._writer.close()
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def bag_info(path: str | Path) -> dict[str, Any]:
+    """Topics with types and counts, duration, start/end and custom metadata of a bag."""
+    try:
+        with Reader(Path(path)) as reader:
+            topics = {c.topic: {"type": c.msgtype, "count": c.msgcount}
+                      for c in reader.connections}
+            custom = _custom_data(Path(path))
+            return {"path": str(path), "topics": topics, "messages": reader.message_count,
+                    "start_ns": reader.start_time, "end_ns": reader.end_time,
+                    "duration_s": (reader.end_time - reader.start_time) * 1e-9,
+                    "custom_data": custom}
+    except Exception as exc:
+        raise BagError(f"cannot read bag {path}: {exc}") from exc
+
+
+def _custom_data(path: Path) -> dict[str, str]:
+    """``custom_data`` of a bag's metadata.yaml (rosbag2 metadata v6 and later)."""
+    import yaml
+
+    meta = path / "metadata.yaml" if path.is_dir() else path.parent / "metadata.yaml"
+    info = yaml.safe_load(meta.read_text(encoding="utf-8")).get("rosbag2_bagfile_information", {})
+    return {str(k): str(v) for k, v in (info.get("custom_data") or {}).items()}
+
+
+@dataclass(frozen=True)
+class Measurements:
+    """``/blade/measurements`` of a bag: stamps [s] (header stamps), channel names, values."""
+
+    stamps: np.ndarray
+    channels: list[str]
+    values: np.ndarray
+
+    def channel(self, name: str) -> np.ndarray:
+        """One channel's samples."""
+        return self.values[:, self.channels.index(name)]
+
+
+def read_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC) -> Measurements:
+    """Deserialize every measurement sample of a bag (in bag order)."""
+    stamps, rows = [], []
+    names: list[str] = []
+    try:
+        with Reader(Path(path)) as reader:
+            conns = [c for c in reader.connections if c.topic == topic]
+            if not conns:
+                raise BagError(f"{path} has no {topic} topic")
+            for conn, _t, raw in reader.messages(connections=conns):
+                msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
+                names = list(msg.name)
+                stamps.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+                rows.append(np.asarray(msg.position, dtype=float))
+    except BagError:
+        raise
+    except Exception as exc:
+        raise BagError(f"cannot read {topic} from {path}: {exc}") from exc
+    return Measurements(np.asarray(stamps), names, np.vstack(rows) if rows else np.zeros((0, 0)))
+
+
+def analyze_bag(path: str | Path, *, channels: Iterable[str] = ("root_pitch", "tip_twist",
+                                                                 "tip_flap", "tip_lag"),
+                window: float = 2.0, update_period: float = 0.5, sample_rate: float = 1000.0,
+                noise_floor: float = 1e-7, growth_threshold: float = 0.2) -> dict[str, Any]:
+    """The analyzer node's pipeline over a bag; the same numbers the live node published.
+
+    Returns a report: ``updates`` (one per analyzer update: ``stamp`` and, per channel, the
+    same keys and string formats as ``/analysis/metrics``), plus ``received`` and ``missing``.
+    """
+    data = read_measurements(path)
+    chans = list(channels)
+    analyzer = RollingAnalyzer(chans, sample_rate, window,
+                               noise_floor={c: noise_floor for c in chans},
+                               growth_threshold=growth_threshold)
+    index = {c: data.channels.index(c) for c in chans}
+    updates = []
+    for stamp, row in zip(data.stamps, data.values):
+        analyzer.add(float(stamp), {c: row[i] for c, i in index.items()})
+        if analyzer.update_due(float(stamp), update_period):
+            if analyzer.full:
+                metrics, _f, _p = analyzer.compute()
+                updates.append({"stamp": float(stamp),
+                                "channels": {m.channel: format_metrics(m, analyzer) for m in metrics}})
+    return {"bag": str(path), "window_s": window, "update_period_s": update_period,
+            "received": analyzer.received, "missing": analyzer.gaps, "updates": updates}
+
+
+# ---------------------------------------------------------------------------------------------
+# Recovery of a killed mcap bag
+# ---------------------------------------------------------------------------------------------
+
+_MAGIC = b"\x89MCAP0\r\n"
+
+
+def _string(buf: BytesIO) -> str:
+    (n,) = struct.unpack("<I", buf.read(4))
+    return buf.read(n).decode()
+
+
+def _bytes(buf: BytesIO) -> bytes:
+    (n,) = struct.unpack("<I", buf.read(4))
+    return buf.read(n)
+
+
+def _records(data: bytes) -> Iterable[tuple[int, bytes]]:
+    """(opcode, content) of every complete record; stops at the first truncated one."""
+    pos = 0
+    while pos + 9 <= len(data):
+        op = data[pos]
+        (size,) = struct.unpack_from("<Q", data, pos + 1)
+        if pos + 9 + size > len(data):
+            return
+        yield op, data[pos + 9:pos + 9 + size]
+        pos += 9 + size
+
+
+def _decompress(data: bytes, compression: str, size: int) -> bytes:
+    if compression == "":
+        return data
+    if compression == "zstd":
+        from rosbags.rosbag2.storage_mcap import decompress  # the same decoder as the reader
+
+        return decompress(data, "zstd", size, 0)
+    raise BagError(f"unsupported chunk compression {compression!r}")
+
+
+def recover(path: str | Path, output: str | Path | None = None) -> dict[str, Any]:
+    """Rebuild a readable bag from a killed recorder's mcap file(s).
+
+    Parameters
+    ----------
+    path : the damaged bag directory (or one .mcap file).
+    output : the new bag directory (default ``<path>_recovered``).
+
+    Returns a summary: messages recovered per topic. Raises :class:`BagError` if nothing at all
+    can be read (not an mcap file, no schema).
+    """
+    src = Path(path)
+    files = sorted(src.glob("*.mcap")) if src.is_dir() else [src]
+    if not files:
+        raise BagError(f"no .mcap file in {src}")
+    out = Path(output) if output else src.with_name(src.name + "_recovered")
+    schemas: dict[int, tuple[str, str, str]] = {}
+    channels: dict[int, tuple[str, int, bytes]] = {}
+    messages: list[tuple[int, int, bytes]] = []
+
+    def scan(blob: bytes) -> None:
+        for op, content in _records(blob):
+            buf = BytesIO(content)
+            if op == 0x03:  # schema
+                (sid,) = struct.unpack("<H", buf.read(2))
+                name, encoding, data = _string(buf), _string(buf), _bytes(buf).decode()
+                schemas[sid] = (name, encoding, data)
+            elif op == 0x04:  # channel
+                (cid, sid) = struct.unpack("<HH", buf.read(4))
+                topic, _enc = _string(buf), _string(buf)
+                (mlen,) = struct.unpack("<I", buf.read(4))
+                channels[cid] = (topic, sid, buf.read(mlen))
+            elif op == 0x05:  # message
+                cid, _seq, log_time, _pub = struct.unpack("<HIQQ", buf.read(22))
+                messages.append((log_time, cid, buf.read()))
+            elif op == 0x06:  # chunk
+                _start, _end, size, _crc = struct.unpack("<QQQI", buf.read(28))
+                compression = _string(buf)
+                (clen,) = struct.unpack("<Q", buf.read(8))
+                payload = buf.read(clen)
+                if len(payload) < clen:
+                    return
+                scan(_decompress(payload, compression, size))
+
+    for file in files:
+        blob = file.read_bytes()
+        if not blob.startswith(_MAGIC):
+            raise BagError(f"{file} is not an mcap file")
+        scan(blob[len(_MAGIC):])
+    if not channels:
+        raise BagError(f"{src}: no channel record reached the disk; nothing to recover")
+    counts: dict[str, int] = {}
+    with BagWriter(out) as writer:
+        for cid, (topic, sid, meta) in channels.items():
+            msgtype = schemas[sid][0] if sid in schemas else None
+            if msgtype is None:
+                continue
+            writer.add_topic(topic, msgtype, _qos_from_metadata(meta))
+            counts[topic] = 0
+        for log_time, cid, data in sorted(messages, key=lambda m: m[0]):
+            topic = channels.get(cid, (None,))[0]
+            if topic in counts:
+                writer.write(topic, log_time, data)
+                counts[topic] += 1
+        writer.set_metadata("blade_tunnel.recovered_from", str(src))
+    return {"output": str(out), "messages": counts, "total": sum(counts.values())}
+
+
+def _qos_from_metadata(meta: bytes) -> list[Qos]:
+    """The offered QoS stored in an mcap channel's metadata, via rosbags' own parser."""
+    try:
+        from rosbags.rosbag2.storage_mcap import get_qos
+
+        return get_qos(meta) or [qos_record()]  # the map<string, string> entries
+    except Exception:  # noqa: BLE001  (QoS is informative; the messages matter)
+        return [qos_record()]
+
+
+def write_report(report: dict[str, Any], path: str | Path) -> Path:
+    """Write an offline-analysis report as JSON."""
+    p = Path(path)
+    p.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+    return p
+
+

@@ -1,0 +1,195 @@
+"""The ``recorder`` node: the rig's tape recorder, writing rosbag2 bags with ``rosbags``.
+
+Raw subscriptions store the serialized bytes exactly as received, with each topic's offered
+QoS, message definition and type hash. Topics are the ``topics`` parameter, or every topic seen
+(re-discovered every ``discovery_period``). Bag timestamps are the reception time on the node
+clock (sim time by default, as ``ros2 bag record --use-sim-time``). The bag gets custom metadata:
+software version, git commit, the blade file's contents and a free ``metadata`` string. SIGINT
+and SIGTERM close the bag cleanly; after a SIGKILL, ``blade-tunnel bag recover`` restores what
+reached the disk. Interface: msg_docs/nodes/recorder.md.
+"""
+
+from __future__ import annotations
+
+import importlib
+import subprocess
+from datetime import datetime, timezone
+from importlib import metadata as importlib_metadata
+from pathlib import Path
+
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from blade_sim.ros import interfaces as itf
+
+from ..bagio import BagError, BagWriter, qos_record
+
+__all__ = ["RecorderNode", "main"]
+
+_SKIP = ("/rosout", "/parameter_events")
+
+
+def _message_class(type_name: str) -> type:
+    """``sensor_msgs/msg/JointState`` → the rclpy message class."""
+    package, _kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), name)
+
+
+def software_version() -> tuple[str, str]:
+    """(distribution version, git commit of the source tree or 'unknown')."""
+    try:
+        version = importlib_metadata.version("blade-tunnel")
+    except importlib_metadata.PackageNotFoundError:
+        version = "unknown"
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                                cwd=Path(__file__).resolve().parent, timeout=5,
+                                check=False).stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        commit = "unknown"
+    return version, commit
+
+
+class RecorderNode(Node):
+    """Records topics to a rosbag2 bag."""
+
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__("recorder", **kwargs)
+        d = ParameterDescriptor
+        stamp = datetime.now(timezone.utc).strftime("%Y%m%d_%H%M%S")
+        self.declare_parameter("output", f"blade_bag_{stamp}", d(
+            description="bag directory (must not exist)", read_only=True))
+        self.declare_parameter("storage", "mcap", d(description="mcap | sqlite3", read_only=True))
+        self.declare_parameter("compress", False, d(
+            description="zstd (mcap STORAGE mode / sqlite3 FILE mode)", read_only=True))
+        self.declare_parameter("topics", [""], d(
+            description="topics to record; [''] = all discovered", read_only=True))
+        self.declare_parameter("discovery_period", 0.5, d(
+            description="wall seconds between topic discovery", read_only=True))
+        self.declare_parameter("split_duration", 0.0, d(
+            description="start a new bag after this many seconds of bag time; 0 = never",
+            read_only=True))
+        self.declare_parameter("split_size", 0, d(
+            description="start a new bag after this many bytes; 0 = never", read_only=True))
+        self.declare_parameter("blade_file", "", d(
+            description="blade file whose contents go into the bag metadata", read_only=True))
+        self.declare_parameter("metadata", "", d(
+            description="free text (e.g. JSON) stored as custom metadata", read_only=True))
+        p = lambda n: self.get_parameter(n).value  # noqa: E731
+        self.output = Path(p("output"))
+        self.storage, self.compress = p("storage"), p("compress")
+        self.wanted = [t for t in p("topics") if t]
+        self.split_duration, self.split_size = p("split_duration"), p("split_size")
+        self.bags: list[Path] = []
+        self._writer: BagWriter | None = None
+        self._bag_start_ns: int | None = None
+        self._subscribed: dict[str, tuple[str, list]] = {}
+        self.received = 0
+        self._open_bag()
+        self.create_timer(p("discovery_period"), self._discover)
+        self._discover()
+        self.get_logger().info(f"recording to {self.output} ({self.storage})")
+
+    # ------------------------------------------------------------------ bag handling
+    def _open_bag(self) -> None:
+        path = self.output if not (self.split_duration or self.split_size) else \
+            self.output.with_name(f"{self.output.name}_{len(self.bags)}")
+        try:
+            self._writer = BagWriter(path, storage=self.storage, compress=self.compress)
+        except BagError as exc:
+            self.get_logger().error(str(exc))
+            raise
+        self.bags.append(path)
+        version, commit = software_version()
+        self._writer.set_metadata("blade_tunnel.version", version)
+        self._writer.set_metadata("blade_tunnel.git_commit", commit)
+        self._writer.set_metadata("blade_tunnel.metadata", self.get_parameter("metadata").value)
+        blade = self.get_parameter("blade_file").value
+        if blade:
+            from blade_sim.params import load_blade, shipped_blade_path
+
+            try:
+                path_blade = Path(blade) if Path(blade).exists() else shipped_blade_path(blade)
+                self._writer.set_metadata("blade_tunnel.blade_file", path_blade.read_text())
+                load_blade(path_blade)  # validate, so that the bag names a usable blade
+            except (OSError, ValueError) as exc:
+                self.get_logger().error(f"blade_file {blade!r} not stored: {exc}")
+        for topic, (type_name, qos) in self._subscribed.items():
+            self._writer.add_topic(topic, type_name, qos)
+        self._bag_start_ns = None
+
+    def _rotate(self) -> None:
+        assert self._writer is not None
+        self._writer.close()
+        self.get_logger().info(f"split: closed {self.bags[-1]}")
+        self._open_bag()
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._subscribed or topic in _SKIP:
+                continue
+            if self.wanted and topic not in self.wanted:
+                continue
+            type_name = types[0]
+            infos = self.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue
+            reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+            latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+            depth = max(1000, max(i.qos_profile.depth for i in infos))
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                             reliability=ReliabilityPolicy.RELIABLE if reliable
+                             else ReliabilityPolicy.BEST_EFFORT,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
+                             else DurabilityPolicy.VOLATILE)
+            offered = [qos_record(reliable, depth, latched)]
+            try:
+                msg_class = _message_class(type_name)
+            except (ImportError, AttributeError, ValueError):
+                self.get_logger().warn(f"cannot record {topic}: unknown type {type_name}")
+                continue
+            assert self._writer is not None
+            try:
+                self._writer.add_topic(topic, type_name, offered)
+            except BagError as exc:
+                self.get_logger().warn(str(exc))
+                continue
+            self._subscribed[topic] = (type_name, offered)
+            sub = self.create_subscription(msg_class, topic,
+                                           lambda raw, t=topic: self._on_message(t, raw), qos,
+                                           raw=True)
+            self.get_logger().info(f"recording {sub.topic_name} ({type_name})")
+
+    def _on_message(self, topic: str, raw: bytes) -> None:
+        if self._writer is None or self._writer.closed:
+            return
+        now = self.get_clock().now().nanoseconds
+        if self._bag_start_ns is None:
+            self._bag_start_ns = now
+        if ((self.split_duration and now - self._bag_start_ns >= self.split_duration * 1e9)
+                or (self.split_size and self._writer.bytes >= self.split_size)):
+            self._rotate()
+            self._bag_start_ns = now
+        self._writer.write(topic, now, raw)
+        self.received += 1
+
+    def close(self) -> None:
+        """Close the current bag (writes metadata.yaml)."""
+        if self._writer is not None:
+            self._writer.close()
+
+    def destroy_node(self) -> None:
+        self.close()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """``ros2 run blade_analysis recorder`` / ``blade-recorder``."""
+    return itf.run_node(RecorderNode, args, sim_time=True)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
+
+

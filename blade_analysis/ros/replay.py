@@ -1,0 +1,117 @@
+"""The ``replay`` node: publishes a bag's messages on their topics, owning time like the rig.
+
+Serialized messages are published unchanged (raw) with the recorded offered QoS, at the
+original timing × ``rate_factor`` (0 = as fast as possible), with ``/clock`` from the bag time,
+a topic filter, start/stop offsets and loop. Any ROS tool consumes the replay as if it were live.
+Interface: msg_docs/nodes/replay.md.
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+from pathlib import Path
+
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.interfaces import QosDurability, QosReliability
+from rosbags.rosbag2 import Reader
+from rosgraph_msgs.msg import Clock
+
+from blade_sim.ros import interfaces as itf
+
+__all__ = ["ReplayNode", "main"]
+
+
+class ReplayNode(Node):
+    """Plays a rosbag2 bag back onto its topics."""
+
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__("replay", **kwargs)
+        d = ParameterDescriptor
+        self.declare_parameter("bag", "", d(description="bag directory", read_only=True))
+        self.declare_parameter("rate_factor", 1.0, d(
+            description="bag seconds per wall second; 0 = as fast as possible", read_only=True))
+        self.declare_parameter("topics", [""], d(description="topics to play; [''] = all",
+                                                 read_only=True))
+        self.declare_parameter("start_offset", 0.0, d(description="skip this much bag time [s]",
+                                                      read_only=True))
+        self.declare_parameter("stop_offset", 0.0, d(
+            description="stop this long after the bag start [s]; 0 = the end", read_only=True))
+        self.declare_parameter("loop", False, d(description="start again at the end",
+                                                read_only=True))
+        self.declare_parameter("publish_clock", True, d(description="publish /clock from bag time",
+                                                        read_only=True))
+        p = lambda n: self.get_parameter(n).value  # noqa: E731
+        path = Path(p("bag"))
+        wanted = [t for t in p("topics") if t]
+        self.rate = p("rate_factor")
+        self.loop = p("loop")
+        with Reader(path) as reader:
+            conns = [c for c in reader.connections
+                     if (not wanted or c.topic in wanted) and c.topic != itf.CLOCK]
+            start = reader.start_time + int(p("start_offset") * 1e9)
+            stop = reader.start_time + int(p("stop_offset") * 1e9) if p("stop_offset") else None
+            self.messages = [(t, c.topic, bytes(raw)) for c, t, raw in
+                             reader.messages(connections=conns, start=start, stop=stop)]
+            self._topic_publishers = {}
+            for c in conns:
+                qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                                 reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.VOLATILE)
+                offered = c.ext.offered_qos_profiles
+                if offered:
+                    if offered[0].reliability == QosReliability.BEST_EFFORT:
+                        qos.reliability = ReliabilityPolicy.BEST_EFFORT
+                    if offered[0].durability == QosDurability.TRANSIENT_LOCAL:
+                        qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
+                package, _kind, name = c.msgtype.split("/")
+                msg_class = getattr(importlib.import_module(f"{package}.msg"), name)
+                self._topic_publishers[c.topic] = self.create_publisher(msg_class, c.topic, qos)
+        self.pub_clock = (self.create_publisher(Clock, itf.CLOCK, itf.CLOCK_QOS)
+                          if p("publish_clock") else None)
+        self.published = 0
+        self.finished = not self.messages
+        self._index = 0
+        self._t0 = self.messages[0][0] if self.messages else 0
+        self._wall0 = time.monotonic()
+        self.create_timer(0.002, self._tick)
+        self.get_logger().info(f"replaying {len(self.messages)} messages from {path}")
+
+    def _tick(self) -> None:
+        if self.finished:
+            return
+        if self.rate == 0.0:
+            target = None
+        else:
+            target = self._t0 + (time.monotonic() - self._wall0) * self.rate * 1e9
+        burst = 0
+        while self._index < len(self.messages) and burst < 100:  # below the QoS depth
+            t, topic, raw = self.messages[self._index]
+            if target is not None and t > target:
+                break
+            self._topic_publishers[topic].publish(raw)
+            self._index += 1
+            self.published += 1
+            burst += 1
+            last = t
+        if burst and self.pub_clock is not None:
+            msg = Clock()
+            itf.seconds_to_stamp(last * 1e-9, msg.clock)
+            self.pub_clock.publish(msg)
+        if self._index >= len(self.messages):
+            if self.loop:
+                self._index, self._wall0 = 0, time.monotonic()
+            else:
+                self.finished = True
+                self.get_logger().info(f"replay finished: {self.published} messages")
+
+
+def main(args: list[str] | None = None) -> int:
+    """``ros2 run blade_analysis replay`` / ``blade-replay``."""
+    return itf.run_node(ReplayNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,88 @@
+"""Recording, replay and offline analysis: nothing lost, offline identical to live."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from blade_analysis.bagio import BagWriter, analyze_bag, bag_info, qos_record, read_measurements
+from blade_analysis.ros.analyzer import AnalyzerNode
+from blade_analysis.ros.recorder import RecorderNode
+from blade_analysis.ros.replay import ReplayNode
+from blade_sim.ros import interfaces as itf
+from blade_sim.ros.simulator import SimulatorNode
+
+pytestmark = pytest.mark.timeout(120)
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_recording_is_complete_and_offline_analysis_equals_live(ros, tmp_path, storage):
+    bag = tmp_path / "run"
+    ros.add(SimulatorNode, airspeed=15.0, initial_root_pitch=math.radians(1.0), rate_factor=2.0)
+    analyzer = ros.add(AnalyzerNode, use_sim_time=True, window=1.0, update_period=0.5)
+    recorder = ros.add(RecorderNode, use_sim_time=True, output=str(bag), storage=storage,
+                       topics=[itf.MEASUREMENTS, itf.METRICS, itf.EVENTS],
+                       blade_file="model_II", metadata='{"campaign": "test"}')
+    assert ros.spin_until(lambda: analyzer.analyzer.received > 4500, 20.0)
+    ros.nodes.remove(recorder)
+    ros.executor.remove_node(recorder)
+    recorder.destroy_node()  # closes the bag (as on SIGINT)
+
+    info = bag_info(bag)
+    assert info["topics"][itf.MEASUREMENTS]["type"] == "sensor_msgs/msg/JointState"
+    assert "model II" in info["custom_data"]["blade_tunnel.blade_file"]
+    assert info["custom_data"]["blade_tunnel.metadata"] == '{"campaign": "test"}'
+    assert info["custom_data"]["blade_tunnel.git_commit"]
+    data = read_measurements(bag)
+    grid = np.round(data.stamps * 1000).astype(int)
+    assert np.all(np.diff(grid) == 1)  # every sample from the first recorded one on
+
+    offline = {u["stamp"]: u["channels"] for u in analyze_bag(bag, window=1.0,
+                                                              update_period=0.5)["updates"]}
+    from rosbags.rosbag2 import Reader
+
+    from blade_analysis.bagio import TYPESTORE
+
+    compared = 0
+    with Reader(bag) as reader:
+        conns = [c for c in reader.connections if c.topic == itf.METRICS]
+        for conn, _t, raw in reader.messages(connections=conns):
+            msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
+            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            key = min(offline, key=lambda s: abs(s - stamp)) if offline else None
+            if key is None or abs(key - stamp) > 1e-6:
+                continue  # the bag began after this update's window
+            for status in msg.status:
+                channel = status.name.removeprefix("blade_analysis: ")
+                if channel in offline[key]:
+                    live = {kv.key: kv.value for kv in status.values}
+                    assert live == offline[key][channel], (stamp, channel)
+                    compared += 1
+    assert compared >= 8
+
+
+def test_replay_republishes_the_bag_with_clock(ros, tmp_path):
+    bag = tmp_path / "small"
+    with BagWriter(bag) as writer:
+        writer.add_topic(itf.MEASUREMENTS, "sensor_msgs/msg/JointState", [qos_record()])
+        for k in range(1, 301):
+            msg = JointState(name=["root_pitch"], position=[math.sin(k / 10)], velocity=[0.0],
+                             effort=[0.0])
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1_000_000, 1_000_000_000)
+            writer.write(itf.MEASUREMENTS, k * 1_000_000, serialize_message(msg))
+    probe = ros.probe(sim_time=False)
+    got, clocks = [], []
+    probe.create_subscription(JointState, itf.MEASUREMENTS, got.append, itf.MEASUREMENT_QOS)
+    probe.create_subscription(Clock, itf.CLOCK, clocks.append, itf.CLOCK_QOS)
+    replay = ros.add(ReplayNode, bag=str(bag), rate_factor=1.0, start_offset=0.0)
+    assert ros.spin_until(lambda: replay.finished and len(got) >= 300, 10.0), len(got)
+    positions = [m.position[0] for m in got]
+    assert positions == pytest.approx([math.sin(k / 10) for k in range(1, 301)])
+    assert got[-1].header.stamp.nanosec == 300_000_000  # bytes unchanged, stamps included
+    ros.spin_for(0.2)
+    assert clocks and clocks[-1].clock.nanosec == 300_000_000
