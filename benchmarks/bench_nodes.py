@@ -18,7 +18,7 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", "91")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "integration"))
 
-from conftest import RosHarness  # noqa: E402
+from ros_harness import RosHarness  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from blade_analysis.ros.analyzer import AnalyzerNode  # noqa: E402

@@ -15,17 +15,23 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 
 from blade_analysis.ros.analyzer import AnalyzerNode  # noqa: E402
+from blade_analysis.ros.recorder import RecorderNode  # noqa: E402
 from blade_excitation.ros.excitation import ExcitationNode  # noqa: E402
 from blade_sim.ros.simulator import SimulatorNode  # noqa: E402
 
-NODES = {"simulator": SimulatorNode, "excitation": ExcitationNode, "analyzer": AnalyzerNode}
+NODES = {"simulator": SimulatorNode, "excitation": ExcitationNode, "analyzer": AnalyzerNode,
+         "recorder": RecorderNode}
 
 
 def table(node_class: type) -> str:
     ctx = Context()
     rclpy.init(context=ctx, domain_id=99, signal_handler_options=SignalHandlerOptions.NO)
     try:
-        node = node_class(context=ctx)
+        from rclpy.parameter import Parameter
+
+        overrides = ([Parameter("output", value="/tmp/_blade_doc_bag_probe")]
+                     if node_class is RecorderNode else [])
+        node = node_class(context=ctx, parameter_overrides=overrides)
         rows = ["| parameter | type | default | range | live | description |",
                 "|---|---|---|---|---|---|"]
         for name in sorted(node._parameters):  # noqa: SLF001
@@ -44,6 +50,10 @@ def table(node_class: type) -> str:
             rows.append(f"| `{name}` | {kind} | `{value!r}` | {rng} | "
                         f"{'no' if desc.read_only else 'yes'} | {desc.description} |")
         node.destroy_node()
+        if node_class is RecorderNode:
+            import shutil
+
+            shutil.rmtree("/tmp/_blade_doc_bag_probe", ignore_errors=True)
         return "\n".join(rows)
     finally:
         rclpy.try_shutdown(context=ctx)

@@ -18,6 +18,7 @@ from importlib import metadata as importlib_metadata
 from pathlib import Path
 
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -87,7 +88,10 @@ class RecorderNode(Node):
         self._subscribed: dict[str, tuple[str, list]] = {}
         self.received = 0
         self._open_bag()
-        self.create_timer(p("discovery_period"), self._discover)
+        # discovery runs on the steady clock: with sim time and a rig waiting for this recorder
+        # (wait_for_subscribers), /clock does not advance until the recorder has subscribed
+        self.create_timer(p("discovery_period"), self._discover,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._discover()
         self.get_logger().info(f"recording to {self.output} ({self.storage})")
 

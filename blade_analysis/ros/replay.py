@@ -21,6 +21,8 @@ from rosgraph_msgs.msg import Clock
 
 from blade_sim.ros import interfaces as itf
 
+from ..bagio import BagError
+
 __all__ = ["ReplayNode", "main"]
 
 
@@ -48,11 +50,29 @@ class ReplayNode(Node):
         wanted = [t for t in p("topics") if t]
         self.rate = p("rate_factor")
         self.loop = p("loop")
+        try:
+            self._load(path, wanted, p("start_offset"), p("stop_offset"))
+        except Exception as exc:  # rosbags raises its own types for truncated or corrupt bags
+            raise BagError(f"cannot replay {path}: {exc}") from exc
+        self.pub_clock = (self.create_publisher(Clock, itf.CLOCK, itf.CLOCK_QOS)
+                          if p("publish_clock") else None)
+        self.published = 0
+        self.finished = not self.messages
+        self._index = 0
+        self._t0 = self.messages[0][0] if self.messages else 0
+        self._wall0 = time.monotonic()
+        self.create_timer(0.002, self._tick)
+        self.get_logger().info(f"replaying {len(self.messages)} messages from {path}")
+
+    def _load(self, path: Path, wanted: list[str], start_offset: float,
+              stop_offset: float) -> None:
+        if not path.is_dir():
+            raise BagError(f"{path} is not a bag directory")
         with Reader(path) as reader:
             conns = [c for c in reader.connections
                      if (not wanted or c.topic in wanted) and c.topic != itf.CLOCK]
-            start = reader.start_time + int(p("start_offset") * 1e9)
-            stop = reader.start_time + int(p("stop_offset") * 1e9) if p("stop_offset") else None
+            start = reader.start_time + int(start_offset * 1e9)
+            stop = reader.start_time + int(stop_offset * 1e9) if stop_offset else None
             self.messages = [(t, c.topic, bytes(raw)) for c, t, raw in
                              reader.messages(connections=conns, start=start, stop=stop)]
             self._topic_publishers = {}
@@ -69,15 +89,6 @@ class ReplayNode(Node):
                 package, _kind, name = c.msgtype.split("/")
                 msg_class = getattr(importlib.import_module(f"{package}.msg"), name)
                 self._topic_publishers[c.topic] = self.create_publisher(msg_class, c.topic, qos)
-        self.pub_clock = (self.create_publisher(Clock, itf.CLOCK, itf.CLOCK_QOS)
-                          if p("publish_clock") else None)
-        self.published = 0
-        self.finished = not self.messages
-        self._index = 0
-        self._t0 = self.messages[0][0] if self.messages else 0
-        self._wall0 = time.monotonic()
-        self.create_timer(0.002, self._tick)
-        self.get_logger().info(f"replaying {len(self.messages)} messages from {path}")
 
     def _tick(self) -> None:
         if self.finished:

@@ -56,6 +56,9 @@ def seconds_to_stamp(seconds: float, msg_time: object) -> object:
 def run_node(node_class: type, args: list[str] | None = None, *, sim_time: bool = False) -> int:
     """Standard ``main``: init, spin, exit 0 on SIGINT/SIGTERM, clean up.
 
+    A node that cannot start (bad parameter, blade file, programme or bag: a ``ValueError`` or
+    ``OSError`` from its constructor) prints one line saying why and exits with status 2.
+
     ``sim_time=True`` defaults ``use_sim_time`` to true (a later ``-p use_sim_time:=false``
     on the command line still wins).
     """
@@ -69,13 +72,17 @@ def run_node(node_class: type, args: list[str] | None = None, *, sim_time: bool 
         argv = [argv[0], "--ros-args", "-p", "use_sim_time:=true", *argv[1:]]
     rclpy.init(args=argv)
     node = None
+    status = 0
     try:
         node = node_class()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except (ValueError, OSError) as exc:  # bad parameter, blade file, programme or bag
+        print(f"{argv[0]}: error: {exc}", file=sys.stderr)
+        status = 2
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return status

@@ -35,6 +35,8 @@ __all__ = ["SimulatorNode", "main"]
 
 #: Most samples published in one tick (kept below the measurement QoS depth).
 MAX_SAMPLES_PER_TICK = 100
+#: Wall seconds between "subscribers matched" and the first sample (wait_for_subscribers).
+MATCH_SETTLE_TIME = 0.5
 
 
 def _float(name: str, default: float, description: str, low: float, high: float, *,
@@ -69,6 +71,8 @@ class SimulatorNode(Node):
                        0.0, 1000.0),
                 _float("initial_root_pitch", 0.0, "pluck phi_r(0) at start [rad]", -0.3, 0.3,
                        read_only=True),
+                _float("start_delay", 0.0, "wall seconds to wait before the first sample (lets "
+                       "recorders and analyzers subscribe first)", 0.0, 60.0, read_only=True),
                 _float("noise_angle", 0.0, "sensor noise std of angle channels [rad] (live)",
                        0.0, 0.1),
                 _float("noise_deflection", 0.0, "sensor noise std of deflections [m] (live)",
@@ -89,7 +93,12 @@ class SimulatorNode(Node):
                 IntegerRange(from_value=0, to_value=64, step=1)]))
         self.declare_parameter("noise_seed", 0, desc(description="sensor noise seed",
                                                      read_only=True))
+        self.declare_parameter("wait_for_subscribers", 0, desc(
+            description="do not start until this many subscribers have matched "
+                        "/blade/measurements (e.g. 1 for a recorder)", read_only=True,
+            integer_range=[IntegerRange(from_value=0, to_value=100, step=1)]))
         self._excitation_latched = False
+        self._started = False
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
@@ -134,7 +143,7 @@ class SimulatorNode(Node):
         self.create_subscription(Float64, itf.AIRSPEED_SETPOINT, self._on_setpoint, itf.COMMAND_QOS)
         self.create_subscription(JointTrajectory, itf.EXCITATION_COMMAND, self._on_command,
                                  itf.COMMAND_QOS)
-        self._wall_start = time.monotonic()
+        self._wall_start = time.monotonic() + p("start_delay")
         self._sim_start = self.integrator.time
         self._publish_clock(self.integrator.time)
         period = 1e-3 if p("rate_factor") == 0.0 else 1.0 / p("tick_rate")
@@ -217,6 +226,20 @@ class SimulatorNode(Node):
 
     # ------------------------------------------------------------------ the tick
     def _tick(self) -> None:
+        if time.monotonic() < self._wall_start:
+            return
+        if not self._started:
+            wanted = self._param("wait_for_subscribers")
+            if self.pub_measurements.get_subscription_count() < wanted:
+                return
+            self._started = True
+            # The writer sees a reader before that reader has matched the writer, and a volatile
+            # reader drops samples from writers it does not know yet: let matching settle.
+            settle = MATCH_SETTLE_TIME if wanted else 0.0
+            self._wall_start = time.monotonic() + settle  # pacing starts with the first sample
+            if wanted:
+                self.get_logger().info(f"{wanted} subscriber(s) matched; starting in {settle:g} s")
+            return
         rate = self._param("rate_factor")
         now = self.integrator.time
         if rate == 0.0:

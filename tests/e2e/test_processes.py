@@ -123,3 +123,117 @@ def test_install_layout_and_ros2_run_launcher(tmp_path):
         code = _stop([proc], signal.SIGINT)[0]
     assert len(samples) > 100, proc.stdout.read()
     assert code == 0
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL],
+                         ids=["SIGINT", "SIGTERM", "SIGKILL"])
+def test_recorder_process_keeps_the_data(tmp_path, sig):
+    """SIGINT/SIGTERM: a complete bag. SIGKILL: `blade-tunnel bag recover` gives back what hit
+    the disk, on an unbroken sample grid."""
+    import numpy as np
+
+    from blade_analysis.bagio import BagError, bag_info, read_measurements
+    from blade_sim.cli import main as cli
+
+    bag = tmp_path / "bag"
+    sim = _start("blade_sim.ros.simulator", "-p", "airspeed:=12.0", "-p", "rate_factor:=2.0")
+    rec = _start("blade_analysis.ros.recorder", "-p", f"output:={bag}", "-p",
+                 "topics:=['/blade/measurements']")
+    try:
+        deadline = time.monotonic() + 60
+        mcap = None
+        while time.monotonic() < deadline:  # wait until some chunks are on disk (> 1 MiB)
+            files = list(bag.glob("*.mcap"))
+            if files and files[0].stat().st_size > 2_500_000:
+                mcap = files[0]
+                break
+            time.sleep(0.2)
+        assert mcap is not None, rec.stdout.read() if rec.poll() is not None else "too slow"
+        code = _stop([rec], sig)[0]
+    finally:
+        _stop([sim], signal.SIGINT)
+    if sig == signal.SIGKILL:
+        assert code == -9
+        with pytest.raises(BagError):
+            bag_info(bag)
+        assert cli(["bag", "recover", str(bag), "--output", str(tmp_path / "recovered")]) == 0
+        bag = tmp_path / "recovered"
+    else:
+        assert code == 0
+        assert (bag / "metadata.yaml").is_file()
+    data = read_measurements(bag)
+    assert data.stamps.size > 2000
+    assert np.all(np.diff(np.round(data.stamps * 1000).astype(int)) == 1)
+
+
+INDEPENDENT_READER = r"""
+import json, sqlite3, sys
+from pathlib import Path
+bag = Path(sys.argv[1])
+out = {}
+for f in bag.glob("*.mcap"):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    with open(f, "rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        n, last = 0, None
+        for schema, channel, message, decoded in reader.iter_decoded_messages(topics=["/blade/measurements"]):
+            n += 1
+            last = [decoded.header.stamp.sec, decoded.header.stamp.nanosec, list(decoded.name)[:2]]
+        out = {"count": n, "last": last}
+for f in bag.glob("*.db3"):
+    con = sqlite3.connect(f)
+    (n,) = con.execute("select count(*) from messages m join topics t on m.topic_id = t.id "
+                       "where t.name = '/blade/measurements'").fetchone()
+    out = {"count": n}
+print(json.dumps(out))
+"""
+
+
+@pytest.fixture(scope="module")
+def rosless_venv(tmp_path_factory):
+    """A venv without ROS holding the independent reader mcap + mcap-ros2-support."""
+    venv = tmp_path_factory.mktemp("rosless") / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True,
+                   env={k: v for k, v in os.environ.items()
+                        if k not in ("LD_LIBRARY_PATH", "_ROS_WHEELS_BOOTSTRAP_COMPLETE")})
+    clean = {k: v for k, v in os.environ.items()
+             if k not in ("LD_LIBRARY_PATH", "_ROS_WHEELS_BOOTSTRAP_COMPLETE", "VIRTUAL_ENV")}
+    subprocess.run([str(venv / "bin/python"), "-m", "pip", "install", "--quiet",
+                    "mcap==1.6.0", "mcap-ros2-support==0.6.0"], check=True, env=clean)
+    return venv, clean
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_independent_readers_read_the_recorder_bag(tmp_path, rosless_venv, storage):
+    sys.path.insert(0, str(REPO / "tests" / "integration"))
+    from ros_harness import RosHarness
+
+    from blade_analysis.bagio import read_measurements
+    from blade_analysis.ros.recorder import RecorderNode
+    from blade_sim.ros.simulator import SimulatorNode
+
+    bag = tmp_path / "bag"
+    h = RosHarness()
+    try:
+        sim = h.add(SimulatorNode, airspeed=12.0, rate_factor=2.0, wait_for_subscribers=1)
+        rec = h.add(RecorderNode, use_sim_time=True, output=str(bag), storage=storage,
+                    topics=[itf.MEASUREMENTS], discovery_period=0.1)
+        assert h.spin_until(lambda: sim.integrator.time >= 2.0, 20.0)
+        sim.set_parameters([__import__("rclpy").parameter.Parameter("rate_factor", value=1e-6)])
+        h.spin_for(0.3)
+        rec.destroy_node()
+        h.executor.remove_node(rec)
+        h.nodes.remove(rec)
+    finally:
+        h.close()
+    ours = read_measurements(bag)
+    venv, env = rosless_venv
+    result = subprocess.run([str(venv / "bin/python"), "-c", INDEPENDENT_READER, str(bag)],
+                            capture_output=True, text=True, env=env, check=True)
+    theirs = __import__("json").loads(result.stdout)
+    assert theirs["count"] == ours.stamps.size > 1500
+    if storage == "mcap":
+        last = ours.stamps[-1]
+        assert theirs["last"][0] + theirs["last"][1] * 1e-9 == pytest.approx(last, abs=1e-9)
+        assert theirs["last"][2] == ours.channels[:2]

@@ -5,66 +5,16 @@ The domain id comes from tests/conftest.py (one per pytest-xdist worker); DDS st
 
 from __future__ import annotations
 
-import os
-import time
-from collections.abc import Callable
+import sys
+from pathlib import Path
 
 import pytest
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from ros_harness import RosHarness  # noqa: E402
 
 pytestmark = pytest.mark.timeout(120)
-
-
-class RosHarness:
-    """Nodes, an executor and helpers for one test."""
-
-    def __init__(self, args: list[str] | None = None) -> None:
-        self.context = Context()
-        rclpy.init(args=args, context=self.context, domain_id=int(os.environ["ROS_DOMAIN_ID"]),
-                   signal_handler_options=SignalHandlerOptions.NO)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.nodes: list[Node] = []
-
-    def add(self, node_class: type, **parameters: object) -> Node:
-        """Create a node in this context with parameter overrides, and add it to the executor."""
-        overrides = [Parameter(k, value=v) for k, v in parameters.items()]
-        node = node_class(context=self.context, parameter_overrides=overrides)
-        self.executor.add_node(node)
-        self.nodes.append(node)
-        return node
-
-    def probe(self, name: str = "probe", *, sim_time: bool = True) -> Node:
-        """A plain node for test subscriptions and clients."""
-        node = Node(name, context=self.context,
-                    parameter_overrides=[Parameter("use_sim_time", value=sim_time)])
-        self.executor.add_node(node)
-        self.nodes.append(node)
-        return node
-
-    def spin_until(self, predicate: Callable[[], bool], timeout: float) -> bool:
-        """Spin until ``predicate()`` holds or ``timeout`` wall seconds pass."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.01)
-            if predicate():
-                return True
-        return predicate()
-
-    def spin_for(self, seconds: float) -> None:
-        """Spin for a fixed wall time."""
-        self.spin_until(lambda: False, seconds)
-
-    def close(self) -> None:
-        for node in self.nodes:
-            self.executor.remove_node(node)
-            node.destroy_node()
-        self.executor.shutdown(timeout_sec=2.0)
-        rclpy.try_shutdown(context=self.context)
 
 
 @pytest.fixture()

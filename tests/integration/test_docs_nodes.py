@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from blade_analysis.ros.analyzer import AnalyzerNode
+from blade_analysis.ros.recorder import RecorderNode
 from blade_excitation.ros.excitation import ExcitationNode
 from blade_sim.ros import interfaces as itf
 from blade_sim.ros.simulator import SimulatorNode
@@ -16,9 +17,11 @@ DOCS = Path(__file__).resolve().parents[2] / "msg_docs"
 
 @pytest.mark.parametrize("name,node_class", [("simulator", SimulatorNode),
                                              ("excitation", ExcitationNode),
-                                             ("analyzer", AnalyzerNode)])
-def test_node_parameters_are_documented(ros, name, node_class):
-    node = ros.add(node_class)
+                                             ("analyzer", AnalyzerNode),
+                                             ("recorder", RecorderNode)])
+def test_node_parameters_are_documented(ros, tmp_path, name, node_class):
+    extra = {"output": str(tmp_path / "bag")} if node_class is RecorderNode else {}
+    node = ros.add(node_class, **extra)
     page = (DOCS / "nodes" / f"{name}.md").read_text()
     missing = [p for p in node._parameters  # noqa: SLF001
                if p not in ("use_sim_time", "start_type_description_service")

@@ -162,7 +162,7 @@ def test_malformed_commands_are_rejected_and_the_node_keeps_running(ros):
 
 
 def test_params_file_configures_the_nodes(tmp_path):
-    from conftest import RosHarness
+    from ros_harness import RosHarness
 
     params = tmp_path / "params.yaml"
     params.write_text("simulator:\n  ros__parameters:\n    airspeed: 17.5\n    modes: 3\n"

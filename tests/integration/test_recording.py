@@ -86,3 +86,74 @@ def test_replay_republishes_the_bag_with_clock(ros, tmp_path):
     assert got[-1].header.stamp.nanosec == 300_000_000  # bytes unchanged, stamps included
     ros.spin_for(0.2)
     assert clocks and clocks[-1].clock.nanosec == 300_000_000
+
+
+@pytest.mark.timeout(200)
+@pytest.mark.parametrize("rate", [3.0, 1.0], ids=["fast_3x", "real_time"])
+def test_nothing_lost_over_sixty_seconds(ros, tmp_path, rate):
+    """Every published sample is in the bag, in order, none duplicated (60 s at 1 kHz)."""
+    bag = tmp_path / "bag"
+    recorder = ros.add(RecorderNode, use_sim_time=True, output=str(bag),
+                       topics=[itf.MEASUREMENTS], discovery_period=0.1)
+    sim = ros.add(SimulatorNode, airspeed=14.0, rate_factor=rate, wait_for_subscribers=1,
+                  initial_root_pitch=0.01)
+    assert ros.spin_until(lambda: sim.integrator.time >= 60.0, 60.0 / rate + 30.0)
+    sim.set_parameters([__import__("rclpy").parameter.Parameter("rate_factor", value=1e-6)])
+    ros.spin_for(0.5)  # drain
+    published = sim.samples_published
+    assert ros.spin_until(lambda: recorder.received >= published, 5.0)
+    ros.nodes.remove(recorder)
+    ros.executor.remove_node(recorder)
+    recorder.destroy_node()
+    data = read_measurements(bag)
+    grid = np.round(data.stamps * 1000).astype(int)
+    assert data.stamps.size == published >= 60_000
+    assert grid[0] == 1 and np.all(np.diff(grid) == 1)  # in order, no gap, no duplicate
+
+
+def test_replaying_a_bag_into_a_live_analyzer_reproduces_its_metrics(ros, tmp_path):
+    from ros_harness import RosHarness
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    bag = tmp_path / "run"
+    sim = ros.add(SimulatorNode, airspeed=15.0, initial_root_pitch=math.radians(1.0),
+                  rate_factor=2.0, wait_for_subscribers=2)
+    recorder = ros.add(RecorderNode, use_sim_time=True, output=str(bag),
+                       topics=[itf.MEASUREMENTS], discovery_period=0.1)
+    live = ros.add(AnalyzerNode, use_sim_time=True, window=1.0, update_period=0.5)
+    live_metrics: list = []
+    ros.probe().create_subscription(DiagnosticArray, itf.METRICS, live_metrics.append,
+                                    itf.STATUS_QOS)
+    assert ros.spin_until(lambda: sim.integrator.time >= 4.0, 20.0)
+    sim.set_parameters([__import__("rclpy").parameter.Parameter("rate_factor", value=1e-6)])
+    ros.spin_for(0.5)
+    recorder.destroy_node()
+    ros.executor.remove_node(recorder)
+    ros.nodes.remove(recorder)
+    del live
+
+    second = RosHarness()
+    try:
+        replayed: list = []
+        second.probe().create_subscription(DiagnosticArray, itf.METRICS, replayed.append,
+                                           itf.STATUS_QOS)
+        second.add(AnalyzerNode, use_sim_time=True, window=1.0, update_period=0.5)
+        replay = second.add(ReplayNode, bag=str(bag), rate_factor=2.0)
+        assert second.spin_until(lambda: replay.finished, 30.0)
+        second.spin_for(0.5)
+    finally:
+        second.close()
+
+    def table(arrays: list) -> dict:
+        out = {}
+        for a in arrays:
+            stamp = round(a.header.stamp.sec + a.header.stamp.nanosec * 1e-9, 6)
+            out[stamp] = {s.name: {kv.key: kv.value for kv in s.values} for s in a.status
+                          if s.name != "blade_analysis: stream"}
+        return out
+
+    first, again = table(live_metrics), table(replayed)
+    common = sorted(set(first) & set(again))
+    assert len(common) >= 5
+    for stamp in common:
+        assert first[stamp] == again[stamp], stamp
