@@ -20,6 +20,8 @@ from pathlib import Path
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import parameter_value_to_python
+from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from blade_sim.ros import interfaces as itf
@@ -77,6 +79,9 @@ class RecorderNode(Node):
             description="blade file whose contents go into the bag metadata", read_only=True))
         self.declare_parameter("metadata", "", d(
             description="free text (e.g. JSON) stored as custom metadata", read_only=True))
+        self.declare_parameter("parameter_nodes", ["simulator", "excitation", "analyzer"], d(
+            description="nodes whose parameters are stored in the bag metadata (as JSON)",
+            read_only=True))
         p = lambda n: self.get_parameter(n).value  # noqa: E731
         self.output = Path(p("output"))
         self.storage, self.compress = p("storage"), p("compress")
@@ -87,6 +92,11 @@ class RecorderNode(Node):
         self._bag_start_ns: int | None = None
         self._subscribed: dict[str, tuple[str, list]] = {}
         self.received = 0
+        self.run_parameters: dict[str, dict[str, object]] = {}
+        self._parameter_clients = {
+            name: AsyncParameterClient(self, name)
+            for name in p("parameter_nodes") if name and name != self.get_name()}
+        self._pending: dict[str, object] = {}
         self._open_bag()
         # discovery runs on the steady clock: with sim time and a rig waiting for this recorder
         # (wait_for_subscribers), /clock does not advance until the recorder has subscribed
@@ -125,11 +135,34 @@ class RecorderNode(Node):
 
     def _rotate(self) -> None:
         assert self._writer is not None
-        self._writer.close()
+        self.close()
         self.get_logger().info(f"split: closed {self.bags[-1]}")
         self._open_bag()
 
+    def _fetch_parameters(self) -> None:
+        """Ask each ``parameter_nodes`` node once for all its parameters (asynchronously)."""
+        for name, client in self._parameter_clients.items():
+            if name in self.run_parameters or name in self._pending:
+                continue
+            if not client.services_are_ready():
+                continue
+            future = client.list_parameters()
+            self._pending[name] = future
+            future.add_done_callback(lambda f, n=name: self._on_list(n, f))
+
+    def _on_list(self, name: str, future: object) -> None:
+        names = list(future.result().result.names)  # type: ignore[attr-defined]
+        get = self._parameter_clients[name].get_parameters(names)
+        get.add_done_callback(lambda f, n=name, ns=names: self._on_values(n, ns, f))
+
+    def _on_values(self, name: str, names: list[str], future: object) -> None:
+        values = future.result().values  # type: ignore[attr-defined]
+        self.run_parameters[name] = {
+            n: parameter_value_to_python(v) for n, v in zip(names, values)}
+        self._pending.pop(name, None)
+
     def _discover(self) -> None:
+        self._fetch_parameters()
         for topic, types in self.get_topic_names_and_types():
             if topic in self._subscribed or topic in _SKIP:
                 continue
@@ -179,8 +212,12 @@ class RecorderNode(Node):
         self.received += 1
 
     def close(self) -> None:
-        """Close the current bag (writes metadata.yaml)."""
-        if self._writer is not None:
+        """Store the run parameters and close the current bag (writes metadata.yaml)."""
+        if self._writer is not None and not self._writer.closed:
+            import json
+
+            self._writer.set_metadata("blade_tunnel.parameters",
+                                      json.dumps(self.run_parameters, sort_keys=True, default=str))
             self._writer.close()
 
     def destroy_node(self) -> None:

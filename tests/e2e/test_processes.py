@@ -237,3 +237,16 @@ def test_independent_readers_read_the_recorder_bag(tmp_path, rosless_venv, stora
         last = ours.stamps[-1]
         assert theirs["last"][0] + theirs["last"][1] * 1e-9 == pytest.approx(last, abs=1e-9)
         assert theirs["last"][2] == ours.channels[:2]
+
+
+def test_bad_bags_give_a_clear_error_and_a_nonzero_exit(tmp_path):
+    junk = tmp_path / "junk"
+    junk.mkdir()
+    (junk / "metadata.yaml").write_text("not: [a bag")
+    for cmd in ([sys.executable, "-m", "blade_sim.cli", "bag", "analyze", str(junk)],
+                [sys.executable, "-m", "blade_sim.cli", "bag", "info", str(tmp_path / "missing")],
+                [sys.executable, "-m", "blade_analysis.ros.replay", "--ros-args", "-p",
+                 f"bag:={junk}"]):
+        result = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+        assert result.returncode == 2, result
+        assert "error:" in result.stderr and "Traceback" not in result.stderr

@@ -38,6 +38,10 @@ def test_recording_is_complete_and_offline_analysis_equals_live(ros, tmp_path, s
     assert "model II" in info["custom_data"]["blade_tunnel.blade_file"]
     assert info["custom_data"]["blade_tunnel.metadata"] == '{"campaign": "test"}'
     assert info["custom_data"]["blade_tunnel.git_commit"]
+    import json
+
+    stored = json.loads(info["custom_data"]["blade_tunnel.parameters"])
+    assert stored["simulator"]["airspeed"] == 15.0 and stored["analyzer"]["window"] == 1.0
     data = read_measurements(bag)
     grid = np.round(data.stamps * 1000).astype(int)
     assert np.all(np.diff(grid) == 1)  # every sample from the first recorded one on
@@ -157,3 +161,20 @@ def test_replaying_a_bag_into_a_live_analyzer_reproduces_its_metrics(ros, tmp_pa
     assert len(common) >= 5
     for stamp in common:
         assert first[stamp] == again[stamp], stamp
+
+
+def test_split_by_duration_gives_complete_consecutive_bags(ros, tmp_path):
+    bag = tmp_path / "split"
+    recorder = ros.add(RecorderNode, use_sim_time=True, output=str(bag), split_duration=1.0,
+                       topics=[itf.MEASUREMENTS], discovery_period=0.1)
+    sim = ros.add(SimulatorNode, airspeed=12.0, rate_factor=3.0, wait_for_subscribers=1)
+    assert ros.spin_until(lambda: sim.integrator.time >= 3.5, 20.0)
+    sim.set_parameters([__import__("rclpy").parameter.Parameter("rate_factor", value=1e-6)])
+    ros.spin_for(0.3)
+    recorder.destroy_node()
+    ros.executor.remove_node(recorder)
+    ros.nodes.remove(recorder)
+    assert len(recorder.bags) >= 3
+    stamps = np.concatenate([read_measurements(b).stamps for b in recorder.bags])
+    grid = np.round(stamps * 1000).astype(int)
+    assert grid[0] == 1 and np.all(np.diff(grid) == 1)

@@ -1,0 +1,79 @@
+"""Soak: simulator + analyzer + recorder at 1 kHz in real time (default 10 minutes).
+
+Reports samples published vs recorded (and gaps in the bag's grid), the analyzer's missing
+count, the exactness of the stamp grid, and the process RSS at start and end.
+
+Run:  ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_soak.py [minutes]
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import resource
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("ROS_DOMAIN_ID", "92")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "integration"))
+
+import numpy as np  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from ros_harness import RosHarness  # noqa: E402
+
+from blade_analysis.bagio import read_measurements  # noqa: E402
+from blade_analysis.ros.analyzer import AnalyzerNode  # noqa: E402
+from blade_analysis.ros.recorder import RecorderNode  # noqa: E402
+from blade_sim.ros import interfaces as itf  # noqa: E402
+from blade_sim.ros.simulator import SimulatorNode  # noqa: E402
+
+
+def rss_mb() -> float:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def main() -> None:
+    minutes = float(sys.argv[1]) if len(sys.argv) > 1 else 10.0
+    bag = Path(tempfile.mkdtemp(prefix="blade_soak_")) / "bag"
+    h = RosHarness()
+    try:
+        recorder = h.add(RecorderNode, use_sim_time=True, output=str(bag),
+                         topics=[itf.MEASUREMENTS], discovery_period=0.1)
+        analyzer = h.add(AnalyzerNode, use_sim_time=True)
+        sim = h.add(SimulatorNode, airspeed=14.0, rate_factor=1.0, wait_for_subscribers=2,
+                    noise_angle=1e-5, noise_seed=1)
+        h.spin_until(lambda: sim.samples_published > 0, 30.0)
+        rss0, wall0 = rss_mb(), time.monotonic()
+        h.spin_until(lambda: sim.integrator.time >= minutes * 60.0, minutes * 60.0 + 120.0)
+        wall = time.monotonic() - wall0
+        sim.set_parameters([Parameter("rate_factor", value=1e-6)])
+        h.spin_for(1.0)
+        rss1 = rss_mb()
+        published = sim.samples_published
+        recorder.destroy_node()
+        h.executor.remove_node(recorder)
+        h.nodes.remove(recorder)
+        data = read_measurements(bag)
+        grid = np.round(data.stamps * 1000).astype(int)
+        diffs = np.diff(grid)
+        print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python "
+              f"{platform.python_version()}")
+        print(f"simulated {sim.integrator.time:.1f} s in {wall:.1f} s wall "
+              f"(real-time factor {sim.integrator.time / wall:.4f})")
+        print(f"published {published}, recorded {data.stamps.size}, bag grid gaps "
+              f"{int(np.sum(diffs != 1))}, duplicates {int(np.sum(diffs == 0))}, "
+              f"analyzer missing {analyzer.analyzer.gaps}")
+        print(f"RSS start {rss0:.1f} MB, end {rss1:.1f} MB")
+    finally:
+        h.close()
+
+
+if __name__ == "__main__":
+    main()
