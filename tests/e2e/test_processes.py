@@ -220,11 +220,8 @@ def test_independent_readers_read_the_recorder_bag(tmp_path, rosless_venv, stora
         rec = h.add(RecorderNode, use_sim_time=True, output=str(bag), storage=storage,
                     topics=[itf.MEASUREMENTS], discovery_period=0.1)
         assert h.spin_until(lambda: sim.integrator.time >= 2.0, 20.0)
-        sim.set_parameters([__import__("rclpy").parameter.Parameter("rate_factor", value=1e-6)])
-        h.spin_for(0.3)
-        rec.destroy_node()
-        h.executor.remove_node(rec)
-        h.nodes.remove(rec)
+        h.pause(sim, 0.3)
+        h.remove(rec)
     finally:
         h.close()
     ours = read_measurements(bag)

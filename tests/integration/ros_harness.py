@@ -59,6 +59,17 @@ class RosHarness:
         """Spin for a fixed wall time."""
         self.spin_until(lambda: False, seconds)
 
+    def remove(self, node: Node) -> None:
+        """Take a node out of the executor and destroy it (a recorder closes its bag)."""
+        self.executor.remove_node(node)
+        self.nodes.remove(node)
+        node.destroy_node()
+
+    def pause(self, simulator: Node, drain: float = 0.5) -> None:
+        """Stop the simulator's clock (rate factor ~0) and let queued messages drain."""
+        simulator.set_parameters([Parameter("rate_factor", value=1e-6)])
+        self.spin_for(drain)
+
     def close(self) -> None:
         for node in self.nodes:
             self.executor.remove_node(node)

@@ -23,15 +23,17 @@ pytestmark = pytest.mark.timeout(120)
 @pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
 def test_recording_is_complete_and_offline_analysis_equals_live(ros, tmp_path, storage):
     bag = tmp_path / "run"
-    ros.add(SimulatorNode, airspeed=15.0, initial_root_pitch=math.radians(1.0), rate_factor=2.0)
+    sim = ros.add(SimulatorNode, airspeed=15.0, initial_root_pitch=math.radians(1.0),
+                  wait_for_subscribers=2)
     analyzer = ros.add(AnalyzerNode, use_sim_time=True, window=1.0, update_period=0.5)
     recorder = ros.add(RecorderNode, use_sim_time=True, output=str(bag), storage=storage,
                        topics=[itf.MEASUREMENTS, itf.METRICS, itf.EVENTS],
-                       blade_file="model_II", metadata='{"campaign": "test"}')
-    assert ros.spin_until(lambda: analyzer.analyzer.received > 4500, 20.0)
-    ros.nodes.remove(recorder)
-    ros.executor.remove_node(recorder)
-    recorder.destroy_node()  # closes the bag (as on SIGINT)
+                       blade_file="model_II", metadata='{"campaign": "test"}',
+                       discovery_period=0.1)
+    assert ros.spin_until(lambda: analyzer.analyzer.received > 4500, 30.0)
+    ros.pause(sim, 0.5)
+    assert analyzer.analyzer.gaps == 0  # a precondition: the live analyzer lost nothing
+    ros.remove(recorder)  # closes the bag (as on SIGINT)
 
     info = bag_info(bag)
     assert info["topics"][itf.MEASUREMENTS]["type"] == "sensor_msgs/msg/JointState"
@@ -102,13 +104,10 @@ def test_nothing_lost_over_sixty_seconds(ros, tmp_path, rate):
     sim = ros.add(SimulatorNode, airspeed=14.0, rate_factor=rate, wait_for_subscribers=1,
                   initial_root_pitch=0.01)
     assert ros.spin_until(lambda: sim.integrator.time >= 60.0, 60.0 / rate + 30.0)
-    sim.set_parameters([__import__("rclpy").parameter.Parameter("rate_factor", value=1e-6)])
-    ros.spin_for(0.5)  # drain
+    ros.pause(sim, 0.5)
     published = sim.samples_published
     assert ros.spin_until(lambda: recorder.received >= published, 5.0)
-    ros.nodes.remove(recorder)
-    ros.executor.remove_node(recorder)
-    recorder.destroy_node()
+    ros.remove(recorder)
     data = read_measurements(bag)
     grid = np.round(data.stamps * 1000).astype(int)
     assert data.stamps.size == published >= 60_000
@@ -121,19 +120,17 @@ def test_replaying_a_bag_into_a_live_analyzer_reproduces_its_metrics(ros, tmp_pa
 
     bag = tmp_path / "run"
     sim = ros.add(SimulatorNode, airspeed=15.0, initial_root_pitch=math.radians(1.0),
-                  rate_factor=2.0, wait_for_subscribers=2)
+                  wait_for_subscribers=2)
     recorder = ros.add(RecorderNode, use_sim_time=True, output=str(bag),
                        topics=[itf.MEASUREMENTS], discovery_period=0.1)
     live = ros.add(AnalyzerNode, use_sim_time=True, window=1.0, update_period=0.5)
     live_metrics: list = []
     ros.probe().create_subscription(DiagnosticArray, itf.METRICS, live_metrics.append,
                                     itf.STATUS_QOS)
-    assert ros.spin_until(lambda: sim.integrator.time >= 4.0, 20.0)
-    sim.set_parameters([__import__("rclpy").parameter.Parameter("rate_factor", value=1e-6)])
-    ros.spin_for(0.5)
-    recorder.destroy_node()
-    ros.executor.remove_node(recorder)
-    ros.nodes.remove(recorder)
+    assert ros.spin_until(lambda: sim.integrator.time >= 4.0, 30.0)
+    ros.pause(sim, 0.5)
+    assert live.analyzer.gaps == 0  # a precondition: the live analyzer lost nothing
+    ros.remove(recorder)
     del live
 
     second = RosHarness()
@@ -142,7 +139,7 @@ def test_replaying_a_bag_into_a_live_analyzer_reproduces_its_metrics(ros, tmp_pa
         second.probe().create_subscription(DiagnosticArray, itf.METRICS, replayed.append,
                                            itf.STATUS_QOS)
         second.add(AnalyzerNode, use_sim_time=True, window=1.0, update_period=0.5)
-        replay = second.add(ReplayNode, bag=str(bag), rate_factor=2.0)
+        replay = second.add(ReplayNode, bag=str(bag), rate_factor=1.0)
         assert second.spin_until(lambda: replay.finished, 30.0)
         second.spin_for(0.5)
     finally:
@@ -169,11 +166,8 @@ def test_split_by_duration_gives_complete_consecutive_bags(ros, tmp_path):
                        topics=[itf.MEASUREMENTS], discovery_period=0.1)
     sim = ros.add(SimulatorNode, airspeed=12.0, rate_factor=3.0, wait_for_subscribers=1)
     assert ros.spin_until(lambda: sim.integrator.time >= 3.5, 20.0)
-    sim.set_parameters([__import__("rclpy").parameter.Parameter("rate_factor", value=1e-6)])
-    ros.spin_for(0.3)
-    recorder.destroy_node()
-    ros.executor.remove_node(recorder)
-    ros.nodes.remove(recorder)
+    ros.pause(sim, 0.3)
+    ros.remove(recorder)
     assert len(recorder.bags) >= 3
     stamps = np.concatenate([read_measurements(b).stamps for b in recorder.bags])
     grid = np.round(stamps * 1000).astype(int)
