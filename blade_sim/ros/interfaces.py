@@ -65,7 +65,7 @@ def run_node(node_class: type, args: list[str] | None = None, *, sim_time: bool 
     import sys
 
     import rclpy
-    from rclpy.executors import ExternalShutdownException
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
     argv = list(sys.argv if args is None else args)
     if sim_time:
@@ -75,7 +75,13 @@ def run_node(node_class: type, args: list[str] | None = None, *, sim_time: bool 
     status = 0
     try:
         node = node_class()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        # A bounded wait: rclpy's SIGINT/SIGTERM handler shuts the context down, but its wake-up
+        # of a blocked rcl_wait was seen to be lost (about 1 exit in 12); re-checking ok() every
+        # 0.25 s bounds the exit time instead of hanging.
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.25)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, OSError) as exc:  # bad parameter, blade file, programme or bag
