@@ -72,6 +72,7 @@ def run_node(node_class: type, args: list[str] | None = None, *, sim_time: bool 
         argv = [argv[0], "--ros-args", "-p", "use_sim_time:=true", *argv[1:]]
     rclpy.init(args=argv)
     node = None
+    executor = None
     status = 0
     try:
         node = node_class()
@@ -88,6 +89,11 @@ def run_node(node_class: type, args: list[str] | None = None, *, sim_time: bool 
         print(f"{argv[0]}: error: {exc}", file=sys.stderr)
         status = 2
     finally:
+        # Order matters: the executor's pending callback iterator holds the node's handles, and
+        # destroy_node() waits for them (seen to hang, ~1 exit in 40); shutting the executor
+        # down first releases them.
+        if executor is not None:
+            executor.shutdown(timeout_sec=2.0)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

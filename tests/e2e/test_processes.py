@@ -63,9 +63,8 @@ def _listen(seconds: float, predicate) -> tuple[list, list]:
         while time.monotonic() < deadline and not predicate(samples, metrics):
             ex.spin_once(timeout_sec=0.05)
     finally:
-        ex.remove_node(node)
+        ex.shutdown(timeout_sec=2.0)  # first: releases the handles its iterator holds
         node.destroy_node()
-        ex.shutdown(timeout_sec=2.0)
         rclpy.try_shutdown(context=ctx)
     return samples, metrics
 

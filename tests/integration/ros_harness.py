@@ -63,6 +63,8 @@ class RosHarness:
         """Take a node out of the executor and destroy it (a recorder closes its bag)."""
         self.executor.remove_node(node)
         self.nodes.remove(node)
+        # let the executor rebuild its wait set, releasing the node's handles, before destroying
+        self.executor.spin_once(timeout_sec=0.05)
         node.destroy_node()
 
     def pause(self, simulator: Node, drain: float = 0.5) -> None:
@@ -71,8 +73,8 @@ class RosHarness:
         self.spin_for(drain)
 
     def close(self) -> None:
-        for node in self.nodes:
-            self.executor.remove_node(node)
-            node.destroy_node()
+        # shut the executor down first: its pending callback iterator holds the nodes' handles
         self.executor.shutdown(timeout_sec=2.0)
+        for node in self.nodes:
+            node.destroy_node()
         rclpy.try_shutdown(context=self.context)
