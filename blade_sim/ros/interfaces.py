@@ -53,6 +53,12 @@ def seconds_to_stamp(seconds: float, msg_time: object) -> object:
     return msg_time
 
 
+#: Seconds the node teardown may take before the process exits anyway (see run_node).
+TEARDOWN_TIMEOUT = 5.0
+#: Seconds to let rclpy's signal thread finish shutting the context down before teardown.
+SIGNAL_SETTLE_TIME = 1.0
+
+
 def run_node(node_class: type, args: list[str] | None = None, *, sim_time: bool = False) -> int:
     """Standard ``main``: init, spin, exit 0 on SIGINT/SIGTERM, clean up.
 
@@ -82,19 +88,35 @@ def run_node(node_class: type, args: list[str] | None = None, *, sim_time: bool 
         # of a blocked rcl_wait was seen to be lost (about 1 exit in 12); re-checking ok() every
         # 0.25 s bounds the exit time instead of hanging.
         while rclpy.ok():
-            executor.spin_once(timeout_sec=0.25)
+            try:
+                executor.spin_once(timeout_sec=0.25)
+            except Exception:
+                if rclpy.ok():
+                    raise
+                break  # a callback was running when SIGINT/SIGTERM shut the context down
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, OSError) as exc:  # bad parameter, blade file, programme or bag
         print(f"{argv[0]}: error: {exc}", file=sys.stderr)
         status = 2
     finally:
-        # Order matters: the executor's pending callback iterator holds the node's handles, and
-        # destroy_node() waits for them (seen to hang, ~1 exit in 40); shutting the executor
-        # down first releases them.
-        if executor is not None:
-            executor.shutdown(timeout_sec=2.0)
+        # rclpy's own teardown was seen to block, rarely, inside Node.destroy_node() ->
+        # destroy_when_not_in_use() while holding the GIL, racing rclpy's signal thread as it
+        # shuts the context down. Wait for that thread first (time.sleep releases the GIL);
+        # if the teardown still blocks, faulthandler's C-level watchdog (it needs no GIL)
+        # dumps the stacks and ends the process with status 1 instead of hanging.
+        import faulthandler
+        import time
+
         if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+            time.sleep(SIGNAL_SETTLE_TIME)
+        faulthandler.dump_traceback_later(TEARDOWN_TIMEOUT, exit=True)
+        try:
+            if executor is not None and node is not None:
+                executor.remove_node(node)
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+        finally:
+            faulthandler.cancel_dump_traceback_later()
     return status
