@@ -129,7 +129,6 @@ class StallDeficits:
         self._alpha_range = (float(alpha[0]), float(alpha[-1]))
         self._spline = PchipInterpolator(alpha, deficits, axis=0, extrapolate=True)
         self._slope = self._spline.derivative()
-        self._end_values = self._spline(np.array(self._alpha_range))
         self._end_slopes = self._slope(np.array(self._alpha_range))
 
     def __call__(self, alpha: FloatArray) -> tuple[FloatArray, FloatArray]:

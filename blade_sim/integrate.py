@@ -134,11 +134,6 @@ def default_substeps(system: BladeSystem, sample_rate: float) -> int:
     return max(1, math.ceil(omega_max / (sample_rate * MAX_OMEGA_STEP)))
 
 
-@dataclass
-class _Counters:
-    crossings: int = 0
-
-
 class Integrator:
     """Steps a :class:`BladeSystem` sample by sample (the simulator node drives one of these).
 
@@ -185,7 +180,7 @@ class Integrator:
         self.diverged = False
         self.divergence_time: float | None = None
         self.message = "not started"
-        self._counters = _Counters()
+        self._crossings = 0
         ch = system.output_channels
         self._deflection_idx = [ch.index("tip_lag"), ch.index("tip_flap")]
         self._twist_idx = [ch.index("tip_twist"), ch.index("root_pitch")]
@@ -258,7 +253,7 @@ class Integrator:
             y = self._rk4(t, y, tau)
             t += tau
             remaining -= tau
-            self._counters.crossings += 1
+            self._crossings += 1
             g_start = switching(t, y)
             if remaining <= 1e-12 * h:
                 return y
@@ -367,7 +362,7 @@ class Integrator:
     @property
     def freeplay_crossings(self) -> int:
         """Band-edge events located so far."""
-        return self._counters.crossings
+        return self._crossings
 
 
 def simulate(system: BladeSystem, duration: float, *, sample_rate: float = 1000.0,
