@@ -1,0 +1,390 @@
+"""Modal identification from measured responses (pure; no rclpy).
+
+Free decays (after a pluck or an excitation burst):
+
+* :func:`matrix_pencil` — Hua & Sarkar, IEEE Trans. ASSP 38(5), 1990: total-least-squares
+  pencil on the SVD-truncated Hankel matrix; several channels are stacked as block rows (one
+  set of poles, one residue per channel).
+* :func:`era` — Juang & Pappa, J. Guidance 8(5), 1985 (Ho–Kalman realisation): block Hankel of
+  the free decays, SVD, A = Σ^-½ Uᵀ H₁ V Σ^-½; mode shapes from C Ψ.
+
+Output-only (turbulence- or noise-driven response):
+
+* :func:`ssi_cov` — covariance-driven stochastic subspace identification (Peeters & De Roeck,
+  Mech. Syst. Signal Process. 13(6), 1999): block Toeplitz of output correlations, SVD,
+  shift-invariance of the observability matrix. Written here (≈ 40 lines) rather than taken
+  from pyOMA2, whose dependency tree (pandas, pydantic, scikit-learn, openpyxl, requests,
+  tqdm) would outweigh the whole analyzer.
+* :func:`random_decrement` — Cole (NASA CR-2205, 1973): the average of segments that start at
+  up-crossings of a trigger level is a free-decay signature; fit it with :func:`matrix_pencil`.
+
+Single mode, for cross-checks: :func:`log_decrement`, :func:`hilbert_damping`.
+
+Physical poles are picked by a stabilisation criterion (:func:`stabilised_poles`): a pole counts
+when it recurs over consecutive model orders within Δf/f < 1 % and |Δζ| < max(0.002, 5 % ζ);
+its uncertainty is the spread over the orders where it is stable (a scatter, not a
+confidence interval; with one order it is the order-to-order change).
+
+Units: seconds, Hz; damping ratios ζ (fraction of critical; negative = growing).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import signal as sps
+
+__all__ = ["Pole", "Mode", "matrix_pencil", "pencil_model", "era", "era_model", "ssi_cov",
+           "ssi_model", "random_decrement",
+           "log_decrement", "hilbert_damping", "stabilised_poles", "identify_free_decay",
+           "identify_output_only", "mac", "prepare"]
+
+FloatArray = NDArray[np.float64]
+ComplexArray = NDArray[np.complex128]
+
+
+@dataclass(frozen=True)
+class Pole:
+    """One continuous-time pole λ = −ζω ± iω√(1−ζ²) with its shape over the channels."""
+
+    frequency: float          # damped frequency [Hz]
+    damping_ratio: float      # ζ
+    shape: ComplexArray       # residue (MP) or C ψ (ERA/SSI) per channel
+    order: int = 0            # model order that produced it
+
+    @property
+    def eigenvalue(self) -> complex:
+        w = 2 * math.pi * self.frequency / math.sqrt(max(1.0 - self.damping_ratio ** 2, 1e-12))
+        return complex(-self.damping_ratio * w, 2 * math.pi * self.frequency)
+
+
+@dataclass(frozen=True)
+class Mode:
+    """A stabilised mode: mean frequency and damping over the stable orders, their spread."""
+
+    frequency: float
+    damping_ratio: float
+    frequency_std: float
+    damping_std: float
+    shape: ComplexArray
+    orders: int                           # number of orders it was stable over
+    method: str = ""
+    channels: tuple[str, ...] = field(default_factory=tuple)
+
+    def as_dict(self) -> dict[str, object]:
+        return {"frequency_hz": self.frequency, "damping_ratio": self.damping_ratio,
+                "frequency_std_hz": self.frequency_std, "damping_std": self.damping_std,
+                "stable_orders": self.orders, "method": self.method,
+                "shape_abs": [float(abs(v)) for v in self.shape],
+                "shape_phase_deg": [float(np.degrees(np.angle(v))) for v in self.shape]}
+
+
+def mac(a: ComplexArray, b: ComplexArray) -> float:
+    """Modal assurance criterion |aᴴb|² / (aᴴa bᴴb) ∈ [0, 1]."""
+    a, b = np.asarray(a, complex), np.asarray(b, complex)
+    den = float(np.real(np.vdot(a, a) * np.vdot(b, b)))
+    return float(abs(np.vdot(a, b)) ** 2 / den) if den > 0 else 0.0
+
+
+def _as_channels(y: FloatArray) -> FloatArray:
+    y = np.asarray(y, dtype=float)
+    if y.ndim == 1:
+        y = y[:, None]
+    if y.ndim != 2 or y.shape[0] < 16:
+        raise ValueError(f"need (samples, channels) with ≥ 16 samples, got {y.shape}")
+    if not np.all(np.isfinite(y)):
+        raise ValueError("the record holds NaN or inf samples")
+    return y
+
+
+def prepare(y: FloatArray, sample_rate: float, *, max_frequency: float | None = None,
+            oversampling: float = 10.0, detrend: bool = True) -> tuple[FloatArray, float, FloatArray]:
+    """Scale each channel to unit RMS, remove its mean, and decimate to ≈ ``oversampling`` ×
+    ``max_frequency`` (analysis.md §4: poles crowd z = 1 when oversampled).
+
+    Returns (scaled record, new sample rate, channel scales).
+    """
+    y = _as_channels(y)
+    if detrend:
+        y = y - np.mean(y, axis=0)
+    scale = np.sqrt(np.mean(y ** 2, axis=0))
+    scale = np.where(scale > 0, scale, 1.0)
+    y = y / scale
+    fs = float(sample_rate)
+    if max_frequency is not None and max_frequency > 0:
+        factor = int(fs // (oversampling * max_frequency))
+        if factor >= 2:
+            y = sps.decimate(y, factor, axis=0, ftype="fir", zero_phase=True)
+            fs /= factor
+    return y, fs, scale
+
+
+def _poles_from_z(z: ComplexArray, shapes: ComplexArray, sample_rate: float, order: int,
+                  fmax: float) -> list[Pole]:
+    out = []
+    for i, zi in enumerate(z):
+        if zi == 0 or zi.imag <= 0:
+            continue
+        lam = np.log(zi) * sample_rate
+        w = abs(lam)
+        f = lam.imag / (2 * math.pi)
+        if not (0 < f < fmax) or w == 0:
+            continue
+        out.append(Pole(float(f), float(-lam.real / w), shapes[:, i], order))
+    return sorted(out, key=lambda p: p.frequency)
+
+
+def pencil_model(y: FloatArray, sample_rate: float, *, pencil: int | None = None,
+                 max_pencil: int = 200) -> Callable[[int], list[Pole]]:
+    """Matrix pencil (Hua & Sarkar 1990) with one SVD shared by every model order.
+
+    y : (K,) or (K, channels) free decay, channels stacked as block rows of the Hankel matrix;
+    pencil : L (default min(K/3, ``max_pencil``)). The returned function gives the poles for a
+    model order (number of complex exponentials, 2 per oscillatory mode); shapes are the
+    complex amplitudes per channel (least squares on the Vandermonde matrix).
+    """
+    y = _as_channels(y)
+    k, channels = y.shape
+    L = pencil or min(k // 3, max_pencil)
+    hankel = np.vstack([np.lib.stride_tricks.sliding_window_view(y[:, c], L + 1)
+                        for c in range(channels)])
+    _, _, vh = np.linalg.svd(hankel, full_matrices=False)
+    steps = np.arange(k)
+
+    def poles(order: int) -> list[Pole]:
+        order = min(order, L - 1)
+        v = vh[:order].conj().T                         # (L+1, order)
+        z = np.linalg.eigvals(np.linalg.pinv(v[:-1]) @ v[1:])
+        # Vandermonde columns z^k, each scaled by its largest magnitude so that growing
+        # (spurious or fluttering) poles neither overflow nor swamp the least squares.
+        logz = np.log(np.where(z == 0, 1e-300, z))
+        shift = np.maximum(logz.real, 0.0) * (k - 1)
+        vander = np.exp(np.outer(steps, logz) - shift[None, :])   # (K, order)
+        coef, *_ = np.linalg.lstsq(vander, y.astype(complex), rcond=None)
+        amp = coef * np.exp(-shift)[:, None]
+        return _poles_from_z(z, amp.T, sample_rate, order, sample_rate / 2)
+
+    return poles
+
+
+def matrix_pencil(y: FloatArray, sample_rate: float, order: int, *,
+                  pencil: int | None = None) -> list[Pole]:
+    """Poles of a sum of damped exponentials at one model order (see :func:`pencil_model`)."""
+    return pencil_model(y, sample_rate, pencil=pencil)(order)
+
+
+def era_model(y: FloatArray, sample_rate: float, *, rows: int | None = None,
+              max_rows: int = 200) -> Callable[[int], list[Pole]]:
+    """Eigensystem realisation (Juang & Pappa 1985) with one SVD shared by every order.
+
+    Each channel's free decay is one output of a single impulse: block Hankel H₀ of ``rows``
+    block rows (default min(K/3, ``max_rows``)) and K − rows − 1 columns, H₁ shifted by one
+    sample; A = Σ^-½ Uᵀ H₁ V Σ^-½, C = first block row of U Σ^½, shapes C ψ.
+    """
+    y = _as_channels(y)
+    k, channels = y.shape
+    r = rows or min(k // 3, max_rows)
+    cols = k - r - 1
+    blocks = np.stack([np.lib.stride_tricks.sliding_window_view(y[:, c], cols + 1)[:r]
+                       for c in range(channels)], axis=1)           # (r, channels, cols+1)
+    h = blocks.reshape(r * channels, cols + 1)
+    h0, h1 = h[:, :-1], h[:, 1:]
+    u, s, vh = np.linalg.svd(h0, full_matrices=False)
+
+    def poles(order: int) -> list[Pole]:
+        order = min(order, s.size)
+        uu, ss, vv = u[:, :order], s[:order], vh[:order]
+        root = 1.0 / np.sqrt(ss)
+        a = (root[:, None] * (uu.T @ h1 @ vv.T)) * root[None, :]
+        z, psi = np.linalg.eig(a)
+        c = uu[:channels] * np.sqrt(ss)[None, :]
+        return _poles_from_z(z, c @ psi, sample_rate, order, sample_rate / 2)
+
+    return poles
+
+
+def era(y: FloatArray, sample_rate: float, order: int, *, rows: int | None = None) -> list[Pole]:
+    """Poles and mode shapes at one model order (see :func:`era_model`)."""
+    return era_model(y, sample_rate, rows=rows)(order)
+
+
+def ssi_model(y: FloatArray, sample_rate: float, *, lags: int = 40) -> Callable[[int], list[Pole]]:
+    """Output-only poles by covariance-driven SSI (Peeters & De Roeck 1999), one SVD for all
+    orders.
+
+    R_i = E[y_{k+i} y_kᵀ] for i ≤ 2·lags (by FFT); the block Toeplitz T₁ (lags × lags blocks
+    of R_{lags+i−j}) factors as O Γ; A = O↑⁺ O↓, C = first block row of O.
+    """
+    y = _as_channels(y)
+    y = y - np.mean(y, axis=0)
+    k, channels = y.shape
+    n = 2 * lags + 1
+    nfft = 1 << (k + n - 1).bit_length()
+    spec = np.fft.rfft(y, nfft, axis=0)
+    corr = np.fft.irfft(spec[:, :, None] * spec[:, None, :].conj(), nfft, axis=0)[:n] / k
+    toeplitz = np.block([[corr[lags + i - j] for j in range(lags)] for i in range(lags)])
+    u, s, _ = np.linalg.svd(toeplitz)
+
+    def poles(order: int) -> list[Pole]:
+        obs = u[:, :order] * np.sqrt(s[:order])[None, :]
+        a = np.linalg.pinv(obs[:-channels]) @ obs[channels:]
+        z, psi = np.linalg.eig(a)
+        return _poles_from_z(z, obs[:channels] @ psi, sample_rate, order, sample_rate / 2)
+
+    return poles
+
+
+def ssi_cov(y: FloatArray, sample_rate: float, order: int, *, lags: int = 40) -> list[Pole]:
+    """SSI-cov poles at one model order (see :func:`ssi_model`)."""
+    return ssi_model(y, sample_rate, lags=lags)(order)
+
+
+def random_decrement(x: FloatArray, sample_rate: float, segment: float, *,
+                     level: float = 1.0, others: FloatArray | None = None) -> tuple[FloatArray, int]:
+    """(signature, triggers): the mean of segments of ``segment`` seconds that start where x
+    crosses ``level`` × σ upwards (Cole 1973). ``others`` (K, C) are averaged on the same
+    triggers (cross signatures); the result is then (samples, 1 + C).
+    """
+    x = np.asarray(x, dtype=float) - np.mean(x)
+    n = int(round(segment * sample_rate))
+    thr = level * np.std(x)
+    starts = np.flatnonzero((x[:-1] < thr) & (x[1:] >= thr)) + 1
+    starts = starts[starts + n <= x.size]
+    if starts.size == 0:
+        raise ValueError("no trigger crossings: record too short or level too high")
+    data = x[:, None] if others is None else np.column_stack([x, np.asarray(others, float)])
+    index = starts[:, None] + np.arange(n)[None, :]
+    signature = data[index].mean(axis=0)
+    return (signature[:, 0] if others is None else signature), int(starts.size)
+
+
+def log_decrement(x: FloatArray, sample_rate: float) -> tuple[float, float]:
+    """(f [Hz], ζ) of a single-mode decay from a line fit of ln|peak| against time."""
+    x = np.asarray(x, dtype=float) - np.mean(x)
+    peaks, _ = sps.find_peaks(x)
+    peaks = peaks[x[peaks] > 0]
+    if peaks.size < 3:
+        raise ValueError("fewer than 3 positive peaks")
+    t = peaks / sample_rate
+    slope = np.polyfit(t, np.log(x[peaks]), 1)[0]
+    fd = (peaks.size - 1) / (t[-1] - t[0])
+    wd = 2 * math.pi * fd
+    zeta = -slope / math.hypot(slope, wd)
+    return float(fd), float(zeta)
+
+
+def hilbert_damping(x: FloatArray, sample_rate: float, *, trim: float = 0.1) -> tuple[float, float]:
+    """(f, ζ) from the Hilbert envelope slope and the instantaneous frequency, ends trimmed."""
+    x = np.asarray(x, dtype=float) - np.mean(x)
+    analytic = sps.hilbert(x)
+    n = x.size
+    sel = slice(int(trim * n), int((1 - trim) * n))
+    t = np.arange(n)[sel] / sample_rate
+    slope = np.polyfit(t, np.log(np.abs(analytic[sel])), 1)[0]
+    phase = np.unwrap(np.angle(analytic))[sel]
+    wd = np.polyfit(t, phase, 1)[0]
+    return float(wd / (2 * math.pi)), float(-slope / math.hypot(slope, wd))
+
+
+def stabilised_poles(identify: Callable[[int], list[Pole]], orders: Sequence[int], *,
+                     freq_tol: float = 0.01, damping_tol: float = 0.05,
+                     damping_abs_tol: float = 0.002, min_stable: int | None = None,
+                     damping_range: tuple[float, float] = (-0.3, 0.6),
+                     method: str = "", channels: Sequence[str] = ()) -> list[Mode]:
+    """Modes that recur over at least ``min_stable`` consecutive orders (stabilisation diagram).
+
+    A pole at order n is stable when a pole at the previous order lies within Δf/f <
+    ``freq_tol`` and |Δζ| < max(``damping_abs_tol``, ``damping_tol``·|ζ|). Chains of stable
+    poles are clustered by frequency; each cluster gives the mean and the standard deviation.
+    ``min_stable`` defaults to half the orders tried (at least 3): noise poles wander.
+    """
+    orders = list(orders)
+    if min_stable is None:
+        min_stable = max(3, len(orders) // 2)
+    diagram = [(n, [p for p in identify(n) if damping_range[0] < p.damping_ratio < damping_range[1]])
+               for n in orders]
+    chains: list[list[Pole]] = []
+    open_chains: list[list[Pole]] = []
+    for _, poles in diagram:
+        next_open: list[list[Pole]] = []
+        used: set[int] = set()
+        for chain in open_chains:
+            last = chain[-1]
+            best, best_df = None, math.inf
+            for j, p in enumerate(poles):
+                if j in used:
+                    continue
+                df = abs(p.frequency - last.frequency) / last.frequency
+                dz = abs(p.damping_ratio - last.damping_ratio)
+                if df < freq_tol and dz < max(damping_abs_tol, damping_tol * abs(last.damping_ratio)) \
+                        and df < best_df:
+                    best, best_df = j, df
+            if best is not None:
+                used.add(best)
+                chain.append(poles[best])
+                next_open.append(chain)
+            else:
+                chains.append(chain)
+        for j, p in enumerate(poles):
+            if j not in used:
+                next_open.append([p])
+        open_chains = next_open
+    chains.extend(open_chains)
+    modes = []
+    for chain in chains:
+        if len(chain) < min_stable:
+            continue
+        f = np.array([p.frequency for p in chain])
+        z = np.array([p.damping_ratio for p in chain])
+        shape = chain[-1].shape
+        k = int(np.argmax(np.abs(shape)))
+        shape = shape * np.exp(-1j * np.angle(shape[k])) / max(abs(shape[k]), 1e-300)
+        modes.append(Mode(float(np.mean(f)), float(np.mean(z)), float(np.std(f, ddof=1)),
+                          float(np.std(z, ddof=1)), shape, len(chain), method, tuple(channels)))
+    # one mode per frequency cluster: keep the longest chain
+    modes.sort(key=lambda m: -m.orders)
+    kept: list[Mode] = []
+    for m in modes:
+        if all(abs(m.frequency - k.frequency) > freq_tol * 2 * k.frequency for k in kept):
+            kept.append(m)
+    return sorted(kept, key=lambda m: m.frequency)
+
+
+def identify_free_decay(y: FloatArray, sample_rate: float, *, method: str = "mp",
+                        max_frequency: float = 40.0, max_order: int = 24,
+                        channels: Sequence[str] = (), oversampling: float = 8.0) -> list[Mode]:
+    """Stabilised modes of a free decay (MP or ERA over orders 4, 6, …, ``max_order``).
+
+    The record is centred, scaled per channel and decimated to ≈ ``oversampling`` ×
+    ``max_frequency``; shapes are returned in the original channel units.
+    """
+    yp, fs, scale = prepare(y, sample_rate, max_frequency=max_frequency,
+                            oversampling=oversampling)
+    if method not in ("mp", "era"):
+        raise ValueError(f"method={method!r}: choose 'mp' (matrix pencil) or 'era'")
+    model = pencil_model(yp, fs) if method == "mp" else era_model(yp, fs)
+    modes = stabilised_poles(model, range(4, max_order + 1, 2),
+                             method=method, channels=channels)
+    return [_rescale(m, scale) for m in modes if m.frequency <= max_frequency]
+
+
+def identify_output_only(y: FloatArray, sample_rate: float, *, max_frequency: float = 40.0,
+                         max_order: int = 24, lags: int | None = None,
+                         channels: Sequence[str] = (), oversampling: float = 8.0) -> list[Mode]:
+    """Stabilised modes of a noise-driven response by SSI-cov over orders 4, 6, …"""
+    yp, fs, scale = prepare(y, sample_rate, max_frequency=max_frequency,
+                            oversampling=oversampling)
+    nlags = lags or max(max_order, int(round(fs / max(max_frequency, 1e-9) * 4)))
+    modes = stabilised_poles(ssi_model(yp, fs, lags=nlags),
+                             range(4, max_order + 1, 2), method="ssi-cov", channels=channels)
+    return [_rescale(m, scale) for m in modes if m.frequency <= max_frequency]
+
+
+def _rescale(m: Mode, scale: FloatArray) -> Mode:
+    shape = m.shape * scale
+    return Mode(m.frequency, m.damping_ratio, m.frequency_std, m.damping_std, shape, m.orders,
+                m.method, m.channels)

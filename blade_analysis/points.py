@@ -1,0 +1,353 @@
+"""Per-test-point analysis and the flutter monitor across points (pure; no rclpy).
+
+One code path serves the live analyzer node and the offline analysis of a bag:
+
+* :class:`PointSegmenter` — fed the measurement stream sample by sample, it cuts it into test
+  points: plateaus of the ``airspeed`` channel (constant within ``airspeed_tolerance``) lasting
+  at least ``min_dwell`` seconds. A point is closed when the airspeed leaves the plateau or the
+  stream ends; the ramps between points are skipped.
+* :func:`analyze_point` — one point: spectra, envelope growth, and then
+  - a decaying response (after a pluck or a burst): modal identification of the free decay
+    (matrix pencil or ERA, stabilised) from the largest response onward, and the envelope
+    margin;
+  - a steady or growing one: LCO bounds, frequency and phases over the last
+    ``lco_window`` seconds, and the motion class;
+  - a sine command (``cam_pitch`` or ``table_acceleration`` oscillating): the first-harmonic
+    response against the command and a stroboscopic classification.
+* :class:`FlutterMonitor` — tracks modes over the points (V-g, V-f) and predicts the flutter
+  speed by the three estimators of :mod:`blade_analysis.prediction`, with the alarm.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import classify, forced, lco, modal, prediction, spectra, tracking
+
+__all__ = ["PointSettings", "TestPoint", "PointResult", "PointSegmenter", "analyze_point",
+           "FlutterMonitor", "analyze_stream"]
+
+FloatArray = NDArray[np.float64]
+
+#: The command channels that can carry a sine excitation (measurement names).
+COMMAND_CHANNELS = ("cam_pitch", "table_acceleration")
+
+
+@dataclass(frozen=True)
+class PointSettings:
+    """Settings of the per-point analysis (SI; see msg_docs/nodes/analyzer.md)."""
+
+    channels: tuple[str, ...] = ("tip_twist", "tip_flap", "tip_lag", "root_pitch")
+    reference: str = "tip_twist"
+    airspeed_channel: str = "airspeed"
+    airspeed_tolerance: float = 0.01          # m/s
+    min_dwell: float = 1.0                    # s
+    max_point_duration: float = 300.0         # s kept per point (the latest)
+    max_frequency: float = 40.0               # Hz, highest mode identified
+    modal_method: str = "mp"                  # "mp" or "era"
+    decay_floor: float = 0.02                 # decay analysed until the envelope < this × peak
+    max_decay: float = 4.0                    # s
+    lco_window: float = 10.0                  # s, the latest part of a point for LCO metrics
+    settle_ratio: float = 0.25                # final/initial amplitude below which it decays
+    growth_rel_tol: float = 2e-3
+    growth_abs_tol: float = 0.05              # 1/s
+    noise_floor: float = 1e-7                 # RMS below which a channel is quiet
+    air_density: float = 1.225                # kg/m³ (Table 1)
+    flutter_margin: float = 0.15              # alarm when V_F < U (1 + margin)
+    min_damping: float = 0.015                # alarm when the critical ζ falls below
+    spectrum: spectra.SpectrumSettings = spectra.SpectrumSettings(lines=800)
+
+    def __post_init__(self) -> None:
+        if self.reference not in self.channels:
+            raise ValueError(f"reference {self.reference!r} is not among channels {self.channels}")
+        if self.modal_method not in ("mp", "era"):
+            raise ValueError(f"modal_method={self.modal_method!r}: choose 'mp' or 'era'")
+        for name in ("airspeed_tolerance", "min_dwell", "max_frequency", "max_decay",
+                     "lco_window", "air_density"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name}={value!r} must be finite and > 0")
+
+
+@dataclass
+class TestPoint:
+    """The samples of one airspeed plateau."""
+
+    index: int
+    airspeed: float
+    sample_rate: float
+    times: FloatArray
+    data: dict[str, FloatArray]
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1] - self.times[0]) if self.times.size else 0.0
+
+
+@dataclass
+class PointResult:
+    """Everything measured at one test point (JSON-ready through :meth:`as_dict`)."""
+
+    index: int
+    airspeed: float
+    start: float
+    duration: float
+    motion: str
+    growth: lco.Growth
+    dominant_frequency: float
+    flatness: float
+    harmonics: dict[str, float]
+    modes: list[modal.Mode] = field(default_factory=list)
+    envelope_margin: float | None = None
+    lco: lco.LCOMetrics | None = None
+    classification: classify.Classification | None = None
+    forced: forced.ForcedPoint | None = None
+    notes: list[str] = field(default_factory=list)
+
+    def as_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "index": self.index, "airspeed_m_s": self.airspeed, "start_s": self.start,
+            "duration_s": self.duration, "motion": self.motion,
+            "growth_rate_per_s": self.growth.rate, "growth_rate_std": self.growth.rate_std,
+            "state": self.growth.state, "dominant_frequency_hz": self.dominant_frequency,
+            "spectral_flatness": self.flatness, "harmonics": self.harmonics,
+            "modes": [m.as_dict() for m in self.modes], "envelope_margin": self.envelope_margin,
+            "notes": self.notes}
+        if self.lco is not None:
+            out["lco"] = {"frequency_hz": self.lco.frequency, "reference": self.lco.reference,
+                          "phase_deg": self.lco.phase_deg,
+                          "bounds": {c: {"upper": b.upper, "lower": b.lower,
+                                         "amplitude_cv": b.amplitude_cv, "cycles": b.cycles}
+                                     for c, b in self.lco.bounds.items()}}
+        if self.classification is not None:
+            out["classification"] = self.classification.as_dict()
+        if self.forced is not None:
+            out["forced"] = self.forced.as_dict()
+        return out
+
+
+class PointSegmenter:
+    """Cuts a sample stream into airspeed plateaus; :meth:`add` returns a closed point or None."""
+
+    def __init__(self, channels: Sequence[str], sample_rate: float,
+                 settings: PointSettings = PointSettings()) -> None:
+        self.channels = list(dict.fromkeys([*channels, *COMMAND_CHANNELS]))
+        self.sample_rate = sample_rate
+        self.settings = settings
+        self._capacity = int(settings.max_point_duration * sample_rate)
+        self._reset(None)
+        self.count = 0
+
+    def _reset(self, airspeed: float | None) -> None:
+        self._airspeed = airspeed
+        self._times: list[float] = []
+        self._rows: list[list[float]] = []
+
+    def add(self, stamp: float, values: Mapping[str, float]) -> TestPoint | None:
+        u = values.get(self.settings.airspeed_channel, math.nan)
+        closed = None
+        if self._airspeed is None or not abs(u - self._airspeed) <= self.settings.airspeed_tolerance:
+            closed = self.close()
+            self._reset(u)
+        self._times.append(stamp)
+        self._rows.append([values.get(c, math.nan) for c in self.channels])
+        if len(self._times) > self._capacity:
+            del self._times[0], self._rows[0]
+        return closed
+
+    def close(self) -> TestPoint | None:
+        """The current plateau as a point if it lasted ``min_dwell`` (and is not at U = 0)."""
+        if not self._times or self._airspeed is None or not math.isfinite(self._airspeed):
+            return None
+        times = np.asarray(self._times)
+        if times[-1] - times[0] < self.settings.min_dwell or self._airspeed <= 0:
+            self._times, self._rows = [], []
+            return None
+        rows = np.asarray(self._rows)
+        data = {c: rows[:, i] for i, c in enumerate(self.channels)}
+        point = TestPoint(self.count, float(self._airspeed), self.sample_rate, times, data)
+        self.count += 1
+        self._times, self._rows = [], []
+        return point
+
+
+def _command_frequency(point: TestPoint, settings: PointSettings) -> tuple[str, float] | None:
+    """(channel, frequency) of a sine command in the point, if one is present."""
+    for name in COMMAND_CHANNELS:
+        x = point.data.get(name)
+        if x is None or not np.all(np.isfinite(x)) or np.std(x) <= 1e-12:
+            continue
+        f, p = spectra.power_spectrum(x, point.sample_rate, settings.spectrum)
+        peak = spectra.dominant_peak(f, p)
+        if peak is not None and spectra.spectral_flatness(p) < 0.05:
+            return name, peak.frequency
+    return None
+
+
+def analyze_point(point: TestPoint, settings: PointSettings = PointSettings()) -> PointResult:
+    """Analyse one test point (see the module docstring for the branches)."""
+    fs = point.sample_rate
+    channels = [c for c in settings.channels if c in point.data
+                and np.all(np.isfinite(point.data[c]))]
+    notes: list[str] = []
+    if settings.reference not in channels:
+        raise ValueError(f"reference channel {settings.reference!r} missing or not finite")
+    ref = point.data[settings.reference]
+    f, p = spectra.power_spectrum(ref, fs, settings.spectrum)
+    peak = spectra.dominant_peak(f, p)
+    f0 = peak.frequency if peak else 0.0
+    flat = spectra.spectral_flatness(p)
+    harm = spectra.harmonic_content(f, p, f0) if f0 > 0 else {}
+    growth = lco.envelope_growth(ref, fs, frequency=f0 or None, rel_tol=settings.growth_rel_tol,
+                                 abs_tol=settings.growth_abs_tol,
+                                 noise_floor=settings.noise_floor)
+    result = PointResult(point.index, point.airspeed, float(point.times[0]), point.duration,
+                         growth.state, growth, f0, flat, harm, notes=notes)
+    if growth.state == "quiet":
+        return result
+    command = _command_frequency(point, settings)
+    settled = False
+    if growth.state == "steady" and command is None:
+        # A disturbance that dies out to a small residual motion (a rest position by a
+        # freeplay edge, paper Fig. 8) is a decay even if the tail is a steady wiggle.
+        start = int(np.argmax(np.abs(ref - np.median(ref))))
+        head = ref[start:start + int(fs)]
+        tail = ref[-max(int(min(2.0, 0.2 * point.duration) * fs), 2):]
+        a0, a1 = 0.5 * np.ptp(head), 0.5 * np.ptp(tail)
+        if start < ref.size - tail.size and a1 < settings.settle_ratio * a0:
+            settled = True
+            notes.append(f"settles: amplitude {a0:.4g} → {a1:.4g} "
+                         f"(< {settings.settle_ratio:g} of the initial)")
+    if (growth.state == "decaying" or settled) and command is None:
+        start = int(np.argmax(np.abs(ref - np.mean(ref[-max(1, ref.size // 5):]))))
+        decay = ref[start:]
+        env = np.abs(decay - np.mean(decay[-max(1, decay.size // 5):]))
+        running = np.maximum.accumulate(env[::-1])[::-1]          # the envelope's upper hull
+        below = np.flatnonzero(running < settings.decay_floor * running[0])
+        stop = int(below[0]) if below.size else decay.size
+        stop = min(max(stop, int(0.5 * fs)), int(settings.max_decay * fs), decay.size)
+        block = np.column_stack([point.data[c][start:start + stop] for c in channels])
+        try:
+            result.modes = modal.identify_free_decay(
+                block, fs, method=settings.modal_method, max_frequency=settings.max_frequency,
+                channels=channels)
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            notes.append(f"modal identification failed: {exc}")
+        if stop >= int(0.5 * fs):
+            result.envelope_margin = prediction.envelope_margin(block, fs)
+        notes.append(f"free decay {start / fs:.3f}–{(start + stop) / fs:.3f} s into the point")
+        result.motion = "decaying"
+        return result
+    n = min(ref.size, int(settings.lco_window * fs))
+    window = {c: point.data[c][-n:] for c in channels}
+    result.lco = lco.lco_metrics(window, fs, reference=settings.reference,
+                                 settings=settings.spectrum, rel_tol=settings.growth_rel_tol,
+                                 abs_tol=settings.growth_abs_tol,
+                                 noise_floor={c: settings.noise_floor for c in channels})
+    if command is not None:
+        name, fc = command
+        try:
+            result.forced = forced.first_harmonic_response(window[settings.reference],
+                                                           point.data[name][-n:], fs, fc)
+        except ValueError as exc:
+            notes.append(f"forced response: {exc}")
+        result.classification = classify.classify_motion(window[settings.reference], fs,
+                                                         forcing_period=1.0 / fc,
+                                                         settings=settings.spectrum)
+        notes.append(f"sine command on {name} at {fc:.4g} Hz")
+    else:
+        result.classification = classify.classify_motion(
+            window[settings.reference], fs, dominant_frequency=result.lco.frequency or None,
+            settings=settings.spectrum)
+    if growth.state == "growing":
+        result.motion = "growing"
+    elif result.classification.label == "periodic":
+        result.motion = "forced periodic" if command else "lco"
+        if result.classification.period and result.classification.period > 1:
+            result.motion += f" period-{result.classification.period}"
+    else:
+        result.motion = result.classification.label
+    return result
+
+
+class FlutterMonitor:
+    """Mode tracks and flutter predictions over the test points seen so far."""
+
+    def __init__(self, settings: PointSettings = PointSettings()) -> None:
+        self.settings = settings
+        self.results: list[PointResult] = []
+
+    def add(self, result: PointResult) -> None:
+        self.results.append(result)
+
+    @property
+    def modal_points(self) -> list[PointResult]:
+        return [r for r in self.results if r.modes]
+
+    def tracks(self) -> list[tracking.Track]:
+        return tracking.track_modes([(r.airspeed, r.modes) for r in self.modal_points])
+
+    def predictions(self) -> dict[str, Any]:
+        """The three estimators, the critical mode, the alarm (JSON-ready)."""
+        s = self.settings
+        tracks = self.tracks()
+        crit = tracking.critical_track(tracks)
+        out: dict[str, Any] = {"points": len(self.modal_points), "predictions": [],
+                               "alarm": [], "critical_track": None, "partner_track": None}
+        current = max((r.airspeed for r in self.results), default=0.0)
+        if crit is None:
+            out["predictions"] = [prediction._refuse(m, 0, "no identified modes").as_dict()
+                                  for m in ("damping extrapolation", "Zimmerman-Weissenburger",
+                                            "envelope function")]
+            return out
+        out["critical_track"] = crit.index
+        preds = [prediction.damping_extrapolation(crit.speeds, crit.damping, crit.damping_std,
+                                                  density=s.air_density)]
+        pair = tracking.coupling_pair(tracks)
+        partner = pair[1] if pair is not None else None
+        if partner is not None:
+            out["partner_track"] = partner.index
+            common = [u for u in crit.speeds if u in partner.speeds]
+            rows, stds = [], []
+            for u in common:
+                a, b = crit.at(u), partner.at(u)
+                rows.append((a.frequency, a.damping_ratio, b.frequency, b.damping_ratio))
+                stds.append((a.frequency_std, a.damping_std, b.frequency_std, b.damping_std))
+            preds.append(prediction.zimmerman_weissenburger(common, rows, stds,
+                                                            density=s.air_density))
+        else:
+            preds.append(prediction._refuse("Zimmerman-Weissenburger", len(crit.speeds),
+                                            "no second mode tracked"))
+        env = [(r.airspeed, r.envelope_margin) for r in self.results
+               if r.envelope_margin is not None]
+        preds.append(prediction.envelope_prediction([u for u, _ in env], [g for _, g in env]))
+        out["predictions"] = [p.as_dict() for p in preds]
+        alarm = prediction.flutter_alarm(preds, current, s.flutter_margin)
+        if crit.modes[-1].damping_ratio < s.min_damping:
+            alarm.append(f"critical damping {crit.modes[-1].damping_ratio:.4f} < {s.min_damping}")
+        out["alarm"] = alarm
+        out["current_airspeed_m_s"] = current
+        return out
+
+
+def analyze_stream(times: FloatArray, data: Mapping[str, FloatArray], sample_rate: float,
+                   settings: PointSettings = PointSettings()) -> FlutterMonitor:
+    """Offline: segment a whole recorded stream, analyse every point, return the monitor."""
+    seg = PointSegmenter(settings.channels, sample_rate, settings)
+    monitor = FlutterMonitor(settings)
+    names = list(data)
+    columns = [np.asarray(data[c]) for c in names]
+    for k, stamp in enumerate(times):
+        point = seg.add(float(stamp), {c: float(col[k]) for c, col in zip(names, columns)})
+        if point is not None:
+            monitor.add(analyze_point(point, settings))
+    point = seg.close()
+    if point is not None:
+        monitor.add(analyze_point(point, settings))
+    return monitor

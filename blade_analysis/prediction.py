@@ -1,0 +1,239 @@
+"""Flutter-onset prediction from subcritical test points (pure; no rclpy).
+
+Three estimators, side by side (analysis.md §2; Dimitriadis & Cooper, J. Aircraft 38(2), 2001):
+
+* :func:`damping_extrapolation` — fit ζ of the critical mode against dynamic pressure q
+  (linear and quadratic) and extrapolate to ζ = 0. Known to mislead on "hard" (hump-mode)
+  flutter (Kehoe, NASA TM-4720), so it reports its confidence as ``low`` when the two fits
+  disagree, and no speed when neither crosses zero ahead.
+* :func:`zimmerman_weissenburger` — flutter margin of Zimmerman & Weissenburger (J. Aircraft
+  1(4), 1964): from the four poles of the two coupling modes, the characteristic polynomial
+  s⁴ + a₁s³ + a₂s² + a₃s + a₄ gives F = a₂(a₃/a₁) − (a₃/a₁)² − a₄ (Routh), ≈ quadratic in q.
+  F(q) = B₂q² + B₁q + B₀ is fitted and solved for F = 0.
+* :func:`envelope_prediction` — the envelope function of Cooper, Emslie & Wright (J. Aircraft
+  30(5), 1993): the time centroid T_c of the Hilbert envelope of the free decay (an impulse
+  response) grows without bound at flutter. On a finite record of length T the centroid of an
+  undamped envelope is T/2, so the margin used is 1/T_c − 2/T (→ 0 at flutter), extrapolated
+  linearly in U.
+
+Every estimator refuses to predict from fewer than 3 points and gives a standard deviation
+of the predicted speed by Monte Carlo over the stated uncertainties of its inputs (fixed seed).
+:func:`flutter_alarm` flags a prediction within ``margin`` of the current speed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import signal as sps
+
+__all__ = ["Prediction", "damping_extrapolation", "zimmerman_weissenburger",
+           "flutter_margin", "envelope_margin", "envelope_prediction", "flutter_alarm",
+           "MIN_POINTS"]
+
+FloatArray = NDArray[np.float64]
+
+#: Fewest subcritical points any estimator will predict from.
+MIN_POINTS = 3
+_DRAWS = 400
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """A predicted flutter speed [m/s] with its spread, or None with the reason."""
+
+    method: str
+    speed: float | None
+    speed_std: float | None
+    confidence: str        # "high", "medium", "low" or "none"
+    points: int
+    message: str
+
+    def as_dict(self) -> dict[str, object]:
+        return asdict(self)
+
+
+def _refuse(method: str, n: int, why: str) -> Prediction:
+    return Prediction(method, None, None, "none", n, why)
+
+
+def _dynamic_pressure(speeds: FloatArray, density: float) -> FloatArray:
+    return 0.5 * density * np.asarray(speeds, dtype=float) ** 2
+
+
+def _first_root_above(coeffs: FloatArray, lower: float) -> float | None:
+    roots = np.roots(coeffs)
+    real = roots[np.abs(roots.imag) <= 1e-9 * np.maximum(1.0, np.abs(roots.real))].real
+    ahead = real[real > lower]
+    return float(np.min(ahead)) if ahead.size else None
+
+
+def _confidence(spread: float | None, speed: float, disagree: bool = False) -> str:
+    if disagree:
+        return "low"
+    if spread is None or not math.isfinite(spread):
+        return "medium"     # no input uncertainty given: cannot rank it higher
+    rel = spread / speed
+    return "high" if rel < 0.03 else "medium" if rel < 0.10 else "low"
+
+
+def _monte_carlo(solve, draws: list[FloatArray]) -> tuple[float | None, float]:
+    """(std of the solutions, fraction that found one) over perturbed inputs."""
+    out = [solve(*d) for d in zip(*draws)]
+    ok = np.array([v for v in out if v is not None and math.isfinite(v)])
+    if ok.size < 2:
+        return None, ok.size / max(len(out), 1)
+    return float(np.std(ok, ddof=1)), ok.size / len(out)
+
+
+def damping_extrapolation(speeds: Sequence[float], damping: Sequence[float],
+                          damping_std: Sequence[float] | None = None, *,
+                          density: float = 1.225) -> Prediction:
+    """ζ(q) of the critical mode, linear and quadratic fits, extrapolated to ζ = 0.
+
+    The reported speed is the linear fit's (the quadratic needs 4 points to be more than an
+    interpolation); the confidence is ``low`` when the quadratic disagrees by > 10 % or finds
+    no crossing, or the Monte Carlo spread is large.
+    """
+    method = "damping extrapolation"
+    u = np.asarray(speeds, float)
+    z = np.asarray(damping, float)
+    n = u.size
+    if n < MIN_POINTS:
+        return _refuse(method, n, f"needs at least {MIN_POINTS} points, has {n}")
+    q = _dynamic_pressure(u, density)
+    q_now = float(np.max(q))
+
+    def solve(zz: FloatArray, degree: int = 1) -> float | None:
+        root = _first_root_above(np.polyfit(q, zz, degree), q_now * (1 - 1e-9))
+        return None if root is None else math.sqrt(2 * root / density)
+
+    linear = solve(z, 1)
+    quadratic = solve(z, 2) if n >= 4 else None
+    if linear is None:
+        return Prediction(method, None, None, "none", n,
+                          "the damping trend does not cross zero ahead of the test points")
+    sd = np.asarray(damping_std, float) if damping_std is not None else np.full(n, 1e-3)
+    rng = np.random.default_rng(0)
+    spread, found = _monte_carlo(lambda zz: solve(zz, 1),
+                                 [z[None, :] + sd[None, :] * rng.standard_normal((_DRAWS, n))])
+    disagree = quadratic is None and n >= 4 or (
+        quadratic is not None and abs(quadratic - linear) > 0.1 * linear)
+    conf = _confidence(spread, linear, disagree or found < 0.9)
+    note = (f"linear fit; quadratic {'gives %.2f m/s' % quadratic if quadratic else 'finds no crossing'}"
+            if n >= 4 else "linear fit")
+    return Prediction(method, linear, spread, conf, n, note)
+
+
+def flutter_margin(freq1: float, zeta1: float, freq2: float, zeta2: float) -> float:
+    """Zimmerman–Weissenburger F of two modes (Hz, ζ), by Routh on their quartic [s⁻⁴ units]."""
+    poles = []
+    for f, z in ((freq1, zeta1), (freq2, zeta2)):
+        wd = 2 * math.pi * f
+        wn = wd / math.sqrt(max(1.0 - z * z, 1e-12))
+        lam = complex(-z * wn, wd)
+        poles += [lam, lam.conjugate()]
+    a = np.real(np.poly(poles))
+    a1, a2, a3, a4 = a[1:]
+    if a1 == 0:
+        return -math.inf
+    r = a3 / a1
+    return float(a2 * r - r * r - a4)
+
+
+def zimmerman_weissenburger(speeds: Sequence[float], modes: Sequence[tuple[float, float, float, float]],
+                            stds: Sequence[tuple[float, float, float, float]] | None = None, *,
+                            density: float = 1.225) -> Prediction:
+    """Flutter speed from F(q) = B₂q² + B₁q + B₀ = 0 (least squares for > 3 points).
+
+    modes : per speed (f₁ [Hz], ζ₁, f₂ [Hz], ζ₂) of the two coupling modes; stds alike.
+    F is normalised by its first value so that the fit is well scaled.
+    """
+    method = "Zimmerman-Weissenburger"
+    u = np.asarray(speeds, float)
+    m = np.asarray(modes, float)
+    n = u.size
+    if n < MIN_POINTS:
+        return _refuse(method, n, f"needs at least {MIN_POINTS} points, has {n}")
+    q = _dynamic_pressure(u, density)
+    q_now = float(np.max(q))
+
+    def solve(mm: FloatArray) -> float | None:
+        F = np.array([flutter_margin(*row) for row in mm])
+        if not np.all(np.isfinite(F)) or F[0] == 0:
+            return None
+        root = _first_root_above(np.polyfit(q, F / abs(F[0]), 2), q_now * (1 - 1e-9))
+        return None if root is None else math.sqrt(2 * root / density)
+
+    speed = solve(m)
+    F_now = flutter_margin(*m[int(np.argmax(q))])
+    if F_now <= 0:
+        return Prediction(method, float(np.max(u)), 0.0, "high", n,
+                          "flutter margin already ≤ 0 at the current point")
+    if speed is None:
+        return Prediction(method, None, None, "none", n,
+                          "the flutter-margin fit does not reach zero ahead of the test points")
+    s = np.asarray(stds, float) if stds is not None else np.zeros_like(m)
+    spread, found = None, 1.0
+    if np.any(s > 0):
+        rng = np.random.default_rng(0)
+        draws = m[None] + s[None] * rng.standard_normal((_DRAWS,) + m.shape)
+        spread, found = _monte_carlo(solve, [draws])
+    conf = _confidence(spread, speed, found < 0.9)
+    return Prediction(method, speed, spread, conf, n, "quadratic F(q)"
+                      + (" (exact through 3 points)" if n == 3 else " (least squares)"))
+
+
+def envelope_margin(y: FloatArray, sample_rate: float, *, trim: float = 0.05) -> float:
+    """1/T_c − 2/T [1/s] of a free decay (columns = channels, each scaled to unit RMS).
+
+    T_c is the time centroid of the envelope √Σ|analytic_c|² (Cooper et al. 1993); the ends
+    (``trim`` of the record) are dropped against Hilbert end effects.
+    """
+    y = np.asarray(y, float)
+    if y.ndim == 1:
+        y = y[:, None]
+    y = y - np.mean(y, axis=0)
+    rms = np.sqrt(np.mean(y ** 2, axis=0))
+    y = y / np.where(rms > 0, rms, 1.0)
+    env = np.sqrt(np.sum(np.abs(sps.hilbert(y, axis=0)) ** 2, axis=1))
+    k = y.shape[0]
+    sel = slice(int(trim * k), int((1 - trim) * k))
+    e = env[sel]
+    t = np.arange(e.size) / sample_rate
+    tc = float(np.sum(t * e) / np.sum(e))
+    return 1.0 / tc - 2.0 / t[-1]
+
+
+def envelope_prediction(speeds: Sequence[float], margins: Sequence[float]) -> Prediction:
+    """Flutter speed where the envelope margin, fitted linearly in U, reaches zero."""
+    method = "envelope function"
+    u = np.asarray(speeds, float)
+    g = np.asarray(margins, float)
+    n = u.size
+    if n < MIN_POINTS:
+        return _refuse(method, n, f"needs at least {MIN_POINTS} points, has {n}")
+    coef, cov = np.polyfit(u, g, 1, cov=True) if n > 3 else (np.polyfit(u, g, 1), None)
+    root = _first_root_above(coef, float(np.max(u)) * (1 - 1e-9))
+    if root is None:
+        return Prediction(method, None, None, "none", n,
+                          "the envelope margin does not fall to zero ahead of the test points")
+    spread = None
+    if cov is not None and np.all(np.isfinite(cov)):
+        rng = np.random.default_rng(0)
+        draws = rng.multivariate_normal(coef, cov, _DRAWS)
+        roots = [-b / a for a, b in draws if a < 0]
+        roots = [r for r in roots if r > np.max(u)]
+        spread = float(np.std(roots, ddof=1)) if len(roots) > 2 else None
+    return Prediction(method, float(root), spread, _confidence(spread, root), n, "linear in U")
+
+
+def flutter_alarm(predictions: Sequence[Prediction], current_speed: float, margin: float
+                  ) -> list[str]:
+    """Methods whose predicted flutter speed is below current_speed × (1 + margin)."""
+    return [p.method for p in predictions
+            if p.speed is not None and p.speed < current_speed * (1.0 + margin)]
