@@ -30,6 +30,8 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
+from .points import (FlutterMonitor, PointSegmenter, PointSettings, TestPoint, analyze_point,
+                     point_keys, prediction_keys)
 from .rolling import RollingAnalyzer, format_metrics
 
 __all__ = ["BagError", "BagWriter", "analyze_bag", "bag_info", "read_measurements", "recover",
@@ -172,19 +174,38 @@ def read_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC) -> Meas
 def analyze_bag(path: str | Path, *, channels: Iterable[str] = ("root_pitch", "tip_twist",
                                                                  "tip_flap", "tip_lag"),
                 window: float = 2.0, update_period: float = 0.5, sample_rate: float = 1000.0,
-                noise_floor: float = 1e-7, growth_threshold: float = 0.2) -> dict[str, Any]:
+                noise_floor: float = 1e-7, growth_threshold: float = 0.2,
+                point_settings: PointSettings | None = None) -> dict[str, Any]:
     """The analyzer node's pipeline over a bag; the same numbers the live node published.
 
     Returns a report: ``updates`` (one per analyzer update: ``stamp`` and, per channel, the
-    same keys and string formats as ``/analysis/metrics``), plus ``received`` and ``missing``.
+    same keys and string formats as ``/analysis/metrics``), ``points`` (per airspeed plateau,
+    the keys of ``/analysis/points``), ``flutter`` (after each point, the keys of
+    ``/analysis/flutter``), ``point_results`` (the full per-point results, JSON-ready), plus
+    ``received`` and ``missing``.
     """
     data = read_measurements(path)
     chans = list(channels)
+    settings = point_settings or PointSettings(channels=tuple(chans), noise_floor=noise_floor)
+    segmenter = PointSegmenter(chans, sample_rate, settings)
+    monitor = FlutterMonitor(settings)
+    points, flutter, results = [], [], []
+
+    def analyse(point: TestPoint | None) -> None:
+        if point is None:
+            return
+        result = analyze_point(point, settings)
+        monitor.add(result)
+        points.append(point_keys(result))
+        flutter.append(prediction_keys(monitor.predictions()))
+        results.append(result.as_dict())
+
     analyzer = RollingAnalyzer(chans, sample_rate, window,
                                noise_floor={c: noise_floor for c in chans},
                                growth_threshold=growth_threshold)
     index = {c: data.channels.index(c) for c in chans}
     updates = []
+    names = data.channels
     for stamp, row in zip(data.stamps, data.values):
         analyzer.add(float(stamp), {c: row[i] for c, i in index.items()})
         if analyzer.update_due(float(stamp), update_period):
@@ -192,8 +213,11 @@ def analyze_bag(path: str | Path, *, channels: Iterable[str] = ("root_pitch", "t
                 metrics, _f, _p = analyzer.compute()
                 updates.append({"stamp": float(stamp),
                                 "channels": {m.channel: format_metrics(m, analyzer) for m in metrics}})
+        analyse(segmenter.add(float(stamp), dict(zip(names, row.tolist()))))
+    analyse(segmenter.close())
     return {"bag": str(path), "window_s": window, "update_period_s": update_period,
-            "received": analyzer.received, "missing": analyzer.gaps, "updates": updates}
+            "received": analyzer.received, "missing": analyzer.gaps, "updates": updates,
+            "points": points, "flutter": flutter, "point_results": results}
 
 
 # ---------------------------------------------------------------------------------------------

@@ -155,11 +155,9 @@ def _prediction_error(x: FloatArray, dim: int = 3, exclusion: int = 2) -> float:
     tree = cKDTree(emb)
     k = min(2 * exclusion + 2, emb.shape[0] - 1)
     _, nbr = tree.query(emb, k=k + 1)
-    idx = np.arange(emb.shape[0])
-    pred = np.empty(emb.shape[0])
-    for i in range(emb.shape[0]):
-        cand = nbr[i][np.abs(nbr[i] - idx[i]) > exclusion]
-        pred[i] = target[cand[0]] if cand.size else 0.0
+    far = np.abs(nbr - np.arange(emb.shape[0])[:, None]) > exclusion
+    first = np.argmax(far, axis=1)                      # nearest outside the exclusion window
+    pred = np.where(far.any(axis=1), target[nbr[np.arange(nbr.shape[0]), first]], 0.0)
     return float(np.sqrt(np.mean((pred - target) ** 2)))
 
 

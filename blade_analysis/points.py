@@ -31,7 +31,8 @@ from numpy.typing import NDArray
 from . import classify, forced, lco, modal, prediction, spectra, tracking
 
 __all__ = ["PointSettings", "TestPoint", "PointResult", "PointSegmenter", "analyze_point",
-           "FlutterMonitor", "analyze_stream"]
+           "FlutterMonitor", "analyze_stream", "analyze_and_predict", "point_keys",
+           "prediction_keys"]
 
 FloatArray = NDArray[np.float64]
 
@@ -60,7 +61,9 @@ class PointSettings:
     noise_floor: float = 1e-7                 # RMS below which a channel is quiet
     air_density: float = 1.225                # kg/m³ (Table 1)
     flutter_margin: float = 0.15              # alarm when V_F < U (1 + margin)
-    min_damping: float = 0.015                # alarm when the critical ζ falls below
+    # alarm when the critical ζ falls below; off by default because model II's lag mode has
+    # no damping at all at θ₀ = 0 (no structural damping, Eq. 5 loads); 0.015 = MIL-A-8870C
+    min_damping: float = 0.0
     spectrum: spectra.SpectrumSettings = spectra.SpectrumSettings(lines=800)
 
     def __post_init__(self) -> None:
@@ -78,6 +81,8 @@ class PointSettings:
 @dataclass
 class TestPoint:
     """The samples of one airspeed plateau."""
+
+    __test__ = False   # not a pytest class
 
     index: int
     airspeed: float
@@ -329,7 +334,7 @@ class FlutterMonitor:
         preds.append(prediction.envelope_prediction([u for u, _ in env], [g for _, g in env]))
         out["predictions"] = [p.as_dict() for p in preds]
         alarm = prediction.flutter_alarm(preds, current, s.flutter_margin)
-        if crit.modes[-1].damping_ratio < s.min_damping:
+        if s.min_damping > 0 and crit.modes[-1].damping_ratio < s.min_damping:
             alarm.append(f"critical damping {crit.modes[-1].damping_ratio:.4f} < {s.min_damping}")
         out["alarm"] = alarm
         out["current_airspeed_m_s"] = current
@@ -351,3 +356,77 @@ def analyze_stream(times: FloatArray, data: Mapping[str, FloatArray], sample_rat
     if point is not None:
         monitor.add(analyze_point(point, settings))
     return monitor
+
+
+def _g(value: float | None, digits: int = 9) -> str:
+    return "" if value is None else f"{value:.{digits}g}"
+
+
+def point_keys(result: PointResult) -> dict[str, str]:
+    """The key/value strings of a point's status on ``/analysis/points`` (live and offline).
+
+    Keys: msg_docs/topics/analysis_points.md. Modes are listed as ``mode<i>_*`` (i = 1, 2, …
+    by frequency); LCO bounds per channel as ``lco_upper.<channel>`` / ``lco_lower.<channel>``.
+    """
+    keys = {"index": str(result.index), "airspeed_m_s": _g(result.airspeed),
+            "start_s": _g(result.start), "duration_s": _g(result.duration),
+            "motion": result.motion, "state": result.growth.state,
+            "growth_rate_per_s": _g(result.growth.rate, 6),
+            "dominant_frequency_hz": _g(result.dominant_frequency, 6),
+            "spectral_flatness": _g(result.flatness, 4), "modes": str(len(result.modes))}
+    for i, m in enumerate(result.modes, 1):
+        keys[f"mode{i}_frequency_hz"] = _g(m.frequency, 6)
+        keys[f"mode{i}_frequency_std_hz"] = _g(m.frequency_std, 3)
+        keys[f"mode{i}_damping_ratio"] = _g(m.damping_ratio, 5)
+        keys[f"mode{i}_damping_std"] = _g(m.damping_std, 3)
+    if result.envelope_margin is not None:
+        keys["envelope_margin_per_s"] = _g(result.envelope_margin, 6)
+    if result.lco is not None:
+        keys["lco_frequency_hz"] = _g(result.lco.frequency, 6)
+        for c, b in result.lco.bounds.items():
+            keys[f"lco_upper.{c}"] = _g(b.upper)
+            keys[f"lco_lower.{c}"] = _g(b.lower)
+            keys[f"lco_amplitude_cv.{c}"] = _g(b.amplitude_cv, 3)
+        for c, ph in result.lco.phase_deg.items():
+            if c != result.lco.reference:
+                keys[f"phase_deg.{c}"] = _g(ph, 4)
+    if result.classification is not None:
+        keys["classification"] = result.classification.description
+        if result.classification.k_statistic is not None:
+            keys["zero_one_k"] = _g(result.classification.k_statistic, 3)
+    if result.forced is not None:
+        keys["forced_frequency_hz"] = _g(result.forced.frequency, 6)
+        keys["forced_gain"] = _g(result.forced.gain, 6)
+        keys["forced_phase_deg"] = _g(result.forced.phase_deg, 4)
+    return keys
+
+
+def prediction_keys(summary: Mapping[str, Any]) -> dict[str, str]:
+    """The key/value strings of ``/analysis/flutter`` for a :meth:`FlutterMonitor.predictions`
+    summary (live and offline)."""
+    keys = {"points": str(summary["points"]),
+            "current_airspeed_m_s": _g(summary.get("current_airspeed_m_s")),
+            "critical_track": "" if summary["critical_track"] is None
+            else str(summary["critical_track"]),
+            "alarm": "; ".join(summary["alarm"])}
+    slug = {"damping extrapolation": "damping", "Zimmerman-Weissenburger": "zw",
+            "envelope function": "envelope"}
+    for p in summary["predictions"]:
+        s = slug[p["method"]]
+        keys[f"{s}.speed_m_s"] = _g(p["speed"], 6)
+        keys[f"{s}.speed_std_m_s"] = _g(p["speed_std"], 3)
+        keys[f"{s}.confidence"] = p["confidence"]
+        keys[f"{s}.message"] = p["message"]
+    return keys
+
+
+def analyze_and_predict(point: TestPoint, settings: PointSettings,
+                        previous: Sequence[PointResult]) -> tuple[PointResult, dict[str, Any]]:
+    """One point's result and the flutter summary over ``previous`` + it (for a worker
+    process: everything it needs comes in the arguments)."""
+    monitor = FlutterMonitor(settings)
+    for r in previous:
+        monitor.add(r)
+    result = analyze_point(point, settings)
+    monitor.add(result)
+    return result, monitor.predictions()

@@ -1,14 +1,28 @@
 """The ``analyzer`` node: the signal analyzer of the rig, live on the measurement stream.
 
-It buffers the last ``window`` seconds of each chosen channel and, at every sample whose stamp is
-a multiple of ``update_period`` (driven by the message stamps, not by a timer, so the same
-samples give the same numbers live and offline, whenever either starts), publishes per-channel metrics as
-``diagnostic_msgs/DiagnosticArray`` on ``/analysis/metrics`` and the Welch PSDs as
-``std_msgs/Float64MultiArray`` on ``/analysis/psd``. The algorithms live in
-:mod:`blade_analysis.rolling`. Keys: msg_docs/topics/analysis_metrics.md.
+Two tiers, both driven by the message stamps (not by timers), so that the same samples give the
+same numbers live and offline (:func:`blade_analysis.bagio.analyze_bag`):
+
+* **rolling** — the last ``window`` seconds of each chosen channel; at every sample whose stamp
+  is a multiple of ``update_period``, per-channel metrics on ``/analysis/metrics`` and the Welch
+  PSDs on ``/analysis/psd`` (:mod:`blade_analysis.rolling`);
+* **per test point** — the stream is cut into airspeed plateaus
+  (:class:`blade_analysis.points.PointSegmenter`); each closed point is analysed (modal
+  identification of a pluck decay, LCO metrics, motion class, forced response) in a worker
+  process, one point at a time and in order, so that the subscription keeps draining (no GIL
+  shared with the analysis), and published on ``/analysis/points``; the mode tracks and the
+  three flutter-speed predictions follow on ``/analysis/flutter``.
+
+Keys: msg_docs/topics/analysis_metrics.md, analysis_points.md, analysis_flutter.md.
 """
 
 from __future__ import annotations
+
+import multiprocessing
+import signal
+import threading
+from collections import deque
+from concurrent.futures import Future, ProcessPoolExecutor
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
@@ -18,6 +32,8 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from blade_sim.ros import interfaces as itf
 
+from ..points import (PointResult, PointSegmenter, PointSettings, TestPoint,
+                      analyze_and_predict, point_keys, prediction_keys)
 from ..rolling import RollingAnalyzer, format_metrics
 
 __all__ = ["AnalyzerNode", "main"]
@@ -44,8 +60,42 @@ class AnalyzerNode(Node):
             self.declare_parameter(name, default, d(description=text, read_only=True,
                                                     floating_point_range=[FloatingPointRange(
                                                         from_value=low, to_value=high, step=0.0)]))
+        defaults = PointSettings()
+        self.declare_parameter("point_analysis", True, d(
+            description="analyse each airspeed plateau (modes, LCO, flutter prediction)",
+            read_only=True))
+        self.declare_parameter("reference_channel", defaults.reference, d(
+            description="channel whose growth, spectrum and class decide a point's motion",
+            read_only=True))
+        self.declare_parameter("modal_method", defaults.modal_method, d(
+            description="free-decay identification: mp (matrix pencil) or era", read_only=True))
+        for name, default, text, low, high in (
+                ("min_dwell", defaults.min_dwell, "shortest airspeed plateau analysed [s]",
+                 0.1, 3600.0),
+                ("airspeed_tolerance", defaults.airspeed_tolerance,
+                 "airspeed change that ends a plateau [m/s]", 1e-6, 10.0),
+                ("max_frequency", defaults.max_frequency, "highest mode identified [Hz]",
+                 1.0, 500.0),
+                ("lco_window", defaults.lco_window, "latest part of a point used for LCO "
+                 "metrics [s]", 0.5, 600.0),
+                ("flutter_margin", defaults.flutter_margin, "alarm when a predicted flutter "
+                 "speed < U (1 + margin)", 0.0, 10.0),
+                ("min_damping", defaults.min_damping, "alarm when the critical mode's ζ falls "
+                 "below", 0.0, 1.0),
+                ("air_density", defaults.air_density, "air density for dynamic pressure "
+                 "[kg/m^3]", 0.1, 2.0)):
+            self.declare_parameter(name, default, d(description=text, read_only=True,
+                                                    floating_point_range=[FloatingPointRange(
+                                                        from_value=low, to_value=high, step=0.0)]))
         p = lambda n: self.get_parameter(n).value  # noqa: E731
         self.channels = list(p("channels"))
+        self.point_settings = PointSettings(
+            channels=tuple(self.channels), reference=p("reference_channel"),
+            modal_method=p("modal_method"), min_dwell=p("min_dwell"),
+            airspeed_tolerance=p("airspeed_tolerance"), max_frequency=p("max_frequency"),
+            lco_window=p("lco_window"), flutter_margin=p("flutter_margin"),
+            min_damping=p("min_damping"), air_density=p("air_density"),
+            noise_floor=p("noise_floor"))
         self.update_period = p("update_period")
         self.analyzer = RollingAnalyzer(self.channels, p("sample_rate"), p("window"),
                                         noise_floor={c: p("noise_floor") for c in self.channels},
@@ -54,6 +104,23 @@ class AnalyzerNode(Node):
         self.latest: dict[str, dict[str, str]] = {}
         self.pub_metrics = self.create_publisher(DiagnosticArray, itf.METRICS, itf.STATUS_QOS)
         self.pub_psd = self.create_publisher(Float64MultiArray, itf.PSD, itf.STATUS_QOS)
+        self.pub_points = self.create_publisher(DiagnosticArray, itf.POINTS, itf.STATUS_QOS)
+        self.pub_flutter = self.create_publisher(DiagnosticArray, itf.FLUTTER, itf.STATUS_QOS)
+        self.point_analysis = bool(p("point_analysis"))
+        self.segmenter = PointSegmenter(self.channels, p("sample_rate"), self.point_settings)
+        self.point_results: list[PointResult] = []
+        self.flutter_summary: dict | None = None
+        self._queue: deque[TestPoint] = deque()
+        self._running: Future | None = None
+        self._idle = threading.Event()
+        self._idle.set()
+        self._lock = threading.Lock()
+        self._worker: ProcessPoolExecutor | None = None
+        if self.point_analysis:
+            # "spawn": never fork a process that runs DDS threads.
+            self._worker = ProcessPoolExecutor(max_workers=1, initializer=_ignore_sigint,
+                                               mp_context=multiprocessing.get_context("spawn"))
+            self._worker.submit(_ignore_sigint)   # start it now, not at the first point
         self.create_subscription(JointState, itf.MEASUREMENTS, self._on_sample, itf.MEASUREMENT_QOS)
 
     def _on_sample(self, msg: JointState) -> None:
@@ -67,6 +134,101 @@ class AnalyzerNode(Node):
         self.analyzer.add(stamp, values)
         if self.analyzer.update_due(stamp, self.update_period) and self.analyzer.full:
             self._publish(stamp)
+        if self.point_analysis:
+            point = self.segmenter.add(stamp, {c: msg.position[i] for c, i in self._index.items()})
+            if point is not None:
+                self._submit(point)
+
+    def close_point(self) -> None:
+        """Analyse the plateau in progress now (end of a run: the stream has stopped)."""
+        point = self.segmenter.close()
+        if point is not None:
+            self._submit(point)
+
+    def wait_for_points(self, timeout: float | None = None) -> bool:
+        """Block until every submitted point is analysed and published (False on timeout)."""
+        return self._idle.wait(timeout)
+
+    def _submit(self, point: TestPoint) -> None:
+        with self._lock:
+            self._queue.append(point)
+            self._idle.clear()
+            self._kick()
+
+    def _kick(self) -> None:
+        """Start the next queued point if none is running (call with the lock held)."""
+        if self._running is not None or self._worker is None:
+            return
+        if not self._queue:
+            self._idle.set()
+            return
+        point = self._queue.popleft()
+        try:
+            future = self._worker.submit(analyze_and_predict, point, self.point_settings,
+                                         list(self.point_results))
+        except RuntimeError as exc:   # the pool is shutting down
+            self.get_logger().debug(f"point {point.index} not analysed: {exc}")
+            self._queue.clear()
+            self._idle.set()
+            return
+        self._running = future
+        future.add_done_callback(lambda f, pt=point: self._done(pt, f))
+
+    def _done(self, point: TestPoint, future: Future) -> None:
+        try:
+            result, summary = future.result()
+        except Exception as exc:  # noqa: BLE001 - a bad point must not take the node down
+            result = None
+            self.get_logger().error(f"point {point.index} at U = {point.airspeed:g} m/s: "
+                                    f"analysis failed: {exc}")
+        if result is not None:
+            with self._lock:
+                self.point_results.append(result)
+                self.flutter_summary = summary
+            try:
+                self._publish_point(result, summary, float(point.times[-1]))
+            except Exception as exc:  # noqa: BLE001 - e.g. the context shut down meanwhile
+                self.get_logger().debug(f"point {point.index} not published: {exc}")
+        with self._lock:
+            self._running = None
+            self._kick()
+
+    def _publish_point(self, result: PointResult, summary: dict, stamp: float) -> None:
+        status = DiagnosticStatus(level=DiagnosticStatus.WARN if result.motion == "growing"
+                                  else DiagnosticStatus.OK,
+                                  name=f"blade_analysis: point {result.index}",
+                                  hardware_id="analyzer",
+                                  message=f"U = {result.airspeed:g} m/s: {result.motion}")
+        status.values = [KeyValue(key=k, value=v) for k, v in point_keys(result).items()]
+        array = DiagnosticArray()
+        itf.seconds_to_stamp(stamp, array.header.stamp)
+        array.header.frame_id = itf.FRAME_ID
+        array.status.append(status)
+        self.pub_points.publish(array)
+        keys = prediction_keys(summary)
+        flutter = DiagnosticStatus(level=DiagnosticStatus.ERROR if summary["alarm"]
+                                   else DiagnosticStatus.OK,
+                                   name="blade_analysis: flutter prediction",
+                                   hardware_id="analyzer",
+                                   message=("ALARM: " + keys["alarm"]) if summary["alarm"] else
+                                   f"{summary['points']} modal points")
+        flutter.values = [KeyValue(key=k, value=v) for k, v in keys.items()]
+        array = DiagnosticArray()
+        itf.seconds_to_stamp(stamp, array.header.stamp)
+        array.header.frame_id = itf.FRAME_ID
+        array.status.append(flutter)
+        self.pub_flutter.publish(array)
+        if summary["alarm"]:
+            self.get_logger().warning(f"flutter alarm at U = {result.airspeed:g} m/s: "
+                                      f"{keys['alarm']}")
+
+    def destroy_node(self) -> None:
+        if self._worker is not None:
+            with self._lock:
+                self._queue.clear()
+            self._worker.shutdown(wait=True, cancel_futures=True)
+        super().destroy_node()
+
 
     def _publish(self, stamp: float) -> None:
         metrics, freq, psds = self.analyzer.compute()
@@ -98,6 +260,11 @@ class AnalyzerNode(Node):
                               MultiArrayDimension(label="bins", size=freq.size, stride=freq.size)]
             msg.data = [float(v) for v in freq] + [float(v) for psd in psds.values() for v in psd]
             self.pub_psd.publish(msg)
+
+
+def _ignore_sigint() -> None:
+    """Worker initialiser: Ctrl-C goes to the node, which shuts the worker down in order."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def main(args: list[str] | None = None) -> int:

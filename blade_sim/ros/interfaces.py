@@ -17,6 +17,8 @@ EXCITATION_COMMAND = "/excitation/command"    # trajectory_msgs/JointTrajectory 
 PROGRAMME_STATUS = "/excitation/programme"    # diagnostic_msgs/DiagnosticArray
 METRICS = "/analysis/metrics"                 # diagnostic_msgs/DiagnosticArray
 PSD = "/analysis/psd"                         # std_msgs/Float64MultiArray
+POINTS = "/analysis/points"                   # diagnostic_msgs/DiagnosticArray, per test point
+FLUTTER = "/analysis/flutter"                 # diagnostic_msgs/DiagnosticArray, predictions
 CLOCK = "/clock"                              # rosgraph_msgs/Clock
 
 CAM_JOINT = "cam_pitch"          # θ(t) of the spring support [rad]

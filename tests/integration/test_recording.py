@@ -95,9 +95,12 @@ def test_replay_republishes_the_bag_with_clock(ros, tmp_path):
 
 
 @pytest.mark.timeout(200)
-@pytest.mark.parametrize("rate", [3.0, 1.0], ids=["fast_3x", "real_time"])
+@pytest.mark.parametrize("rate", [2.0, 1.0], ids=["fast_2x", "real_time"])
 def test_nothing_lost_over_sixty_seconds(ros, tmp_path, rate):
-    """Every published sample is in the bag, in order, none duplicated (60 s at 1 kHz)."""
+    """Every published sample is in the bag, in order, none duplicated (60 s at 1 kHz).
+
+    2× (not the 3× the benchmark shows lossless): the suite runs two workers on two cores.
+    """
     bag = tmp_path / "bag"
     recorder = ros.add(RecorderNode, use_sim_time=True, output=str(bag),
                        topics=[itf.MEASUREMENTS], discovery_period=0.1)

@@ -1,0 +1,70 @@
+"""The per-point analysis live in the analyzer node, and offline on the recorded bag: same keys.
+
+A short tunnel run (model II, plucks at 15, 18 and 21 m/s) through the real nodes: the live
+analyzer publishes one ``/analysis/points`` status per plateau and a ``/analysis/flutter``
+prediction after each; the recorder keeps them; the offline analysis of the bag reproduces every
+key of every point and prediction exactly.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from blade_analysis.bagio import TYPESTORE, analyze_bag
+from blade_analysis.ros.analyzer import AnalyzerNode
+from blade_analysis.ros.recorder import RecorderNode
+from blade_excitation.ros.excitation import ExcitationNode
+from blade_sim.ros import interfaces as itf
+from blade_sim.ros.simulator import SimulatorNode
+
+pytestmark = pytest.mark.timeout(180)
+
+PROGRAMME = """\
+points:
+  - {airspeed: 15.0, dwell: 2.5, excitation: {type: pluck, amplitude: 0.0175, start: 0.3}}
+  - {airspeed: 18.0, dwell: 2.5, excitation: {type: pluck, amplitude: 0.0175, start: 0.3}}
+  - {airspeed: 21.0, dwell: 2.5, excitation: {type: pluck, amplitude: 0.0175, start: 0.3}}
+"""
+
+
+def _statuses(bag, topic):
+    from rosbags.rosbag2 import Reader
+
+    out = []
+    with Reader(bag) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        for conn, _t, raw in reader.messages(connections=conns):
+            msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
+            for status in msg.status:
+                out.append({kv.key: kv.value for kv in status.values})
+    return out
+
+
+def test_live_point_analysis_equals_offline(ros, tmp_path):
+    programme = tmp_path / "programme.yaml"
+    programme.write_text(PROGRAMME)
+    bag = tmp_path / "run"
+    sim = ros.add(SimulatorNode, airspeed=0.0, airspeed_ramp_rate=40.0, rate_factor=2.0,
+                  wait_for_subscribers=2)
+    analyzer = ros.add(AnalyzerNode, use_sim_time=True)
+    recorder = ros.add(RecorderNode, use_sim_time=True, output=str(bag),
+                       topics=[itf.MEASUREMENTS, itf.POINTS, itf.FLUTTER], discovery_period=0.1)
+    excitation = ros.add(ExcitationNode, use_sim_time=True, programme_file=str(programme))
+    assert ros.spin_until(lambda: excitation.finished and sim.tunnel.airspeed == 0.0, 60.0)
+    assert ros.spin_until(lambda: len(analyzer.point_results) == 3, 30.0)
+    analyzer.wait_for_points(30.0)
+    ros.spin_for(0.5)
+    assert analyzer.analyzer.gaps == 0
+    ros.remove(recorder)
+
+    live_points = _statuses(bag, itf.POINTS)
+    live_flutter = _statuses(bag, itf.FLUTTER)
+    assert [p["airspeed_m_s"] for p in live_points] == ["15", "18", "21"]
+    assert all(p["motion"] == "decaying" and int(p["modes"]) >= 2 for p in live_points)
+    assert live_flutter[-1]["points"] == "3" and live_flutter[-1]["zw.speed_m_s"]
+    assert 20.0 < float(live_flutter[-1]["zw.speed_m_s"]) < 32.0
+    assert live_flutter[0]["zw.confidence"] == "none"     # one point: refuses to predict
+
+    offline = analyze_bag(bag)
+    assert offline["points"] == live_points
+    assert offline["flutter"] == live_flutter
