@@ -18,12 +18,13 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy import signal as sps
 
-from .spectra import SpectrumSettings, cross_spectrum, dominant_peak, power_spectrum
+from .spectra import SpectrumSettings, dominant_peak, power_spectrum
 
 __all__ = ["Growth", "PeakBounds", "LCOMetrics", "envelope_growth", "peak_bounds",
            "lco_metrics"]
@@ -68,6 +69,19 @@ class LCOMetrics:
         return asdict(self)
 
 
+@lru_cache(maxsize=256)
+def _bandpass(order: int, low: float, high: float, sample_rate: float) -> np.ndarray:
+    """Butterworth band-pass in second-order sections (designs are cached: they recur)."""
+    return sps.butter(order, [low, high], btype="bandpass", fs=sample_rate, output="sos")
+
+
+def _band(frequency: float, sample_rate: float, order: int) -> np.ndarray | None:
+    lo, hi = 0.7 * frequency, min(1.3 * frequency, 0.45 * sample_rate)
+    if not (frequency > 0 and hi > lo):
+        return None
+    return _bandpass(order, float(f"{lo:.6g}"), float(f"{hi:.6g}"), float(sample_rate))
+
+
 def envelope_growth(x: FloatArray, sample_rate: float, *, frequency: float | None = None,
                     rel_tol: float = 1e-3, abs_tol: float = 0.05, trim: float = 0.1,
                     noise_floor: float = 0.0) -> Growth:
@@ -80,12 +94,8 @@ def envelope_growth(x: FloatArray, sample_rate: float, *, frequency: float | Non
     if frequency is None:
         peak = dominant_peak(*power_spectrum(x, sample_rate))
         frequency = peak.frequency if peak else 0.0
-    y = x
-    if frequency > 0:
-        lo, hi = 0.7 * frequency, min(1.3 * frequency, 0.45 * sample_rate)
-        if hi > lo:
-            sos = sps.butter(4, [lo, hi], btype="bandpass", fs=sample_rate, output="sos")
-            y = sps.sosfiltfilt(sos, x)
+    sos = _band(frequency, sample_rate, 4)
+    y = sps.sosfiltfilt(sos, x) if sos is not None else x
     env = np.abs(sps.hilbert(y))
     n = y.size
     sel = slice(int(trim * n), max(int((1 - trim) * n), int(trim * n) + 3))
@@ -116,9 +126,7 @@ def peak_bounds(x: FloatArray, sample_rate: float, frequency: float) -> PeakBoun
     per = sample_rate / frequency
     window = max(5, int(per / 12) | 1)
     smooth = sps.savgol_filter(x, window, 3) if x.size > window else x
-    sos = sps.butter(2, [0.7 * frequency, 1.3 * frequency], btype="bandpass", fs=sample_rate,
-                     output="sos")
-    fundamental = sps.sosfiltfilt(sos, x - np.mean(x))
+    fundamental = sps.sosfiltfilt(_band(frequency, sample_rate, 2), x - np.mean(x))
     ups = np.flatnonzero((fundamental[:-1] < 0) & (fundamental[1:] >= 0)) + 1
     if ups.size < 2:
         return PeakBounds(float(np.max(smooth)), float(np.min(smooth)), float(np.max(smooth)),
@@ -153,8 +161,10 @@ def lco_metrics(channels: Mapping[str, FloatArray], sample_rate: float, *,
     bounds = {c: peak_bounds(channels[c], sample_rate, freq) for c in names}
     phase = {}
     if peak is not None:
-        for c in names:
-            fc, g = cross_spectrum(channels[ref], channels[c], sample_rate, settings)
-            phase[c] = float(np.degrees(np.angle(g[peak.index])))
+        block = np.vstack([np.asarray(channels[c], float) for c in names])
+        kwargs = settings.welch_kwargs(block.shape[1])
+        _, g = sps.csd(np.asarray(channels[ref], float)[None, :], block, fs=sample_rate,
+                       axis=-1, **kwargs)
+        phase = {c: float(np.degrees(np.angle(g[i, peak.index]))) for i, c in enumerate(names)}
     state = growth[ref].state
     return LCOMetrics(freq, state, growth, bounds, phase, ref)

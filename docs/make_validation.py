@@ -492,6 +492,85 @@ def forced_section(out: dict, lines: list[str]) -> None:
     ]
 
 
+def identification_section(out: dict, lines: list[str]) -> None:
+    """Signal analysis on simulated test data: plucks at 15-24 m/s against the eigenvalues."""
+    from blade_analysis.plots import plot_vg_vf_measured
+    from blade_analysis.points import FlutterMonitor, PointSettings, TestPoint, analyze_point
+
+    m2 = load_blade("model_II")
+    speeds = [15.0, 18.0, 21.0, 24.0]
+    eig = flutter_search(m2, np.arange(12.0, 26.01, 0.5))
+    col = eig.flutter_mode
+    rng = np.random.default_rng(0)
+    channels = ("tip_twist", "tip_flap", "tip_lag", "root_pitch")
+    monitor = FlutterMonitor()
+    rows, history = [], []
+    for k, u in enumerate(speeds):
+        system = BladeSystem(m2, OperatingPoint(airspeed=u))
+        r = simulate(system, 3.0, initial_state=system.pluck_state(1.0 * DEG))
+        data = {c: r.channel(c) + 1e-5 * rng.standard_normal(r.time.size) for c in channels}
+        result = analyze_point(TestPoint(k, u, 1000.0, r.time, data))
+        monitor.add(result)
+        i = int(np.argmin(np.abs(eig.airspeeds - u)))
+        f_ref, z_ref = float(eig.frequency[i, col]), float(eig.damping[i, col])
+        mode = min(result.modes, key=lambda m: abs(m.frequency - f_ref))
+        rows.append((u, mode, f_ref, z_ref))
+        summary = monitor.predictions()
+        history.append((u, {p["method"]: p for p in summary["predictions"]}))
+    zw = history[-1][1]["Zimmerman-Weissenburger"]
+    out["identification"] = {
+        "points": [{"airspeed": u, "frequency": m.frequency, "damping": m.damping_ratio,
+                    "eigen_frequency": f, "eigen_damping": z} for u, m, f, z in rows],
+        "zw_speed": zw["speed"], "zw_std": zw["speed_std"], "eigen_flutter_speed": eig.flutter_speed,
+        "history": [(u, {k: v["speed"] for k, v in h.items()}) for u, h in history]}
+    plot_vg_vf_measured(monitor.tracks(), FIG / "model_II_identified_vg_vf.png",
+                        theory=(eig.airspeeds, eig.frequency, eig.damping),
+                        predictions={"Z-W": zw["speed"]},
+                        title="model II: identified from plucks (markers) vs eigenvalues (grey)")
+    lines += [
+        "## 6. Signal analysis on simulated test data (plucks, model II)",
+        "",
+        "A 1° pluck at each of U = 15, 18, 21, 24 m/s (θ₀ = 0, 3 s, 1 kHz, sensor noise 1e-5 on "
+        "each of tip twist, flap, lag and root pitch), analysed by the analyzer's per-point code "
+        "(`blade_analysis.points.analyze_point`: stabilised matrix pencil on the four channels). "
+        "The flutter-critical mode (the one that crosses at the eigen flutter speed) against the "
+        "core's eigenvalues:",
+        "",
+        "| U [m/s] | f identified [Hz] | f eigen [Hz] | Δf | ζ identified | ζ eigen | Δζ |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for u, m, f, z in rows:
+        lines.append(f"| {u:g} | {m.frequency:.3f} ± {m.frequency_std:.3f} | {f:.3f} | "
+                     f"{pct(m.frequency, f)} | {m.damping_ratio:.4f} ± {m.damping_std:.4f} | "
+                     f"{z:.4f} | {m.damping_ratio - z:+.4f} |")
+    lines += [
+        "",
+        "Flutter-speed predictions as the tunnel steps up (empty: the estimator refuses or finds "
+        "no crossing ahead):",
+        "",
+        "| after U [m/s] | damping extrapolation | Zimmerman-Weissenburger | envelope function |",
+        "|---|---|---|---|",
+    ]
+    for u, h in history:
+        cells = [fmt(h[m]["speed"], 2, " m/s") if h[m]["speed"] else "—"
+                 for m in ("damping extrapolation", "Zimmerman-Weissenburger", "envelope function")]
+        lines.append(f"| {u:g} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        f"**Z-W from the four points: {fmt(zw['speed'], 2, ' m/s')} ± {fmt(zw['speed_std'], 2)} "
+        f"against the eigen flutter speed {eig.flutter_speed:.2f} m/s "
+        f"({pct(zw['speed'], eig.flutter_speed)}; the requirement is 5 %).** Model II's flutter is "
+        "a hump mode: the torsion damping rises up to 24 m/s and collapses only near 25 m/s, so the "
+        "damping trend and the envelope function (which follows the least damped decay) find no "
+        "crossing ahead of 24 m/s, and say so, while the Z-W margin, built on the frequency "
+        "coalescence of flap 1 and torsion 1, sees it coming. This is Dimitriadis & Cooper's "
+        "(2001) finding on hard flutter.",
+        "",
+        "![identified V-g](figures/model_II_identified_vg_vf.png)",
+        "",
+    ]
+
+
 def main() -> None:
     FIG.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
@@ -502,6 +581,7 @@ def main() -> None:
     lco_section(out, body)
     freeplay_section(out, body)
     forced_section(out, body)
+    identification_section(out, body)
     elapsed = time.perf_counter() - start
     head = [
         "# Validation against Tang & Dowell (1993)",
