@@ -38,6 +38,7 @@ __all__ = ["BagError", "BagWriter", "analyze_bag", "bag_info", "read_measurement
            "MEASUREMENTS_TOPIC"]
 
 MEASUREMENTS_TOPIC = "/blade/measurements"
+PROGRAMME_TOPIC = "/excitation/programme"
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 
@@ -171,6 +172,28 @@ def read_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC) -> Meas
     return Measurements(np.asarray(stamps), names, np.vstack(rows) if rows else np.zeros((0, 0)))
 
 
+def read_programme_marks(path: str | Path, topic: str = PROGRAMME_TOPIC
+                         ) -> list[tuple[float, int | None]]:
+    """(time, point index) of every programme status in the bag (empty without a programme)."""
+    marks = []
+    try:
+        with Reader(Path(path)) as reader:
+            conns = [c for c in reader.connections if c.topic == topic]
+            if not conns:           # (an empty list would make rosbags read every topic)
+                return []
+            for conn, _t, raw in reader.messages(connections=conns):
+                msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
+                for status in msg.status:
+                    keys = {kv.key: kv.value for kv in status.values}
+                    if "time" in keys:
+                        point = keys.get("point")
+                        marks.append((float(keys["time"]),
+                                      int(point) if point not in (None, "") else None))
+    except Exception as exc:
+        raise BagError(f"cannot read {topic} from {path}: {exc}") from exc
+    return marks
+
+
 def analyze_bag(path: str | Path, *, channels: Iterable[str] = ("root_pitch", "tip_twist",
                                                                  "tip_flap", "tip_lag"),
                 window: float = 2.0, update_period: float = 0.5, sample_rate: float = 1000.0,
@@ -191,14 +214,16 @@ def analyze_bag(path: str | Path, *, channels: Iterable[str] = ("root_pitch", "t
     monitor = FlutterMonitor(settings)
     points, flutter, results = [], [], []
 
-    def analyse(point: TestPoint | None) -> None:
-        if point is None:
-            return
-        result = analyze_point(point, settings)
-        monitor.add(result)
-        points.append(point_keys(result))
-        flutter.append(prediction_keys(monitor.predictions()))
-        results.append(result.as_dict())
+    def analyse(closed: list[TestPoint]) -> None:
+        for point in closed:
+            result = analyze_point(point, settings)
+            monitor.add(result)
+            points.append(point_keys(result))
+            flutter.append(prediction_keys(monitor.predictions()))
+            results.append(result.as_dict())
+
+    for time, index in read_programme_marks(path):
+        segmenter.mark(time, index)
 
     analyzer = RollingAnalyzer(chans, sample_rate, window,
                                noise_floor={c: noise_floor for c in chans},

@@ -21,7 +21,9 @@ Output-only (turbulence- or noise-driven response):
 Single mode, for cross-checks: :func:`log_decrement`, :func:`hilbert_damping`.
 
 Physical poles are picked by a stabilisation criterion (:func:`stabilised_poles`): a pole counts
-when it recurs over consecutive model orders within Δf/f < 1 % and |Δζ| < max(0.002, 5 % ζ);
+when it recurs over consecutive model orders within Δf/f < 2 % and |Δζ| < max(0.002, 10 % ζ)
+(looser than the 1 % / 5 % often quoted: heavily damped, weakly excited modes such as model
+II's flap mode at 24 m/s, ζ ≈ 0.14, wander more from order to order);
 its uncertainty is the spread over the orders where it is stable (a scatter, not a
 confidence interval; with one order it is the order-to-order change).
 
@@ -291,7 +293,7 @@ def hilbert_damping(x: FloatArray, sample_rate: float, *, trim: float = 0.1) -> 
 
 
 def stabilised_poles(identify: Callable[[int], list[Pole]], orders: Sequence[int], *,
-                     freq_tol: float = 0.01, damping_tol: float = 0.05,
+                     freq_tol: float = 0.02, damping_tol: float = 0.10,
                      damping_abs_tol: float = 0.002, min_stable: int | None = None,
                      damping_range: tuple[float, float] = (-0.3, 0.6),
                      method: str = "", channels: Sequence[str] = ()) -> list[Mode]:

@@ -2,10 +2,9 @@
 
 One code path serves the live analyzer node and the offline analysis of a bag:
 
-* :class:`PointSegmenter` — fed the measurement stream sample by sample, it cuts it into test
-  points: plateaus of the ``airspeed`` channel (constant within ``airspeed_tolerance``) lasting
-  at least ``min_dwell`` seconds. A point is closed when the airspeed leaves the plateau or the
-  stream ends; the ramps between points are skipped.
+* :class:`PointSegmenter` — fed the measurement stream sample by sample (and the programme's
+  point-start marks when there is a programme), it cuts it into test points, each analysed over
+  its last airspeed plateau lasting at least ``min_dwell`` seconds; ramps are skipped.
 * :func:`analyze_point` — one point: spectra, envelope growth, and then
   - a decaying response (after a pluck or a burst): modal identification of the free decay
     (matrix pencil or ERA, stabilised) from the largest response onward, and the envelope
@@ -89,6 +88,7 @@ class TestPoint:
     sample_rate: float
     times: FloatArray
     data: dict[str, FloatArray]
+    programme_point: int | None = None     # index in the test programme, if marked
 
     @property
     def duration(self) -> float:
@@ -114,6 +114,8 @@ class PointResult:
     classification: classify.Classification | None = None
     forced: forced.ForcedPoint | None = None
     notes: list[str] = field(default_factory=list)
+    programme_point: int | None = None
+    means: dict[str, float] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {
@@ -123,7 +125,7 @@ class PointResult:
             "state": self.growth.state, "dominant_frequency_hz": self.dominant_frequency,
             "spectral_flatness": self.flatness, "harmonics": self.harmonics,
             "modes": [m.as_dict() for m in self.modes], "envelope_margin": self.envelope_margin,
-            "notes": self.notes}
+            "notes": self.notes, "programme_point": self.programme_point, "means": self.means}
         if self.lco is not None:
             out["lco"] = {"frequency_hz": self.lco.frequency, "reference": self.lco.reference,
                           "phase_deg": self.lco.phase_deg,
@@ -138,7 +140,21 @@ class PointResult:
 
 
 class PointSegmenter:
-    """Cuts a sample stream into airspeed plateaus; :meth:`add` returns a closed point or None."""
+    """Cuts a sample stream into test points; :meth:`add`, :meth:`mark` and :meth:`close`
+    return the points they close (a list, usually empty).
+
+    Two ways to find the points:
+
+    * **programme marks** — :meth:`mark` with the start time of each programme point (the
+      ``time`` key of ``/excitation/programme``). A point is the samples from one mark to the
+      next, analysed over its last airspeed plateau with U > 0 lasting ``min_dwell`` (so the
+      ramp at the start and, after a safety stop, the ramp down are left out). The partition
+      depends only on the stamps, so a mark arriving after some of its samples (live) splits
+      the buffer exactly where the same mark known in advance (offline) would have.
+    * **airspeed plateaus** — without marks: a point is a plateau of the airspeed channel
+      (constant within ``airspeed_tolerance``) lasting ``min_dwell``; consecutive points at the
+      same airspeed are then one point.
+    """
 
     def __init__(self, channels: Sequence[str], sample_rate: float,
                  settings: PointSettings = PointSettings()) -> None:
@@ -146,40 +162,86 @@ class PointSegmenter:
         self.sample_rate = sample_rate
         self.settings = settings
         self._capacity = int(settings.max_point_duration * sample_rate)
-        self._reset(None)
-        self.count = 0
-
-    def _reset(self, airspeed: float | None) -> None:
-        self._airspeed = airspeed
         self._times: list[float] = []
         self._rows: list[list[float]] = []
+        self._speeds: list[float] = []
+        self._marks: list[tuple[float, int | None]] = []    # future marks, sorted
+        self._segment: tuple[float, int | None] | None = None  # (start, programme index)
+        self.count = 0
 
-    def add(self, stamp: float, values: Mapping[str, float]) -> TestPoint | None:
+    # ---------------------------------------------------------------- input
+    def add(self, stamp: float, values: Mapping[str, float]) -> list[TestPoint]:
+        """Append one sample; returns the points it closes."""
+        out: list[TestPoint] = []
+        while self._marks and self._marks[0][0] <= stamp:
+            out += self._split(*self._marks.pop(0))
         u = values.get(self.settings.airspeed_channel, math.nan)
-        closed = None
-        if self._airspeed is None or not abs(u - self._airspeed) <= self.settings.airspeed_tolerance:
-            closed = self.close()
-            self._reset(u)
+        if self._segment is None and self._speeds and \
+                not abs(u - self._speeds[0]) <= self.settings.airspeed_tolerance:
+            out += self._flush()
         self._times.append(stamp)
         self._rows.append([values.get(c, math.nan) for c in self.channels])
+        self._speeds.append(u)
         if len(self._times) > self._capacity:
-            del self._times[0], self._rows[0]
-        return closed
+            del self._times[0], self._rows[0], self._speeds[0]
+        return out
 
-    def close(self) -> TestPoint | None:
-        """The current plateau as a point if it lasted ``min_dwell`` (and is not at U = 0)."""
-        if not self._times or self._airspeed is None or not math.isfinite(self._airspeed):
+    def mark(self, time: float, index: int | None = None) -> list[TestPoint]:
+        """A programme point starts at ``time`` (sim s); ``index`` labels it."""
+        if self._segment is not None and time <= self._segment[0]:
+            return []                                   # old or repeated mark
+        if self._times and self._times[-1] >= time:
+            return self._split(time, index)             # late: split what is buffered
+        self._marks.append((time, index))
+        self._marks.sort(key=lambda m: m[0])
+        return []
+
+    def close(self) -> list[TestPoint]:
+        """End of the stream: the point in progress, if it qualifies."""
+        return self._flush()
+
+    # ---------------------------------------------------------------- internals
+    def _split(self, time: float, index: int | None) -> list[TestPoint]:
+        k = int(np.searchsorted(np.asarray(self._times), time, side="left"))
+        head = (self._times[:k], self._rows[:k], self._speeds[:k])
+        self._times, self._rows, self._speeds = self._times[k:], self._rows[k:], self._speeds[k:]
+        label = self._segment[1] if self._segment is not None else None
+        self._segment = (time, index)
+        point = self._make(*head, label)
+        return [point] if point is not None else []
+
+    def _flush(self) -> list[TestPoint]:
+        label = self._segment[1] if self._segment is not None else None
+        point = self._make(self._times, self._rows, self._speeds, label)
+        self._times, self._rows, self._speeds = [], [], []
+        return [point] if point is not None else []
+
+    def _make(self, times: list[float], rows: list[list[float]], speeds: list[float],
+              label: int | None) -> TestPoint | None:
+        """The last plateau with U > 0 lasting ``min_dwell`` among the samples, as a point."""
+        if not times:
             return None
-        times = np.asarray(self._times)
-        if times[-1] - times[0] < self.settings.min_dwell or self._airspeed <= 0:
-            self._times, self._rows = [], []
-            return None
-        rows = np.asarray(self._rows)
-        data = {c: rows[:, i] for i, c in enumerate(self.channels)}
-        point = TestPoint(self.count, float(self._airspeed), self.sample_rate, times, data)
-        self.count += 1
-        self._times, self._rows = [], []
-        return point
+        u = np.asarray(speeds)
+        t = np.asarray(times)
+        tol = self.settings.airspeed_tolerance
+        end = u.size
+        while end > 0:
+            last = u[end - 1]
+            if not math.isfinite(last):
+                end -= 1
+                continue
+            off = np.flatnonzero(~(np.abs(u[:end] - last) <= tol))
+            begin = int(off[-1]) + 1 if off.size else 0
+            if last > 0 and t[end - 1] - t[begin] >= self.settings.min_dwell:
+                block = np.asarray(rows[begin:end])
+                data = {c: block[:, i] for i, c in enumerate(self.channels)}
+                data[self.settings.airspeed_channel] = u[begin:end]
+                point = TestPoint(self.count, float(last), self.sample_rate, t[begin:end], data,
+                                  label)
+                self.count += 1
+                return point
+            end = begin
+        return None
 
 
 def _command_frequency(point: TestPoint, settings: PointSettings) -> tuple[str, float] | None:
@@ -212,8 +274,11 @@ def analyze_point(point: TestPoint, settings: PointSettings = PointSettings()) -
     growth = lco.envelope_growth(ref, fs, frequency=f0 or None, rel_tol=settings.growth_rel_tol,
                                  abs_tol=settings.growth_abs_tol,
                                  noise_floor=settings.noise_floor)
+    tail = max(2, min(ref.size, int(settings.lco_window * fs)) // 2)
+    means = {c: float(np.mean(point.data[c][-tail:])) for c in channels}
     result = PointResult(point.index, point.airspeed, float(point.times[0]), point.duration,
-                         growth.state, growth, f0, flat, harm, notes=notes)
+                         growth.state, growth, f0, flat, harm, notes=notes,
+                         programme_point=point.programme_point, means=means)
     if growth.state == "quiet":
         return result
     command = _command_frequency(point, settings)
@@ -342,18 +407,20 @@ class FlutterMonitor:
 
 
 def analyze_stream(times: FloatArray, data: Mapping[str, FloatArray], sample_rate: float,
-                   settings: PointSettings = PointSettings()) -> FlutterMonitor:
-    """Offline: segment a whole recorded stream, analyse every point, return the monitor."""
+                   settings: PointSettings = PointSettings(),
+                   marks: Sequence[tuple[float, int | None]] = ()) -> FlutterMonitor:
+    """Offline: segment a whole recorded stream (with programme ``marks`` (time, index) if
+    known), analyse every point, return the monitor."""
     seg = PointSegmenter(settings.channels, sample_rate, settings)
     monitor = FlutterMonitor(settings)
     names = list(data)
     columns = [np.asarray(data[c]) for c in names]
+    for time, index in marks:
+        seg.mark(time, index)
     for k, stamp in enumerate(times):
-        point = seg.add(float(stamp), {c: float(col[k]) for c, col in zip(names, columns)})
-        if point is not None:
+        for point in seg.add(float(stamp), {c: float(col[k]) for c, col in zip(names, columns)}):
             monitor.add(analyze_point(point, settings))
-    point = seg.close()
-    if point is not None:
+    for point in seg.close():
         monitor.add(analyze_point(point, settings))
     return monitor
 
@@ -373,7 +440,11 @@ def point_keys(result: PointResult) -> dict[str, str]:
             "motion": result.motion, "state": result.growth.state,
             "growth_rate_per_s": _g(result.growth.rate, 6),
             "dominant_frequency_hz": _g(result.dominant_frequency, 6),
-            "spectral_flatness": _g(result.flatness, 4), "modes": str(len(result.modes))}
+            "spectral_flatness": _g(result.flatness, 4), "modes": str(len(result.modes)),
+            "programme_point": "" if result.programme_point is None
+            else str(result.programme_point)}
+    for c, v in result.means.items():
+        keys[f"mean.{c}"] = _g(v)
     for i, m in enumerate(result.modes, 1):
         keys[f"mode{i}_frequency_hz"] = _g(m.frequency, 6)
         keys[f"mode{i}_frequency_std_hz"] = _g(m.frequency_std, 3)

@@ -122,6 +122,9 @@ class AnalyzerNode(Node):
                                                mp_context=multiprocessing.get_context("spawn"))
             self._worker.submit(_ignore_sigint)   # start it now, not at the first point
         self.create_subscription(JointState, itf.MEASUREMENTS, self._on_sample, itf.MEASUREMENT_QOS)
+        if self.point_analysis:
+            self.create_subscription(DiagnosticArray, itf.PROGRAMME_STATUS, self._on_programme,
+                                     itf.STATUS_QOS)
 
     def _on_sample(self, msg: JointState) -> None:
         if self._index is None or len(self._index) != len(msg.name):
@@ -135,14 +138,33 @@ class AnalyzerNode(Node):
         if self.analyzer.update_due(stamp, self.update_period) and self.analyzer.full:
             self._publish(stamp)
         if self.point_analysis:
-            point = self.segmenter.add(stamp, {c: msg.position[i] for c, i in self._index.items()})
-            if point is not None:
+            with self._lock:
+                closed = self.segmenter.add(stamp, {c: msg.position[i]
+                                                    for c, i in self._index.items()})
+            for point in closed:
+                self._submit(point)
+
+    def _on_programme(self, msg: DiagnosticArray) -> None:
+        """A programme point starts: its mark splits the stream (see PointSegmenter)."""
+        for status in msg.status:
+            keys = {kv.key: kv.value for kv in status.values}
+            try:
+                time = float(keys["time"])
+                index = int(keys["point"]) if keys.get("point") else None
+            except (KeyError, ValueError):
+                self.get_logger().warning(f"ignored a programme status without time/point: "
+                                          f"{status.message!r}")
+                continue
+            with self._lock:
+                closed = self.segmenter.mark(time, index)
+            for point in closed:
                 self._submit(point)
 
     def close_point(self) -> None:
-        """Analyse the plateau in progress now (end of a run: the stream has stopped)."""
-        point = self.segmenter.close()
-        if point is not None:
+        """Analyse the point in progress now (end of a run: the stream has stopped)."""
+        with self._lock:
+            closed = self.segmenter.close()
+        for point in closed:
             self._submit(point)
 
     def wait_for_points(self, timeout: float | None = None) -> bool:

@@ -48,7 +48,8 @@ def test_live_point_analysis_equals_offline(ros, tmp_path):
                   wait_for_subscribers=2)
     analyzer = ros.add(AnalyzerNode, use_sim_time=True)
     recorder = ros.add(RecorderNode, use_sim_time=True, output=str(bag),
-                       topics=[itf.MEASUREMENTS, itf.POINTS, itf.FLUTTER], discovery_period=0.1)
+                       topics=[itf.MEASUREMENTS, itf.POINTS, itf.FLUTTER, itf.PROGRAMME_STATUS],
+                       discovery_period=0.1)
     excitation = ros.add(ExcitationNode, use_sim_time=True, programme_file=str(programme))
     assert ros.spin_until(lambda: excitation.finished and sim.tunnel.airspeed == 0.0, 60.0)
     assert ros.spin_until(lambda: len(analyzer.point_results) == 3, 30.0)
@@ -60,8 +61,8 @@ def test_live_point_analysis_equals_offline(ros, tmp_path):
     live_points = _statuses(bag, itf.POINTS)
     live_flutter = _statuses(bag, itf.FLUTTER)
     assert [p["airspeed_m_s"] for p in live_points] == ["15", "18", "21"]
-    assert all(p["motion"] == "decaying" and int(p["modes"]) >= 2 for p in live_points)
-    assert live_flutter[-1]["points"] == "3" and live_flutter[-1]["zw.speed_m_s"]
+    assert all(p["motion"] == "decaying" and int(p["modes"]) >= 2 for p in live_points), live_points
+    assert live_flutter[-1]["points"] == "3" and live_flutter[-1]["zw.speed_m_s"], (live_flutter[-1], live_points)
     assert 20.0 < float(live_flutter[-1]["zw.speed_m_s"]) < 32.0
     assert live_flutter[0]["zw.confidence"] == "none"     # one point: refuses to predict
 

@@ -116,8 +116,56 @@ def test_segmenter_cuts_plateaus_and_offline_stream_matches_per_point(model_ii_p
     streamed = monitor.results[1]
     assert [m.frequency for m in streamed.modes] == [m.frequency for m in direct.modes]
     seg = PointSegmenter(CHANNELS, 1000.0, PointSettings(min_dwell=5.0))
-    assert all(seg.add(float(t), {"airspeed": 15.0}) is None for t in times[:3000])
-    assert seg.close() is None                          # 3 s < min_dwell
+    assert all(seg.add(float(t), {"airspeed": 15.0}) == [] for t in times[:3000])
+    assert seg.close() == []                            # 3 s < min_dwell
+
+
+def _stream(n=6000, speed=15.0):
+    rng = np.random.default_rng(1)
+    times = (np.arange(n) + 1) / 1000.0
+    data = {c: rng.standard_normal(n) for c in CHANNELS}
+    data["airspeed"] = np.full(n, speed)
+    return times, data
+
+
+def _feed(seg, times, data, late_marks=(), lag=0):
+    """Feed samples; each late mark (time, index) is delivered ``lag`` samples after its time."""
+    out = []
+    pending = sorted(late_marks)
+    for k, t in enumerate(times):
+        while pending and times[max(0, k - lag)] >= pending[0][0]:
+            out += seg.mark(*pending.pop(0))
+        out += seg.add(float(t), {c: float(v[k]) for c, v in data.items()})
+    return out + seg.close()
+
+
+def test_programme_marks_split_same_speed_points_identically_early_or_late():
+    times, data = _stream()
+    marks = [(1.0005, 0), (3.2, 1), (4.5, 2)]
+    early = PointSegmenter(CHANNELS, 1000.0, PointSettings(min_dwell=1.0))
+    for m in marks:
+        early.mark(*m)
+    a = _feed(early, times, data)
+    b = _feed(PointSegmenter(CHANNELS, 1000.0, PointSettings(min_dwell=1.0)), times, data,
+              late_marks=marks, lag=137)
+    # before the first mark: 0.999 s < min_dwell, no point; 4.5 → 6.0 is the last
+    assert [(p.programme_point, p.times[0], p.times[-1]) for p in a] == \
+        [(0, 1.001, 3.199), (1, 3.2, 4.499), (2, 4.5, 6.0)]
+    assert [(p.programme_point, p.times[0], p.times[-1]) for p in b] == \
+        [(p.programme_point, p.times[0], p.times[-1]) for p in a]
+    for p, q in zip(a, b):
+        assert all(np.array_equal(p.data[c], q.data[c], equal_nan=True) for c in p.data)
+
+
+def test_a_marked_point_is_analysed_over_its_last_plateau():
+    times, data = _stream()
+    data["airspeed"][:400] = np.linspace(10.0, 15.0, 400)      # ramp at the start
+    data["airspeed"][5000:] = np.linspace(14.9, 0.0, 1000)      # safety ramp-down at the end
+    seg = PointSegmenter(CHANNELS, 1000.0, PointSettings(min_dwell=1.0))
+    seg.mark(0.0005, 4)
+    (point,) = _feed(seg, times, data)
+    assert point.programme_point == 4 and point.airspeed == 15.0
+    assert point.times[0] == pytest.approx(0.400) and point.times[-1] == pytest.approx(5.0)
 
 
 def test_settings_are_validated():
