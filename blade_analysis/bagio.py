@@ -198,7 +198,8 @@ def analyze_bag(path: str | Path, *, channels: Iterable[str] = ("root_pitch", "t
                                                                  "tip_flap", "tip_lag"),
                 window: float = 2.0, update_period: float = 0.5, sample_rate: float = 1000.0,
                 noise_floor: float = 1e-7, growth_threshold: float = 0.2,
-                point_settings: PointSettings | None = None) -> dict[str, Any]:
+                point_settings: PointSettings | None = None,
+                keep_monitor: bool = False) -> dict[str, Any]:
     """The analyzer node's pipeline over a bag; the same numbers the live node published.
 
     Returns a report: ``updates`` (one per analyzer update: ``stamp`` and, per channel, the
@@ -240,9 +241,12 @@ def analyze_bag(path: str | Path, *, channels: Iterable[str] = ("root_pitch", "t
                                 "channels": {m.channel: format_metrics(m, analyzer) for m in metrics}})
         analyse(segmenter.add(float(stamp), dict(zip(names, row.tolist()))))
     analyse(segmenter.close())
-    return {"bag": str(path), "window_s": window, "update_period_s": update_period,
-            "received": analyzer.received, "missing": analyzer.gaps, "updates": updates,
-            "points": points, "flutter": flutter, "point_results": results}
+    report = {"bag": str(path), "window_s": window, "update_period_s": update_period,
+              "received": analyzer.received, "missing": analyzer.gaps, "updates": updates,
+              "points": points, "flutter": flutter, "point_results": results}
+    if keep_monitor:
+        report["monitor"] = monitor
+    return report
 
 
 # ---------------------------------------------------------------------------------------------

@@ -59,11 +59,20 @@ def plot_vg_vf_measured(tracks: Sequence[Track], path: str | Path, *,
     """V-g (g = 2ζ) and V-f of identified mode tracks (markers, ±1σ); ``theory`` = (U, f, ζ)
     arrays (S,), (S, M), (S, M) drawn as lines; predicted flutter speeds as vertical lines."""
     fig, (ax_g, ax_f) = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
+    measured_f = [f for t in tracks for f in t.frequency] or [1.0]
+    measured_g = [2 * z for t in tracks for z in t.damping] or [0.0]
+    f_top = 1.4 * max(measured_f)
     if theory is not None:
         u, f, z = theory
         for col in range(f.shape[1]):
+            if np.min(f[:, col]) > f_top:
+                continue                      # modes above the identified band
             ax_g.plot(u, 2 * z[:, col], color="0.75", lw=1, zorder=1)
             ax_f.plot(u, f[:, col], color="0.75", lw=1, zorder=1)
+    g_lo, g_hi = min(measured_g), max(measured_g)
+    pad = 0.25 * max(g_hi - g_lo, 0.05)
+    ax_g.set_ylim(min(g_lo - pad, -pad), g_hi + pad)
+    ax_f.set_ylim(0.0, f_top)
     for t in tracks:
         if len(t.speeds) < 2:
             continue

@@ -15,6 +15,8 @@ Subcommands
     :mod:`blade_sim.analyze_cli`.
 ``bag info|recover|analyze BAG``
     rosbag2 bags offline; see :mod:`blade_analysis.bag_cli`.
+``run CAMPAIGN`` / ``campaigns``
+    A tunnel campaign end to end (nodes, bag, report); see :mod:`blade_excitation.campaign_cli`.
 
 Every physical option is SI with angles in degrees on the command line only (converted at once).
 """
@@ -185,6 +187,12 @@ def _parser() -> argparse.ArgumentParser:
         pass
     else:
         add_bag_parser(sub)
+    try:  # the campaign runner needs all three packages
+        from blade_excitation.campaign_cli import add_parser as add_campaign_parser
+    except ImportError:  # pragma: no cover
+        pass
+    else:
+        add_campaign_parser(sub)
     return parser
 
 

@@ -55,6 +55,8 @@ class SimulatorNode(Node):
         desc = ParameterDescriptor
         self.declare_parameter("blade_file", "model_II", desc(
             description="blade YAML file or shipped model name", read_only=True))
+        self.declare_parameter("root_condition", "", desc(
+            description="clamped or spring; empty keeps the blade file's", read_only=True))
         for name, default, d in (
                 _float("airspeed", 0.0, "tunnel airspeed setpoint [m/s] (live)", 0.0, MAX_AIRSPEED),
                 _float("airspeed_ramp_rate", 2.0, "tunnel ramp rate [m/s^2] (live)", 0.01, 50.0),
@@ -104,6 +106,8 @@ class SimulatorNode(Node):
 
         p = self._param
         overrides = {}
+        if p("root_condition"):
+            overrides["root.condition"] = p("root_condition")
         if p("freeplay_half_width") >= 0.0:
             overrides["root.freeplay_half_width"] = p("freeplay_half_width")
         if p("modes"):

@@ -1,0 +1,453 @@
+"""The run report of a campaign: offline re-analysis of the bag, summary.json, report.md, PNGs.
+
+Pure (no rclpy): everything comes from the bag and plain dictionaries, so a report can be
+rebuilt from a run folder at any time (``blade-tunnel report RUN_DIR``).
+
+* The bag's ``/blade/measurements`` are re-analysed offline (:func:`blade_analysis.bagio.
+  analyze_bag`, the analyzer node's code path) and the result is compared key by key with the
+  live ``/analysis/points`` and ``/analysis/flutter`` messages recorded in the same bag.
+* ``summary.json``: per programme point the airspeed, status (completed or "aborted: …"), motion,
+  the least-damped identified mode, the LCO bounds, the motion class, the flutter prediction so
+  far; the run statistics (samples, gaps, real-time factor); the theory and paper references.
+* ``report.md``: the same as tables, with the plots and a test log.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .bagio import TYPESTORE, BagError, analyze_bag, bag_info, read_measurements
+from .classify import poincare_maxima
+from .points import PointSettings
+from .spectra import find_peaks_spectrum, power_spectrum
+
+__all__ = ["live_statuses", "build_report"]
+
+DEG = 180.0 / math.pi
+
+
+def live_statuses(bag: str | Path, topic: str) -> list[dict[str, str]]:
+    """The key/value dictionaries of every status recorded on ``topic`` (a DiagnosticArray)."""
+    from rosbags.rosbag2 import Reader
+
+    out: list[dict[str, str]] = []
+    try:
+        with Reader(Path(bag)) as reader:
+            conns = [c for c in reader.connections if c.topic == topic]
+            if not conns:
+                return out
+            for conn, _t, raw in reader.messages(connections=conns):
+                msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
+                for status in msg.status:
+                    keys = {kv.key: kv.value for kv in status.values}
+                    keys["_message"] = status.message
+                    out.append(keys)
+    except Exception as exc:
+        raise BagError(f"cannot read {topic} from {bag}: {exc}") from exc
+    return out
+
+
+def _float(keys: Mapping[str, str], key: str) -> float | None:
+    value = keys.get(key, "")
+    try:
+        return float(value) if value != "" else None
+    except ValueError:
+        return None
+
+
+def _least_damped(keys: Mapping[str, str]) -> tuple[float, float, float, float] | None:
+    n = int(keys.get("modes", "0") or 0)
+    if not n:
+        return None
+    i = min(range(1, n + 1), key=lambda k: float(keys[f"mode{k}_damping_ratio"]))
+    return (float(keys[f"mode{i}_frequency_hz"]), float(keys[f"mode{i}_frequency_std_hz"]),
+            float(keys[f"mode{i}_damping_ratio"]), float(keys[f"mode{i}_damping_std"]))
+
+
+def _critical_mode(result: Mapping[str, Any], f_ref: float | None) -> dict[str, float] | None:
+    """The identified mode nearest the theory's critical frequency, else the least damped."""
+    modes = result.get("modes") or []
+    if not modes:
+        return None
+    if f_ref:
+        m = min(modes, key=lambda m: abs(m["frequency_hz"] - f_ref))
+    else:
+        m = min(modes, key=lambda m: m["damping_ratio"])
+    return m
+
+
+def _abort_status(message: str) -> str:
+    """The report's short status for a safety event's message."""
+    if "exceeded the limit" in message:
+        return "aborted: amplitude limit"
+    if "non-finite" in message or "NaN" in message:
+        return "aborted: divergence"
+    return "aborted: " + message.split(":", 1)[0]
+
+
+def _fmt(x: float | None, digits: int = 3, scale: float = 1.0) -> str:
+    return "—" if x is None or not math.isfinite(x) else f"{x * scale:.{digits}f}"
+
+
+def build_report(run_dir: str | Path, *, campaign: Mapping[str, Any], bag: str | Path,
+                 settings: PointSettings, aborts: Mapping[int, str] | None = None,
+                 events: Sequence[Mapping[str, str]] = (), run: Mapping[str, Any] | None = None,
+                 theory: Mapping[str, Any] | None = None, plots: bool = True) -> dict[str, Any]:
+    """Write summary.json, report.md and the PNGs into ``run_dir``; return the summary.
+
+    campaign : name, description, blade, points [{airspeed, dwell, excitation, setting_angle,
+        label}], paper {…}, reference_channel.
+    aborts : programme point index → the safety event's message.
+    theory : optional {"flutter_speed", "flutter_frequency", "speeds", "frequency", "damping",
+        "critical": [f per point], "statics": [{channel: value} per point]}.
+    """
+    run_dir = Path(run_dir)
+    aborts = dict(aborts or {})
+    run = dict(run or {})
+    theory = dict(theory or {})
+    info = bag_info(bag)
+    offline = analyze_bag(bag, channels=settings.channels, sample_rate=run.get(
+        "sample_rate", 1000.0), point_settings=settings, keep_monitor=True)
+    live_points = [{k: v for k, v in d.items() if k != "_message"}
+                   for d in live_statuses(bag, "/analysis/points")]
+    live_flutter = [{k: v for k, v in d.items() if k != "_message"}
+                    for d in live_statuses(bag, "/analysis/flutter")]
+    same_points = offline["points"] == live_points
+    same_flutter = offline["flutter"] == live_flutter
+    differing = [i for i, (a, b) in enumerate(zip(offline["points"], live_points)) if a != b]
+
+    data = read_measurements(bag)
+    fs = float(run.get("sample_rate", 1000.0))
+    grid = np.round(data.stamps * fs).astype(np.int64)
+    gaps = int(np.sum(np.diff(grid) - 1)) if grid.size > 1 else 0
+    duplicates = int(np.sum(np.diff(grid) == 0)) if grid.size > 1 else 0
+    published = run.get("samples_published")
+    recorded = int(data.stamps.size)
+
+    results = offline["point_results"]
+    by_programme: dict[int, list[int]] = {}
+    for k, r in enumerate(results):
+        if r.get("programme_point") is not None:
+            by_programme.setdefault(int(r["programme_point"]), []).append(k)
+    critical_f = theory.get("critical") or []
+    index = {round(float(s), 9): i for i, s in enumerate(data.stamps)}
+
+    def window(r: Mapping[str, Any], channel: str) -> np.ndarray | None:
+        i0 = index.get(round(r["start_s"], 9))
+        if i0 is None or channel not in data.channels:
+            return None
+        n = int(round(r["duration_s"] * fs)) + 1
+        x = data.channel(channel)[i0:i0 + n]
+        return x[-min(x.size, int(settings.lco_window * fs)):]
+
+    def peaks(r: Mapping[str, Any], channel: str) -> list[float]:
+        x = window(r, channel)
+        if x is None or x.size < 64 or np.std(x) == 0:
+            return []
+        f, p = power_spectrum(x, fs, settings.spectrum)
+        return [round(pk.frequency, 3) for pk in
+                sorted(find_peaks_spectrum(f, p, count=4, min_ratio=1e-3, fmin=0.5),
+                       key=lambda pk: -pk.density)]
+
+    rows = []
+    for i, point in enumerate(campaign["points"]):
+        ks = by_programme.get(i, [])
+        status = (_abort_status(aborts[i]) if i in aborts
+                  else "completed" if ks else "not reached" if i > max(aborts, default=i)
+                  else "no data")
+        if ks:
+            k = ks[-1]
+            r = results[k]
+            keys = offline["points"][k]
+            pred = offline["flutter"][k]
+            ref = settings.reference
+            bounds = (r.get("lco") or {}).get("bounds", {}).get(ref, {})
+            crit = _critical_mode(r, critical_f[i] if i < len(critical_f) else None)
+            rows.append({
+                "point": i, "label": point.get("label", ""), "airspeed_m_s": point["airspeed"],
+                "setting_angle_deg": point.get("setting_angle_deg"),
+                "excitation": point["excitation"], "status": status, "motion": r["motion"],
+                "dominant_frequency_hz": r["dominant_frequency_hz"],
+                "critical_mode": crit, "lco_upper": bounds.get("upper"),
+                "lco_lower": bounds.get("lower"),
+                "classification": (r.get("classification") or {}).get("label"),
+                "period": (r.get("classification") or {}).get("period"),
+                "means": r.get("means", {}), "forced": r.get("forced"),
+                "theory_frequency_hz": critical_f[i] if i < len(critical_f) else None,
+                "theory_damping": (theory.get("critical_damping") or [None] * (i + 1))[i]
+                if i < len(theory.get("critical_damping") or []) else None,
+                "abort_message": aborts.get(i),
+                "zw_speed_m_s": _float(pred, "zw.speed_m_s"),
+                "zw_confidence": pred.get("zw.confidence"),
+                "damping_speed_m_s": _float(pred, "damping.speed_m_s"),
+                "envelope_speed_m_s": _float(pred, "envelope.speed_m_s"),
+                "alarm": pred.get("alarm", ""),
+                "psd_peaks_hz": {c: peaks(r, c) for c in dict.fromkeys([ref, "tip_flap"])},
+                "analysis_keys": keys})
+        else:
+            rows.append({"point": i, "label": point.get("label", ""),
+                         "airspeed_m_s": point["airspeed"],
+                         "setting_angle_deg": point.get("setting_angle_deg"),
+                         "excitation": point["excitation"], "status": status, "motion": None})
+    final = offline["flutter"][-1] if offline["flutter"] else {}
+    summary = {
+        "campaign": campaign.get("name"), "description": campaign.get("description", ""),
+        "blade": campaign.get("blade"), "machine": platform.machine(),
+        "run": {**run, "samples_recorded": recorded, "samples_published": published,
+                "grid_gaps": gaps, "duplicates": duplicates,
+                "bag_messages": info["messages"],
+                "bag_topics": {t: v["count"] for t, v in info["topics"].items()}},
+        "points": rows,
+        "flutter_prediction": {k: v for k, v in final.items()},
+        "live_vs_offline": {"points_identical": same_points, "flutter_identical": same_flutter,
+                            "points_live": len(live_points), "points_offline": len(offline["points"]),
+                            "differing_points": differing},
+        "theory": {k: v for k, v in theory.items() if k not in ("frequency", "damping", "speeds")},
+        "paper": dict(campaign.get("paper") or {}),
+        "events": list(events)}
+    figures: list[tuple[str, str]] = []
+    if plots:
+        figures = _plots(run_dir, campaign, data, offline, results, settings, theory)
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=1, default=_jsonable) + "\n",
+                                          encoding="utf-8")
+    (run_dir / "report.md").write_text(_markdown(summary, figures, settings), encoding="utf-8")
+    return summary
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, complex):
+        return [x.real, x.imag]
+    return str(x)
+
+
+def _plots(run_dir: Path, campaign: Mapping[str, Any], data: Any, offline: Mapping[str, Any],
+           results: Sequence[Mapping[str, Any]], settings: PointSettings,
+           theory: Mapping[str, Any]) -> list[tuple[str, str]]:
+    from . import plots
+
+    figures = []
+    ref = settings.reference
+    t = data.stamps
+    step = max(1, t.size // 20000)
+    channels = {c: data.channel(c)[::step] for c in (ref, "tip_flap", "airspeed")
+                if c in data.channels}
+    marks = [r["start_s"] for r in results]
+    figures.append(("time history", plots.plot_time_history(
+        t[::step], channels, run_dir / "time_history.png", markers=marks,
+        title=f"{campaign.get('name')}: the whole run").name))
+    monitor = offline.get("monitor")
+    if monitor is not None and monitor.modal_points:
+        th = None
+        if theory.get("speeds") is not None:
+            th = (np.asarray(theory["speeds"]), np.asarray(theory["frequency"]),
+                  np.asarray(theory["damping"]))
+        final = offline["flutter"][-1]
+        preds = {"Z-W": _float(final, "zw.speed_m_s"),
+                 "damping": _float(final, "damping.speed_m_s"),
+                 "envelope": _float(final, "envelope.speed_m_s")}
+        figures.append(("V-g / V-f", plots.plot_vg_vf_measured(
+            monitor.tracks(), run_dir / "vg_vf.png", theory=th, predictions=preds,
+            title="identified modes (markers ±1σ), theory (grey)").name))
+    # per-point figures for the steady / forced points, the PSD of every point's window
+    names = [c for c in settings.channels if c in data.channels]
+    index = {round(s, 9): i for i, s in enumerate(data.stamps)}
+    bif = []
+    for r in results:
+        i0 = index.get(round(r["start_s"], 9))
+        if i0 is None:
+            continue
+        n = int(round(r["duration_s"] * 1000.0)) + 1
+        window = {c: data.channel(c)[i0:i0 + n] for c in names}
+        x = window.get(ref)
+        if x is None or x.size < 64:
+            continue
+        tail = x[-min(x.size, int(settings.lco_window * 1000.0)):]
+        sec = poincare_maxima(tail, 1000.0, min_distance=0.5 / r["dominant_frequency_hz"]
+                              if r["dominant_frequency_hz"] > 0 else 0.0)[:, 1]
+        bif.append((r["airspeed_m_s"], sec))
+        if r["motion"] in ("decaying", "quiet") and len(results) > 3:
+            continue
+        tag = f"point{r['index']:02d}"
+        figures.append((f"PSD, U = {r['airspeed_m_s']:g} m/s ({r['motion']})",
+                        plots.plot_psd_peaks({c: window[c][-tail.size:] for c in names[:3]},
+                                             1000.0, run_dir / f"{tag}_psd.png",
+                                             title=f"U = {r['airspeed_m_s']:g} m/s").name))
+        if r["motion"] not in ("decaying", "quiet"):
+            other = "tip_flap" if ref != "tip_flap" and "tip_flap" in window else None
+            figures.append((f"phase plane, U = {r['airspeed_m_s']:g} m/s", plots.plot_phase_plane(
+                tail, 1000.0, run_dir / f"{tag}_phase.png", channel=ref,
+                other=None if other is None else window[other][-tail.size:],
+                other_channel=other or "", title=f"U = {r['airspeed_m_s']:g} m/s").name))
+            figures.append((f"Poincaré section, U = {r['airspeed_m_s']:g} m/s",
+                            plots.plot_poincare(sec, run_dir / f"{tag}_poincare.png",
+                                                channel=ref).name))
+    if len(bif) > 1:
+        figures.append(("bifurcation diagram", plots.plot_bifurcation(
+            bif, run_dir / "bifurcation.png", channel=ref,
+            title="peaks of the last window of each point").name))
+    if ref in data.channels and t.size > 2000:
+        figures.append(("spectrogram", plots.plot_spectrogram(
+            data.channel(ref), 1000.0, run_dir / "spectrogram.png", channel=ref).name))
+    return figures
+
+
+def _markdown(summary: Mapping[str, Any], figures: Sequence[tuple[str, str]],
+              settings: PointSettings) -> str:
+    run = summary["run"]
+    ref = settings.reference
+    scale = DEG if ref in ("tip_twist", "root_pitch", "tip_elastic_twist") else 1000.0
+    unit = "deg" if scale == DEG else "mm"
+    lines = [f"# {summary['campaign']}", ""]
+    if summary.get("description"):
+        lines += [summary["description"], ""]
+    lines += [
+        f"Blade: `{summary['blade']}`. Run: {run.get('mode', 'one process')}, "
+        f"{_fmt(run.get('simulated_time'), 1)} s simulated in {_fmt(run.get('wall_time'), 1)} s "
+        f"of wall time (real-time factor {_fmt(run.get('real_time_factor'), 2)}), "
+        f"{run.get('sample_rate', 1000):g} Hz.",
+        "",
+        "## Test points",
+        "",
+        f"Reference channel `{ref}`. Modes: the identified mode nearest the theory's critical "
+        "mode (else the least damped); prediction: Zimmerman–Weissenburger after this point.",
+        "",
+        f"| # | U [m/s] | excitation | status | motion | f [Hz] | mode f [Hz] | ζ | "
+        f"theory f, ζ | LC_u [{unit}] | LC_l [{unit}] | class | Z-W V_F [m/s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in summary["points"]:
+        crit = r.get("critical_mode") or {}
+        cls = r.get("classification") or "—"
+        if cls == "periodic" and r.get("period"):
+            cls = f"period-{r['period']}"
+        lines.append(
+            f"| {r['point'] + 1} | {r['airspeed_m_s']:g} | {r['excitation']} | {r['status']} | "
+            f"{r.get('motion') or '—'} | {_fmt(r.get('dominant_frequency_hz'), 2)} | "
+            f"{_fmt(crit.get('frequency_hz'), 2)} | {_fmt(crit.get('damping_ratio'), 4)} | "
+            + (f"{_fmt(r.get('theory_frequency_hz'), 2)}, {_fmt(r.get('theory_damping'), 4)} | "
+               if r.get("theory_frequency_hz") is not None else "— | ")
+            + f"{_fmt(r.get('lco_upper'), 3, scale)} | {_fmt(r.get('lco_lower'), 3, scale)} | "
+            f"{cls} | {_fmt(r.get('zw_speed_m_s'), 2)} |")
+    pred = summary.get("flutter_prediction") or {}
+    if pred:
+        lines += ["", "## Flutter-speed prediction (after the last point)", "",
+                  "| method | V_F [m/s] | ± [m/s] | confidence | note |", "|---|---|---|---|---|"]
+        for slug, name in (("damping", "damping extrapolation"),
+                           ("zw", "Zimmerman–Weissenburger"), ("envelope", "envelope function")):
+            lines.append(f"| {name} | {pred.get(f'{slug}.speed_m_s') or '—'} | "
+                         f"{pred.get(f'{slug}.speed_std_m_s') or '—'} | "
+                         f"{pred.get(f'{slug}.confidence', '—')} | {pred.get(f'{slug}.message', '')} |")
+        if pred.get("alarm"):
+            lines += ["", f"**Alarm:** {pred['alarm']}"]
+    comparison = _comparison(summary)
+    if comparison:
+        lines += ["", "## Against the paper and the theory", "",
+                  "| quantity | this run | theory (this model) | paper, theory | paper, test |",
+                  "|---|---|---|---|---|"] + comparison
+    statics = [r for r in summary["points"] if r.get("means")]
+    theory_statics = summary["theory"].get("statics")
+    if theory_statics:
+        lines += ["", "## Static deflections (mean over the end of each point)", "",
+                  "| # | U [m/s] | θ₀ [deg] | w_t [mm] | theory | v_t [mm] | theory | "
+                  "φ_te [deg] | theory |", "|---|---|---|---|---|---|---|---|---|"]
+        for r in statics:
+            th = theory_statics[r["point"]] if r["point"] < len(theory_statics) else {}
+            m = r["means"]
+            lines.append(
+                f"| {r['point'] + 1} | {r['airspeed_m_s']:g} | {_fmt(r.get('setting_angle_deg'), 1)} | "
+                f"{_fmt(m.get('tip_flap'), 2, 1000)} | {_fmt(th.get('tip_flap'), 2, 1000)} | "
+                f"{_fmt(m.get('tip_lag'), 2, 1000)} | {_fmt(th.get('tip_lag'), 2, 1000)} | "
+                f"{_fmt(m.get('tip_elastic_twist'), 3, DEG)} | "
+                f"{_fmt(th.get('tip_elastic_twist'), 3, DEG)} |")
+    par = summary["live_vs_offline"]
+    lines += [
+        "", "## Live against offline", "",
+        f"The bag was re-analysed offline with the analyzer's code. Points: "
+        f"{par['points_offline']} offline, {par['points_live']} live; "
+        + ("**every key of every point and of every flutter prediction is identical.**"
+           if par["points_identical"] and par["flutter_identical"]
+           else f"**they differ** (points identical: {par['points_identical']}, predictions "
+                f"identical: {par['flutter_identical']}, differing points: "
+                f"{par['differing_points']})."),
+        "", "## Recording", "",
+        f"{run['samples_recorded']} measurement samples recorded"
+        + (f" of {run['samples_published']} published" if run.get("samples_published") else "")
+        + f"; {run['grid_gaps']} gaps and {run['duplicates']} duplicates in the sample grid; "
+        f"{run['bag_messages']} messages in the bag (`bag/`).", "",
+        "| topic | messages |", "|---|---|"]
+    lines += [f"| `{t}` | {n} |" for t, n in sorted(run["bag_topics"].items())]
+    if summary["events"]:
+        lines += ["", "## Test log: safety events", ""]
+        for e in summary["events"]:
+            point = e.get("point", "")
+            lines.append(f"* t = {e.get('time', '?')} s, point "
+                         f"{int(point) + 1 if point else '?'}: {e.get('message', '')} "
+                         f"({e.get('action', '')})")
+    if figures:
+        lines += ["", "## Plots", ""]
+        for title, name in figures:
+            lines += [f"**{title}**", "", f"![{title}]({name})", ""]
+    return "\n".join(lines) + "\n"
+
+
+def _comparison(summary: Mapping[str, Any]) -> list[str]:
+    paper = summary.get("paper") or {}
+    theory = summary.get("theory") or {}
+    pred = summary.get("flutter_prediction") or {}
+    rows = []
+    if "theory_flutter_speed" in paper or theory.get("flutter_speed"):
+        zw = pred.get("zw.speed_m_s") or "—"
+        aborted = [r["airspeed_m_s"] for r in summary["points"]
+                   if str(r["status"]).startswith("aborted")]
+        rows.append(f"| flutter speed [m/s] | Z-W {zw}; first abort at "
+                    f"{aborted[0] if aborted else '—'} | {_fmt(theory.get('flutter_speed'), 2)} | "
+                    f"{paper.get('theory_flutter_speed', '—')} | {paper.get('test_flutter_speed', '—')} |")
+    if "theory_flutter_frequency" in paper or theory.get("flutter_frequency"):
+        growing = [r for r in summary["points"] if r.get("motion") == "growing"]
+        ours = (f"{growing[0]['dominant_frequency_hz']:.2f} (growth at "
+                f"{growing[0]['airspeed_m_s']:g} m/s)" if growing else "—")
+        rows.append(f"| flutter frequency [Hz] | {ours} | {_fmt(theory.get('flutter_frequency'), 2)} | "
+                    f"{paper.get('theory_flutter_frequency', '—')} | "
+                    f"{paper.get('test_flutter_frequency', '—')} |")
+    for key, value in paper.items():
+        if key.startswith(("theory_flutter", "test_flutter")):
+            continue
+        if isinstance(value, Mapping):
+            ours = value.get("ours")
+            ours_text = _ours(summary, ours) if ours else "—"
+            rows.append(f"| {value.get('quantity', key)} | {ours_text} | — | "
+                        f"{value.get('theory', '—')} | {value.get('test', '—')} |")
+    return rows
+
+
+def _ours(summary: Mapping[str, Any], rule: str) -> str:
+    """A this-run value for the comparison table: 'lco_onset', 'lco_frequency', 'psd_peaks'."""
+    points = [r for r in summary["points"] if r.get("motion")]
+    if rule == "lco_onset":
+        lco = [r["airspeed_m_s"] for r in points if str(r["motion"]).startswith(("lco", "growing"))]
+        return f"{min(lco):g} m/s" if lco else "no LCO"
+    if rule == "lco_frequency":
+        f = [r["dominant_frequency_hz"] for r in points if str(r["motion"]).startswith("lco")]
+        return ", ".join(f"{x:.2f} Hz" for x in f) or "—"
+    if rule == "motions":
+        return "; ".join(f"{r['airspeed_m_s']:g} m/s: {r['motion']}" for r in points)
+    if rule.startswith("psd_peaks"):
+        channel = rule.partition(":")[2] or None
+        out = []
+        for r in points:
+            peaks = r.get("psd_peaks_hz", {})
+            values = peaks.get(channel) if channel else next(iter(peaks.values()), [])
+            out.append(", ".join(f"{f:.2f}" for f in (values or [])) + " Hz")
+        return "; ".join(out) or "—"
+    return "—"

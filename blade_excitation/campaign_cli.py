@@ -1,0 +1,128 @@
+"""``blade-tunnel run CAMPAIGN`` and ``blade-tunnel campaigns``: the campaign command line.
+
+``run`` validates the campaign file (nothing starts if it is malformed: exit status 2 with the
+file, line and field), computes the theory reference, runs the tunnel entry
+(:func:`blade_excitation.ros.campaign.run_campaign`), writes the report
+(:func:`blade_analysis.report.build_report`) and prints the summary table. Exit status 0 when the
+run completed and the offline re-analysis matches the live one, 1 otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+from .campaign import (CampaignError, campaign_info, load_campaign, point_settings,
+                       shipped_campaigns, theory_reference)
+
+__all__ = ["add_parser"]
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    run = sub.add_parser("run", help="run a tunnel campaign (a campaign YAML or a shipped name)")
+    run.add_argument("campaign", help="campaign file, or the name of a shipped campaign "
+                                      "(see `blade-tunnel campaigns`)")
+    run.add_argument("--output", type=Path, help="run folder (default runs/<name>-<time>)")
+    pace = run.add_mutually_exclusive_group()
+    pace.add_argument("--real-time", action="store_true", help="run at 1x real time")
+    pace.add_argument("--fast", type=float, metavar="RATE",
+                      help="fast mode at RATE x real time (overrides the campaign's)")
+    run.add_argument("--processes", action="store_true",
+                     help="run each node as its own process, talking over DDS")
+    run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    run.add_argument("--quiet", action="store_true", help="no progress lines")
+    run.set_defaults(func=_run)
+    lst = sub.add_parser("campaigns", help="list the shipped campaigns")
+    lst.set_defaults(func=_list)
+
+
+def _list(args: argparse.Namespace) -> int:
+    for path in shipped_campaigns():
+        try:
+            c = load_campaign(path)
+            print(f"{path.stem:32s} {c.name} ({len(c.programme.points)} points, "
+                  f"{c.programme.duration:g} s)")
+        except CampaignError as exc:
+            print(f"{path.stem:32s} INVALID: {exc}")
+    return 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    try:
+        campaign = load_campaign(args.campaign)
+        if args.real_time:
+            campaign = dataclasses.replace(campaign, mode="real_time")
+        elif args.fast is not None:
+            campaign = dataclasses.replace(campaign, mode="fast", rate_factor=args.fast)
+        settings = point_settings(campaign)
+    except CampaignError as exc:
+        print(f"blade-tunnel: error: {exc}", file=sys.stderr)
+        return 2
+    run_dir = args.output or Path("runs") / f"{campaign.slug}-{time.strftime('%Y%m%d-%H%M%S')}"
+    if (run_dir / "bag").exists():
+        print(f"blade-tunnel: error: {run_dir}/bag exists; choose another --output",
+              file=sys.stderr)
+        return 2
+    echo = (lambda _line: None) if args.quiet else (lambda line: print(line, flush=True))
+    theory = {}
+    if campaign.theory != "none":
+        echo(f"theory reference ({campaign.theory}) from the model core …")
+        theory = theory_reference(campaign)
+        if theory.get("flutter_speed"):
+            echo(f"  eigen flutter speed {theory['flutter_speed']:.2f} m/s at "
+                 f"{theory['flutter_frequency']:.2f} Hz ({theory.get('critical_mode', '')})")
+    from blade_analysis.report import build_report
+
+    from .ros.campaign import run_campaign
+
+    outcome = run_campaign(campaign, run_dir, processes=args.processes, echo=echo)
+    echo("writing the report (offline re-analysis of the bag) …")
+    run = {"mode": outcome.mode, "wall_time": outcome.wall_time,
+           "simulated_time": outcome.simulated_time,
+           "real_time_factor": outcome.simulated_time / outcome.wall_time
+           if outcome.wall_time else None,
+           "sample_rate": campaign.sample_rate, "samples_published": outcome.samples_published,
+           "stopped_early": outcome.stopped_early, "pace": campaign.pace}
+    summary = build_report(run_dir, campaign=campaign_info(campaign), bag=outcome.bag,
+                           settings=settings, aborts=outcome.aborts, events=outcome.events,
+                           run=run, theory=theory, plots=not args.no_plots)
+    _print_summary(summary, settings.reference)
+    print(f"\nreport: {run_dir / 'report.md'}   summary: {run_dir / 'summary.json'}   "
+          f"bag: {outcome.bag}")
+    parity = summary["live_vs_offline"]
+    lost = summary["run"]["grid_gaps"]
+    ok = parity["points_identical"] and parity["flutter_identical"] and lost == 0
+    if not ok:
+        print("blade-tunnel: the run is not clean: "
+              f"live = offline: {parity['points_identical'] and parity['flutter_identical']}, "
+              f"samples missing: {lost}", file=sys.stderr)
+    return 0 if ok else 1
+
+
+def _print_summary(summary: dict, reference: str) -> None:
+    scale = 180 / math.pi if reference in ("tip_twist", "root_pitch") else 1000.0
+    unit = "deg" if reference in ("tip_twist", "root_pitch") else "mm"
+    print(f"\n{summary['campaign']}")
+    print(f"{'#':>3} {'U m/s':>6} {'status':<24} {'motion':<18} {'f Hz':>7} {'zeta':>8} "
+          f"{'LC_u ' + unit:>9} {'LC_l ' + unit:>9} {'Z-W V_F':>8}")
+    for r in summary["points"]:
+        crit = r.get("critical_mode") or {}
+        status = str(r["status"])[:24]
+
+        def num(x, digits=2, s=1.0):
+            return "—" if x is None else f"{x * s:.{digits}f}"
+
+        print(f"{r['point'] + 1:>3} {r['airspeed_m_s']:>6g} {status:<24} "
+              f"{str(r.get('motion') or '—')[:18]:<18} "
+              f"{num(crit.get('frequency_hz') or r.get('dominant_frequency_hz')):>7} "
+              f"{num(crit.get('damping_ratio'), 4):>8} {num(r.get('lco_upper'), 3, scale):>9} "
+              f"{num(r.get('lco_lower'), 3, scale):>9} {num(r.get('zw_speed_m_s')):>8}")
+    run = summary["run"]
+    par = summary["live_vs_offline"]
+    print(f"recorded {run['samples_recorded']} samples, {run['grid_gaps']} missing; "
+          f"live = offline: {'yes' if par['points_identical'] and par['flutter_identical'] else 'NO'}")

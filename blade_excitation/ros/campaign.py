@@ -1,0 +1,343 @@
+"""``blade-tunnel run CAMPAIGN``: one emulated tunnel entry, end to end.
+
+Starts the rig (simulator), the test director (excitation node with the campaign's programme),
+the analyzer and the recorder — in this process by default, or as separate processes that talk
+over DDS (``--processes``) — steps through the points, prints progress (point, airspeed,
+simulated time, real-time factor, the latest analysis and flutter prediction), and writes the
+run folder: ``bag/``, ``report.md``, ``summary.json``, ``*.png`` (see
+:mod:`blade_analysis.report`).
+
+The safety interlock is the simulator's: a twist or tip-deflection limit (the campaign's
+``safety``) or a divergence stops the excitation and ramps the tunnel down; this runner marks the
+point "aborted" and either goes on with the next point (the next setpoint releases the latch) or
+stops the campaign (``on_abort: stop``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from std_msgs.msg import Float64
+
+from blade_sim.ros import interfaces as itf
+
+from ..campaign import Campaign
+
+__all__ = ["CampaignMonitor", "RunOutcome", "run_campaign"]
+
+RECORDED_TOPICS = [itf.MEASUREMENTS, itf.PROGRAMME_STATUS, itf.EVENTS, itf.POINTS, itf.FLUTTER,
+                   itf.METRICS, itf.AIRSPEED, itf.AIRSPEED_SETPOINT, itf.EXCITATION_COMMAND]
+
+
+def _keys(status: Any) -> dict[str, str]:
+    return {kv.key: kv.value for kv in status.values}
+
+
+class CampaignMonitor(Node):
+    """Follows the run: progress lines, safety events, per-point θ₀, the analysis results."""
+
+    def __init__(self, campaign: Campaign, echo: Callable[[str], None], **kwargs: Any) -> None:
+        super().__init__("campaign", **kwargs)
+        self.campaign = campaign
+        self.echo = echo
+        self.total = len(campaign.programme.points)
+        self.current: int | None = None
+        self.finished = False
+        self.stop_requested = False
+        self.aborts: dict[int, str] = {}
+        self.events: list[dict[str, str]] = []
+        self.points: list[dict[str, str]] = []
+        self.flutter: dict[str, str] = {}
+        self.airspeed = 0.0
+        self.sim_time = 0.0
+        self._wall0 = time.monotonic()
+        self._sim0: float | None = None
+        self._params = AsyncParameterClient(self, "simulator")
+        self.pub_setpoint = self.create_publisher(Float64, itf.AIRSPEED_SETPOINT, itf.COMMAND_QOS)
+        self.create_subscription(DiagnosticArray, itf.PROGRAMME_STATUS, self._on_programme,
+                                 itf.STATUS_QOS)
+        self.create_subscription(DiagnosticArray, itf.EVENTS, self._on_event, itf.STATUS_QOS)
+        self.create_subscription(DiagnosticArray, itf.POINTS, self._on_point, itf.STATUS_QOS)
+        self.create_subscription(DiagnosticArray, itf.FLUTTER, self._on_flutter, itf.STATUS_QOS)
+        self.create_subscription(Float64, itf.AIRSPEED, self._on_airspeed, itf.STATUS_QOS)
+        self.create_timer(2.0, self._progress, clock=self._wall_clock())
+
+    def _wall_clock(self) -> Any:
+        from rclpy.clock import Clock, ClockType
+        return Clock(clock_type=ClockType.STEADY_TIME)
+
+    # ------------------------------------------------------------------ callbacks
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_airspeed(self, msg: Float64) -> None:
+        self.airspeed = float(msg.data)
+        t = self._now()
+        if self._sim0 is None and t > 0:
+            self._sim0, self._wall0 = t, time.monotonic()
+        self.sim_time = t
+
+    def _on_programme(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            keys = _keys(status)
+            index = int(keys.get("point", "-1"))
+            if index >= self.total:
+                self.finished = True
+                self.echo(f"[{self._when()}] programme finished; tunnel ramping down")
+                continue
+            self.current = index
+            point = self.campaign.programme.points[index]
+            angle = self.campaign.setting_angles[index] if index < len(
+                self.campaign.setting_angles) else None
+            if angle is not None:
+                self._params.set_parameters([Parameter("setting_angle", value=angle)])
+            extra = f", θ₀ = {math.degrees(angle):g}°" if angle is not None else ""
+            self.echo(f"[{self._when()}] point {index + 1}/{self.total}: "
+                      f"U = {point.airspeed:g} m/s, {point.dwell:g} s, "
+                      f"{point.excitation.type}{extra}")
+
+    def _on_event(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            keys = _keys(status)
+            keys["message"] = status.message
+            keys["point"] = "" if self.current is None else str(self.current)
+            self.events.append(keys)
+            if self.current is not None and self.current not in self.aborts:
+                self.aborts[self.current] = status.message
+            what = "stopping the campaign" if self.campaign.safety.on_abort == "stop" \
+                else "going on with the next point"
+            self.echo(f"[{self._when()}] SAFETY ABORT at point "
+                      f"{'?' if self.current is None else self.current + 1}: {status.message}; "
+                      f"{what}")
+            if self.campaign.safety.on_abort == "stop":
+                self.stop_requested = True
+
+    def _on_point(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            keys = _keys(status)
+            self.points.append(keys)
+            modes = int(keys.get("modes", "0") or 0)
+            detail = ""
+            if modes:
+                detail = ", modes (Hz/ζ) " + "  ".join(
+                    f"{float(keys[f'mode{i}_frequency_hz']):.2f}/"
+                    f"{float(keys[f'mode{i}_damping_ratio']):.3f}" for i in range(1, modes + 1))
+            elif keys.get("lco_frequency_hz"):
+                detail = f", {float(keys['lco_frequency_hz']):.2f} Hz"
+            self.echo(f"[{self._when()}]   analysed U = {keys.get('airspeed_m_s')} m/s: "
+                      f"{keys.get('motion')}{detail}")
+
+    def _on_flutter(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            self.flutter = _keys(status)
+            zw = self.flutter.get("zw.speed_m_s")
+            if zw:
+                alarm = f"  ALARM: {self.flutter['alarm']}" if self.flutter.get("alarm") else ""
+                self.echo(f"[{self._when()}]   flutter prediction (Z-W): {float(zw):.2f} m/s "
+                          f"({self.flutter.get('zw.confidence')}){alarm}")
+
+    def _when(self) -> str:
+        return f"t = {self.sim_time:7.2f} s"
+
+    def _progress(self) -> None:
+        if self._sim0 is None or self.finished:
+            return
+        wall = time.monotonic() - self._wall0
+        rtf = (self.sim_time - self._sim0) / wall if wall > 0 else 0.0
+        where = "—" if self.current is None else f"{self.current + 1}/{self.total}"
+        self.echo(f"[{self._when()}] point {where}  U = {self.airspeed:6.2f} m/s  "
+                  f"real-time factor {rtf:4.2f}")
+
+
+@dataclass
+class RunOutcome:
+    """What the runner hands to the report."""
+
+    run_dir: Path
+    bag: Path
+    aborts: dict[int, str] = field(default_factory=dict)
+    events: list[dict[str, str]] = field(default_factory=list)
+    stopped_early: bool = False
+    wall_time: float = 0.0
+    simulated_time: float = 0.0
+    samples_published: int | None = None
+    mode: str = "one process"
+
+
+def _expected_duration(campaign: Campaign) -> float:
+    ramps = sum(abs(b.airspeed - a.airspeed) for a, b in zip(
+        campaign.programme.points[:-1], campaign.programme.points[1:])) / campaign.ramp_rate
+    return campaign.programme.duration + ramps + campaign.programme.points[-1].airspeed / \
+        campaign.ramp_rate + 2.0
+
+
+def _wall_budget(campaign: Campaign) -> float:
+    pace = campaign.pace if campaign.pace > 0 else 5.0
+    return _expected_duration(campaign) / min(pace, 5.0) * 3.0 + 60.0
+
+
+def run_campaign(campaign: Campaign, run_dir: Path, *, processes: bool = False,
+                 echo: Callable[[str], None] = print) -> RunOutcome:
+    """Run the campaign's programme through the nodes and record it into ``run_dir/bag``."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    programme_file = run_dir / "programme.yaml"
+    programme_file.write_text(yaml.safe_dump(campaign.programme_dict(), sort_keys=False),
+                              encoding="utf-8")
+    bag = run_dir / "bag"
+    params = {
+        "simulator": {**campaign.simulator_parameters(), "airspeed": 0.0,
+                      "wait_for_subscribers": 2},
+        "excitation": {"use_sim_time": True, "programme_file": str(programme_file),
+                       "sample_rate": campaign.sample_rate},
+        "analyzer": {"use_sim_time": True, **campaign.analyzer_parameters()},
+        "recorder": {"use_sim_time": True, "output": str(bag), "topics": RECORDED_TOPICS,
+                     "discovery_period": 0.1, "blade_file": campaign.blade
+                     if campaign.blade.endswith((".yaml", ".yml")) else "",
+                     "metadata": json.dumps({"campaign": campaign.name,
+                                             "file": str(campaign.path)})},
+    }
+    (run_dir / "parameters.yaml").write_text(yaml.safe_dump(
+        {node: {"ros__parameters": values} for node, values in params.items()},
+        sort_keys=False), encoding="utf-8")
+    echo(f"campaign: {campaign.name} ({len(campaign.programme.points)} points, "
+         f"{campaign.programme.duration:g} s of dwell, "
+         f"{'real time' if campaign.mode == 'real_time' else f'fast mode, {campaign.pace:g}x'})")
+    echo(f"run folder: {run_dir}")
+    if processes:
+        return _run_processes(campaign, run_dir, bag, params, echo)
+    return _run_in_process(campaign, run_dir, bag, params, echo)
+
+
+def _run_in_process(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
+                    echo: Callable[[str], None]) -> RunOutcome:
+    from blade_analysis.ros.analyzer import AnalyzerNode
+    from blade_analysis.ros.recorder import RecorderNode
+    from blade_sim.ros.harness import RosHarness
+    from blade_sim.ros.simulator import SimulatorNode
+
+    from .excitation import ExcitationNode
+
+    start = time.monotonic()
+    h = RosHarness()
+    outcome = RunOutcome(run_dir, bag)
+    try:
+        monitor = h.add(lambda **kw: CampaignMonitor(campaign, echo, **kw), use_sim_time=True)
+        analyzer = h.add(AnalyzerNode, **params["analyzer"])
+        recorder = h.add(RecorderNode, **params["recorder"])
+        sim = h.add(SimulatorNode, **params["simulator"])
+        excitation = h.add(ExcitationNode, **params["excitation"])
+        from rclpy.logging import LoggingSeverity
+        for node in (analyzer, recorder, sim, excitation):   # the monitor reports progress
+            node.get_logger().set_level(LoggingSeverity.WARN)
+        budget = _wall_budget(campaign)
+
+        def done() -> bool:
+            return monitor.stop_requested or (excitation.finished and sim.tunnel.airspeed == 0.0)
+
+        if not h.spin_until(done, budget):
+            echo(f"campaign did not finish within {budget:.0f} s of wall time; stopping")
+            outcome.stopped_early = True
+        if monitor.stop_requested:
+            outcome.stopped_early = True
+            h.remove(excitation)
+            monitor.pub_setpoint.publish(Float64(data=0.0))
+            h.spin_until(lambda: sim.tunnel.airspeed == 0.0, budget)
+        h.spin_for(0.3)
+        outcome.simulated_time = sim.integrator.time
+        h.pause(sim, 0.5)
+        analyzer.close_point()
+        if not analyzer.wait_for_points(120.0):
+            echo("the analyzer did not finish its last point within 120 s")
+        h.spin_for(1.0)   # the last /analysis/points and /analysis/flutter reach the recorder
+        outcome.samples_published = sim.samples_published
+        h.remove(recorder)
+        outcome.aborts = dict(monitor.aborts)
+        outcome.events = list(monitor.events)
+    finally:
+        h.close()
+    outcome.wall_time = time.monotonic() - start
+    return outcome
+
+
+def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
+                   echo: Callable[[str], None]) -> RunOutcome:
+    """Each node in its own process (``python -m``), talking over DDS on this host."""
+    from blade_sim.ros.harness import RosHarness
+
+    params_file = run_dir / "parameters.yaml"
+    modules = {"recorder": "blade_analysis.ros.recorder",
+               "analyzer": "blade_analysis.ros.analyzer",
+               "simulator": "blade_sim.ros.simulator",
+               "excitation": "blade_excitation.ros.excitation"}
+    logs = run_dir / "logs"
+    logs.mkdir(exist_ok=True)
+    start = time.monotonic()
+    procs: dict[str, subprocess.Popen] = {}
+    outcome = RunOutcome(run_dir, bag, mode="separate processes")
+    h = RosHarness()
+    try:
+        monitor = h.add(lambda **kw: CampaignMonitor(campaign, echo, **kw), use_sim_time=True)
+        for name, module in modules.items():
+            log = open(logs / f"{name}.log", "w", encoding="utf-8")  # noqa: SIM115
+            procs[name] = subprocess.Popen(
+                [sys.executable, "-m", module, "--ros-args", "--params-file", str(params_file)],
+                stdout=log, stderr=subprocess.STDOUT, env=os.environ.copy())
+        budget = _wall_budget(campaign) + 30.0
+
+        def done() -> bool:
+            dead = [n for n, p in procs.items() if p.poll() is not None]
+            return bool(dead) or monitor.stop_requested or (
+                monitor.finished and monitor.airspeed == 0.0)
+
+        if not h.spin_until(done, budget):
+            outcome.stopped_early = True
+        dead = [n for n, p in procs.items() if p.poll() is not None]
+        if dead:
+            echo(f"node process(es) {dead} exited early; see {logs}")
+            outcome.stopped_early = True
+        if monitor.stop_requested:
+            outcome.stopped_early = True
+            procs["excitation"].send_signal(signal.SIGINT)
+            monitor.pub_setpoint.publish(Float64(data=0.0))
+            h.spin_until(lambda: monitor.airspeed == 0.0, budget)
+        # let the analyzer publish its last points (it closes them at the finish mark)
+        quiet_since = time.monotonic()
+        seen = len(monitor.points)
+        while time.monotonic() - quiet_since < 3.0:
+            h.spin_for(0.2)
+            if len(monitor.points) != seen:
+                seen, quiet_since = len(monitor.points), time.monotonic()
+        outcome.simulated_time = monitor.sim_time
+        for name in ("excitation", "simulator", "analyzer", "recorder"):
+            proc = procs[name]
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+                try:
+                    proc.wait(timeout=20.0)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+        outcome.aborts = dict(monitor.aborts)
+        outcome.events = list(monitor.events)
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+        h.close()
+    outcome.wall_time = time.monotonic() - start
+    return outcome
