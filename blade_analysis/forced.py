@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = ["HarmonicFit", "ForcedPoint", "Hysteresis", "harmonic_fit",
-           "first_harmonic_response", "sweep_hysteresis"]
+           "first_harmonic_response", "refine_frequency", "sweep_hysteresis"]
 
 FloatArray = NDArray[np.float64]
 
@@ -103,6 +103,31 @@ def harmonic_fit(x: FloatArray, sample_rate: float, frequency: float, *,
         phase[h] = _wrap(math.degrees(math.atan2(-b, a)))
     resid = float(np.sqrt(np.mean((seg - basis @ coef) ** 2)))
     return HarmonicFit(frequency, float(coef[0]), amp, phase, periods, resid)
+
+
+def refine_frequency(x: FloatArray, sample_rate: float, guess: float, *,
+                     span: float | None = None) -> float:
+    """The frequency of a sine in x near ``guess``: the maximum of the sine |Σ x e^{−iωt}| (a DFT bin at any f) over [guess − span, guess + span] (default
+    span: 3 lines of a whole-record FFT),
+    on a grid of quarter lines and then by bounded Brent search around the best grid point.
+    Exact for a pure sine to far below a spectral line, which a stroboscopic section needs."""
+    from scipy.optimize import minimize_scalar
+
+    x = np.asarray(x, float) - np.mean(x)
+    t = np.arange(x.size) / sample_rate
+    line = sample_rate / x.size
+    width = span if span is not None else 3.0 * line
+
+    def negative_amplitude(f: float) -> float:
+        z = np.exp(-2j * math.pi * f * t) @ x     # one DFT bin at f (Hann-free: a pure sine)
+        return -abs(z)
+
+    grid = np.arange(max(guess - width, 0.25 * line), guess + width + 1e-12, 0.25 * line)
+    best = float(grid[int(np.argmin([negative_amplitude(f) for f in grid]))])
+    res = minimize_scalar(negative_amplitude, bounds=(max(best - 0.25 * line, 1e-6),
+                                                      best + 0.25 * line),
+                          method="bounded", options={"xatol": 1e-7 * max(guess, 1.0)})
+    return float(res.x)
 
 
 def first_harmonic_response(response: FloatArray, command: FloatArray, sample_rate: float,

@@ -253,7 +253,9 @@ def _command_frequency(point: TestPoint, settings: PointSettings) -> tuple[str, 
         f, p = spectra.power_spectrum(x, point.sample_rate, settings.spectrum)
         peak = spectra.dominant_peak(f, p)
         if peak is not None and spectra.spectral_flatness(p) < 0.05:
-            return name, peak.frequency
+            n = min(x.size, int(settings.lco_window * point.sample_rate))
+            return name, forced.refine_frequency(x[-n:], point.sample_rate, peak.frequency,
+                                                 span=f[1] - f[0])
     return None
 
 

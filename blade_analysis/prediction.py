@@ -61,6 +61,18 @@ def _refuse(method: str, n: int, why: str) -> Prediction:
     return Prediction(method, None, None, "none", n, why)
 
 
+def _too_few(method: str, speeds: FloatArray) -> Prediction | None:
+    """A refusal if there are fewer than MIN_POINTS points or distinct airspeeds."""
+    n = int(np.size(speeds))
+    if n < MIN_POINTS:
+        return _refuse(method, n, f"needs at least {MIN_POINTS} points, has {n}")
+    distinct = int(np.unique(np.round(np.asarray(speeds, float), 9)).size)
+    if distinct < MIN_POINTS:
+        return _refuse(method, n, f"needs at least {MIN_POINTS} distinct airspeeds, has "
+                                  f"{distinct}")
+    return None
+
+
 def _dynamic_pressure(speeds: FloatArray, density: float) -> FloatArray:
     return 0.5 * density * np.asarray(speeds, dtype=float) ** 2
 
@@ -103,8 +115,9 @@ def damping_extrapolation(speeds: Sequence[float], damping: Sequence[float],
     u = np.asarray(speeds, float)
     z = np.asarray(damping, float)
     n = u.size
-    if n < MIN_POINTS:
-        return _refuse(method, n, f"needs at least {MIN_POINTS} points, has {n}")
+    refusal = _too_few(method, u)
+    if refusal is not None:
+        return refusal
     q = _dynamic_pressure(u, density)
     q_now = float(np.max(q))
 
@@ -157,8 +170,9 @@ def zimmerman_weissenburger(speeds: Sequence[float], modes: Sequence[tuple[float
     u = np.asarray(speeds, float)
     m = np.asarray(modes, float)
     n = u.size
-    if n < MIN_POINTS:
-        return _refuse(method, n, f"needs at least {MIN_POINTS} points, has {n}")
+    refusal = _too_few(method, u)
+    if refusal is not None:
+        return refusal
     q = _dynamic_pressure(u, density)
     q_now = float(np.max(q))
 
@@ -215,8 +229,11 @@ def envelope_prediction(speeds: Sequence[float], margins: Sequence[float]) -> Pr
     u = np.asarray(speeds, float)
     g = np.asarray(margins, float)
     n = u.size
-    if n < MIN_POINTS:
-        return _refuse(method, n, f"needs at least {MIN_POINTS} points, has {n}")
+    refusal = _too_few(method, u)
+    if refusal is not None:
+        return refusal
+    if not np.all(np.isfinite(g)):
+        return _refuse(method, n, "non-finite envelope margins")
     coef, cov = np.polyfit(u, g, 1, cov=True) if n > 3 else (np.polyfit(u, g, 1), None)
     root = _first_root_above(coef, float(np.max(u)) * (1 - 1e-9))
     if root is None:

@@ -176,7 +176,9 @@ class _Context:
         # programme paths index the expanded points; map back to the file's rows
         if len(key) >= 2 and key[0] == "points" and isinstance(key[1], int) \
                 and key[1] < len(self.point_rows):
-            key = ("points", self.point_rows[key[1]]) + key[2:]
+            row = self.point_rows[key[1]]
+            where = re.sub(r"^points\[\d+\]", f"points[{row}]", where)
+            key = ("points", row) + key[2:]
         line = None
         while key and line is None:
             line = self.lines.get(key)

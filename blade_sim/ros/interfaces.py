@@ -26,10 +26,10 @@ TABLE_JOINT = "table_lateral"    # v_b(t) of the shake table [m]
 PLUCK_JOINT = "root_pluck"       # a point = an initial root-pitch disturbance [rad] at its time
 COMMAND_JOINTS = (CAM_JOINT, TABLE_JOINT, PLUCK_JOINT)
 
-#: Measurement streams: reliable so that recorders and tools receive them; deep enough for bursts
-#: and for a subscriber stalled ~0.5 s at 2× real time (a busy CPU; KEEP_LAST drops the oldest
-#: once a subscriber's history is full).
-MEASUREMENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+#: Measurement streams: reliable so that recorders and tools receive them, and deep: a reliable
+#: KEEP_LAST *writer* drops its oldest samples once `depth` are unacknowledged, and then no reader
+#: gets them. 5000 samples = 2.5 s of acknowledgement delay at 2× real time (a busy process).
+MEASUREMENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.VOLATILE)
 #: Commands and setpoints: reliable, and the last ones are kept for late-joining subscribers.

@@ -35,6 +35,12 @@ __all__ = ["SimulatorNode", "main"]
 
 #: Most samples published in one tick (kept below the measurement QoS depth).
 MAX_SAMPLES_PER_TICK = 100
+#: Fraction of a tick period the simulator may spend integrating and publishing. The rest is
+#: left to the subscribers: in one process (one executor, one GIL) a simulator that is always
+#: behind would otherwise run on every executor iteration and starve them (their histories
+#: overflow and samples are lost); when the cap binds, the simulator falls behind the pace
+#: instead (the achieved real-time factor drops, nothing is lost).
+TICK_DUTY = 0.5
 #: Wall seconds between "subscribers matched" and the first sample (wait_for_subscribers).
 MATCH_SETTLE_TIME = 0.5
 
@@ -150,8 +156,9 @@ class SimulatorNode(Node):
         self._wall_start = time.monotonic() + p("start_delay")
         self._sim_start = self.integrator.time
         self._publish_clock(self.integrator.time)
-        period = 1e-3 if p("rate_factor") == 0.0 else 1.0 / p("tick_rate")
-        self.timer = self.create_timer(period, self._tick)
+        self._tick_period = 1.0 / p("tick_rate")
+        self._cost_per_sample = 2e-5   # wall s per sample, learned (exponential average)
+        self.timer = self.create_timer(self._tick_period, self._tick)
         self.get_logger().info(
             f"{self.model.name}: N={self.model.discretisation.modes}, "
             f"NN={self.model.discretisation.strips}, {self.sample_rate:g} Hz, rate factor "
@@ -246,20 +253,24 @@ class SimulatorNode(Node):
             return
         rate = self._param("rate_factor")
         now = self.integrator.time
+        cap = max(1, min(MAX_SAMPLES_PER_TICK,
+                         int(TICK_DUTY * self._tick_period / self._cost_per_sample)))
         if rate == 0.0:
-            samples = MAX_SAMPLES_PER_TICK
+            samples = cap
         else:
             target = self._sim_start + (time.monotonic() - self._wall_start) * rate
-            samples = min(MAX_SAMPLES_PER_TICK, int(math.floor((target - now) * self.sample_rate
-                                                               + 1e-9)))
+            samples = min(cap, int(math.floor((target - now) * self.sample_rate + 1e-9)))
             if samples <= 0:
                 return
-            if samples == MAX_SAMPLES_PER_TICK:  # falling behind: do not try to catch up later
+            if samples == cap:  # falling behind: do not try to catch up later
                 self._wall_start, self._sim_start = time.monotonic(), now + samples / self.sample_rate
+        work_start = time.monotonic()
         speed = self.tunnel.advance(samples / self.sample_rate)
         self.system.airspeed = speed
         times, outputs, excitation = self._advance(samples)
         self._publish(times, outputs, excitation, speed)
+        cost = (time.monotonic() - work_start) / samples
+        self._cost_per_sample = 0.8 * self._cost_per_sample + 0.2 * cost
         self.cam.prune(self.integrator.time - 1.0)
         self.table.prune(self.integrator.time - 1.0)
 

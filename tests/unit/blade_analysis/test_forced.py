@@ -65,3 +65,9 @@ def test_at10_duffing_up_down_sweep_hysteresis():
     assert h.jump_up > h.jump_down + 0.15    # hardening: the up sweep jumps down later
     linear = [_sdof_point(f) for f in (14.0, 15.0, 16.0)]
     assert not forced.sweep_hysteresis(linear, linear[::-1]).hysteresis
+
+
+def test_refine_frequency_finds_a_sine_far_below_a_line():
+    t = np.arange(8000) / FS
+    x = 0.01 * np.sin(2 * math.pi * 4.3 * t + 0.3) + 1e-4 * np.random.default_rng(0).standard_normal(t.size)
+    assert abs(forced.refine_frequency(x, FS, 4.46) - 4.3) < 1e-3

@@ -1,0 +1,29 @@
+# Campaign 4: forced pitch response with freeplay (paper Fig. 14).
+campaign: Freeplay forced response at 4.3 Hz
+description: >
+  Model II with freeplay phi_a = 1.5 deg (full gap, half-width 0.75 deg), theta_0 = 5 deg,
+  U = 9 m/s, zero initial conditions, pitch cam theta_c = 1 deg at 4.3 Hz. The paper's flap PSD
+  shows the excitation line at 4.3 Hz and a dominant freeplay limit-cycle component at 11.8 Hz
+  (theory) / 11.25 Hz (test). Fast mode runs at 1.5x: with the gap opening every cycle the
+  freeplay event location makes the simulator CPU-bound near 1.8x in one process.
+blade: model_II
+setting_angle_deg: 5.0
+root: {freeplay_half_width_deg: 0.75}
+aerodynamics: {stall: true, geometric_nonlinearity: true}
+sample_rate: 1000
+mode: fast
+rate_factor: 1.5
+tunnel: {ramp_rate: 10.0}
+safety: {twist_limit_deg: 40.0, on_abort: continue}
+analysis: {reference_channel: tip_flap, lco_window: 10.0}
+points:
+  - airspeed: 9.0
+    dwell: 16.0
+    excitation: {type: sine, channel: cam_pitch, amplitude_deg: 1.0, frequency: 4.3, start: 0.5,
+                 ramp: 0.5}
+paper:
+  psd_peaks:
+    quantity: flap PSD peaks [Hz]
+    ours: "psd_peaks:tip_flap"
+    theory: 4.3 and 11.8 Hz (dominant)
+    test: 4.3 and 11.25 Hz
