@@ -434,9 +434,13 @@ def _comparison(summary: Mapping[str, Any]) -> list[str]:
 def _ours(summary: Mapping[str, Any], rule: str) -> str:
     """A this-run value for the comparison table: 'lco_onset', 'lco_frequency', 'psd_peaks'."""
     points = [r for r in summary["points"] if r.get("motion")]
-    if rule == "lco_onset":
-        lco = [r["airspeed_m_s"] for r in points if str(r["motion"]).startswith(("lco", "growing"))]
-        return f"{min(lco):g} m/s" if lco else "no LCO"
+    if rule == "lco_onset":   # the lowest airspeed whose motion is sustained (not dying out)
+        lco = [r["airspeed_m_s"] for r in points if r["motion"] not in ("decaying", "quiet")]
+        if not lco:
+            return "no LCO"
+        first = min(lco)
+        kind = next(r["motion"] for r in points if r["airspeed_m_s"] == first)
+        return f"{first:g} m/s ({kind})"
     if rule == "lco_frequency":
         f = [r["dominant_frequency_hz"] for r in points if str(r["motion"]).startswith("lco")]
         return ", ".join(f"{x:.2f} Hz" for x in f) or "—"

@@ -79,6 +79,7 @@ class Campaign:
     mode: str = "fast"
     rate_factor: float = 2.0
     ramp_rate: float = 10.0
+    initial_airspeed: float = 0.0     # the tunnel runs at this speed when the blade starts at rest
     noise: dict[str, float] = field(default_factory=dict)
     safety: SafetyLimits = field(default_factory=SafetyLimits)
     analysis: dict[str, Any] = field(default_factory=dict)
@@ -121,6 +122,7 @@ class Campaign:
             "blade_file": self.blade, "setting_angle": self.setting_angle,
             "stall": self.stall, "geometric_nonlinearity": self.geometric_nonlinearity,
             "sample_rate": self.sample_rate, "rate_factor": self.pace,
+            "airspeed": self.initial_airspeed,
             "airspeed_ramp_rate": self.ramp_rate, "limit_twist": self.safety.twist,
             "limit_tip_deflection": self.safety.tip_deflection, "modes": self.modes,
             "strips": self.strips, "root_condition": self.root_condition}
@@ -303,8 +305,10 @@ def parse_campaign(text: str, path: str | Path = "<campaign>") -> Campaign:
     if mode not in ("fast", "real_time"):
         raise ctx.error("mode", f"must be fast or real_time, got {mode!r}")
     rate = _number(ctx, top.get("rate_factor", 2.0), "rate_factor", low=0.0, high=1000.0)
-    tunnel = _mapping(ctx, top.get("tunnel"), "tunnel", {"ramp_rate"})
+    tunnel = _mapping(ctx, top.get("tunnel"), "tunnel", {"ramp_rate", "initial_airspeed"})
     ramp = _number(ctx, tunnel.get("ramp_rate", 10.0), "tunnel.ramp_rate", low=0.01, high=50.0)
+    initial_airspeed = _number(ctx, tunnel.get("initial_airspeed", 0.0), "tunnel.initial_airspeed",
+                               low=0.0, high=MAX_AIRSPEED)
     sensors = _mapping(ctx, top.get("sensors"), "sensors",
                        {"noise_angle", "noise_deflection", "noise_strain"})
     noise = {k.removeprefix("noise_"): _number(ctx, v, f"sensors.{k}", low=0.0, high=0.1)
@@ -376,6 +380,7 @@ def parse_campaign(text: str, path: str | Path = "<campaign>") -> Campaign:
                     root_condition=condition, freeplay_half_width=freeplay, stall=stall,
                     geometric_nonlinearity=geometric, modes=modes, strips=strips,
                     sample_rate=sample_rate, mode=mode, rate_factor=rate, ramp_rate=ramp,
+                    initial_airspeed=initial_airspeed,
                     noise=noise, safety=safety, analysis=analysis, programme=programme,
                     setting_angles=tuple(angles), labels=tuple(labels), paper=dict(paper),
                     theory=theory)

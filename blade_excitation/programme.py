@@ -141,6 +141,10 @@ def parse_excitation(spec: Mapping[str, Any] | None, where: str = "excitation", 
     for key in ("frequency", "f_start", "f_stop", "duration", "cycles", "step_duration"):
         if key in needs and key in values and values[key] <= 0:
             raise ProgrammeError(f"{where}.{key}: must be > 0, got {values[key]!r}")
+    if kind not in ("pluck", "none") and values.get("amplitude", 0.0) < 0:
+        # a pluck may be nose-down; a waveform's sign is its phase, so its amplitude is ≥ 0
+        raise ProgrammeError(f"{where}.amplitude: must be ≥ 0 for type {kind} (a pluck may be "
+                             f"negative), got {values['amplitude']!r}")
     result = ExcitationSpec(**values)
     limit = MAX_TABLE_AMPLITUDE if channel == "table_lateral" and kind != "pluck" else MAX_CAM_AMPLITUDE
     if abs(result.amplitude) > limit:

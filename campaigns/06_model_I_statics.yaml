@@ -4,27 +4,28 @@ description: >
   Model I (cantilever, clamped root), nonlinear static aerodynamics (stall on), type 1. The
   setting angle is stepped from 0 to 12 deg at U = 18.03 and 25.5 m/s; each point's mean tip
   flap, lag and elastic twist is set against the model's static equilibrium (Newton-Raphson,
-  blade_sim.statics) and the paper's Fig. 2.
+  blade_sim.statics) and the paper's Fig. 2. Fast mode runs at 1.5x: model I (N = 3, 15 RK4
+  substeps per sample) with four nodes in one process is lossless up to about 1.5x here.
 blade: model_I
 aerodynamics: {stall: true, geometric_nonlinearity: true}
 sample_rate: 1000
 mode: fast
-rate_factor: 2.0
-tunnel: {ramp_rate: 10.0}
+rate_factor: 1.5
+tunnel: {ramp_rate: 20.0}
 safety: {twist_limit_deg: 40.0, on_abort: continue}
 analysis: {reference_channel: tip_flap, lco_window: 3.0, min_dwell: 1.0}
 theory: statics
 points:
-  - {airspeed: 18.03, dwell: 2.5, setting_angle_deg: 0.0}
-  - {airspeed: 18.03, dwell: 2.5, setting_angle_deg: 3.0}
-  - {airspeed: 18.03, dwell: 2.5, setting_angle_deg: 6.0}
-  - {airspeed: 18.03, dwell: 2.5, setting_angle_deg: 9.0}
-  - {airspeed: 18.03, dwell: 2.5, setting_angle_deg: 12.0}
-  - {airspeed: 25.5, dwell: 2.5, setting_angle_deg: 0.0}
-  - {airspeed: 25.5, dwell: 2.5, setting_angle_deg: 3.0}
-  - {airspeed: 25.5, dwell: 2.5, setting_angle_deg: 6.0}
-  - {airspeed: 25.5, dwell: 2.5, setting_angle_deg: 9.0}
-  - {airspeed: 25.5, dwell: 2.5, setting_angle_deg: 12.0}
+  - {airspeed: 18.03, dwell: 3.0, setting_angle_deg: 0.0}
+  - {airspeed: 18.03, dwell: 3.0, setting_angle_deg: 3.0}
+  - {airspeed: 18.03, dwell: 3.0, setting_angle_deg: 6.0}
+  - {airspeed: 18.03, dwell: 3.0, setting_angle_deg: 9.0}
+  - {airspeed: 18.03, dwell: 3.0, setting_angle_deg: 12.0}
+  - {airspeed: 25.5, dwell: 3.0, setting_angle_deg: 0.0}
+  - {airspeed: 25.5, dwell: 3.0, setting_angle_deg: 3.0}
+  - {airspeed: 25.5, dwell: 3.0, setting_angle_deg: 6.0}
+  - {airspeed: 25.5, dwell: 3.0, setting_angle_deg: 9.0}
+  - {airspeed: 25.5, dwell: 3.0, setting_angle_deg: 12.0}
 paper:
   statics:
     quantity: tip deflections against theta_0 (Fig. 2)

@@ -19,6 +19,7 @@ Keys: msg_docs/topics/analysis_metrics.md, analysis_points.md, analysis_flutter.
 from __future__ import annotations
 
 import multiprocessing
+import os
 import signal
 import threading
 from collections import deque
@@ -39,6 +40,7 @@ from ..rolling import RollingAnalyzer, format_metrics
 __all__ = ["AnalyzerNode", "main"]
 
 DEFAULT_CHANNELS = ["root_pitch", "tip_twist", "tip_flap", "tip_lag"]
+_BLAS_THREADS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 class AnalyzerNode(Node):
@@ -117,10 +119,21 @@ class AnalyzerNode(Node):
         self._lock = threading.Lock()
         self._worker: ProcessPoolExecutor | None = None
         if self.point_analysis:
-            # "spawn": never fork a process that runs DDS threads.
-            self._worker = ProcessPoolExecutor(max_workers=1, initializer=_ignore_sigint,
-                                               mp_context=multiprocessing.get_context("spawn"))
-            self._worker.submit(_ignore_sigint)   # start it now, not at the first point
+            # "spawn": never fork a process that runs DDS threads. One BLAS thread in the
+            # worker: a multi-threaded SVD would take every core from the nodes meanwhile.
+            saved = {k: os.environ.get(k) for k in _BLAS_THREADS}
+            os.environ.update({k: "1" for k in _BLAS_THREADS})
+            try:
+                self._worker = ProcessPoolExecutor(
+                    max_workers=1, initializer=_ignore_sigint,
+                    mp_context=multiprocessing.get_context("spawn"))
+                self._worker.submit(_ignore_sigint).result(timeout=60)  # start it now
+            finally:
+                for k, v in saved.items():
+                    if v is None:
+                        os.environ.pop(k, None)
+                    else:
+                        os.environ[k] = v
         self.create_subscription(JointState, itf.MEASUREMENTS, self._on_sample, itf.MEASUREMENT_QOS)
         if self.point_analysis:
             self.create_subscription(DiagnosticArray, itf.PROGRAMME_STATUS, self._on_programme,

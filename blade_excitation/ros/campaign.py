@@ -201,8 +201,7 @@ def run_campaign(campaign: Campaign, run_dir: Path, *, processes: bool = False,
                               encoding="utf-8")
     bag = run_dir / "bag"
     params = {
-        "simulator": {**campaign.simulator_parameters(), "airspeed": 0.0,
-                      "wait_for_subscribers": 2},
+        "simulator": {**campaign.simulator_parameters(), "wait_for_subscribers": 2},
         "excitation": {"use_sim_time": True, "programme_file": str(programme_file),
                        "sample_rate": campaign.sample_rate},
         "analyzer": {"use_sim_time": True, **campaign.analyzer_parameters()},
@@ -236,15 +235,16 @@ def _run_in_process(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
     start = time.monotonic()
     h = RosHarness()
     outcome = RunOutcome(run_dir, bag)
+    from rclpy.logging import LoggingSeverity, set_logger_level
+    for name in ("recorder", "simulator", "excitation"):  # the monitor reports progress
+        set_logger_level(name, LoggingSeverity.WARN)
+    set_logger_level("analyzer", LoggingSeverity.ERROR)   # its alarms: the monitor prints them
     try:
         monitor = h.add(lambda **kw: CampaignMonitor(campaign, echo, **kw), use_sim_time=True)
         analyzer = h.add(AnalyzerNode, **params["analyzer"])
         recorder = h.add(RecorderNode, **params["recorder"])
         sim = h.add(SimulatorNode, **params["simulator"])
         excitation = h.add(ExcitationNode, **params["excitation"])
-        from rclpy.logging import LoggingSeverity
-        for node in (analyzer, recorder, sim, excitation):   # the monitor reports progress
-            node.get_logger().set_level(LoggingSeverity.WARN)
         budget = _wall_budget(campaign)
 
         def done() -> bool:
