@@ -13,7 +13,8 @@ mode: fast
 rate_factor: 1.5
 tunnel: {ramp_rate: 20.0}
 safety: {twist_limit_deg: 40.0, on_abort: continue}
-analysis: {reference_channel: tip_flap, lco_window: 3.0, min_dwell: 1.0}
+analysis: {reference_channel: tip_flap, lco_window: 3.0, min_dwell: 1.0,
+           channels: [tip_flap, tip_lag, tip_elastic_twist, tip_twist]}
 theory: statics
 points:
   - {airspeed: 18.03, dwell: 3.0, setting_angle_deg: 0.0}
