@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import json
 import struct
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from io import BytesIO
 from pathlib import Path
@@ -151,24 +151,48 @@ class Measurements:
         return self.values[:, self.channels.index(name)]
 
 
-def read_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC) -> Measurements:
-    """Deserialize every measurement sample of a bag (in bag order)."""
-    stamps, rows = [], []
-    names: list[str] = []
+JOINT_STATE = "sensor_msgs/msg/JointState"
+
+
+def iter_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC
+                      ) -> Iterator[tuple[float, list[str], np.ndarray]]:
+    """Stream (stamp [s], channel names, values) of every measurement sample, in bag order.
+
+    One message at a time: memory does not grow with the bag (offline analysis of a long run).
+
+    Raises
+    ------
+    BagError
+        No such topic, a topic of another type, or an unreadable / corrupt / truncated bag.
+    """
     try:
         with Reader(Path(path)) as reader:
             conns = [c for c in reader.connections if c.topic == topic]
             if not conns:
                 raise BagError(f"{path} has no {topic} topic")
+            wrong = [c.msgtype for c in conns if c.msgtype != JOINT_STATE]
+            if wrong:
+                raise BagError(f"{path}: {topic} has type {wrong[0]}, expected {JOINT_STATE}")
+            names: list[str] = []
             for conn, _t, raw in reader.messages(connections=conns):
                 msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
-                names = list(msg.name)
-                stamps.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
-                rows.append(np.asarray(msg.position, dtype=float))
+                if len(msg.name) != len(names) or list(msg.name) != names:
+                    names = list(msg.name)
+                yield (msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, names,
+                       np.asarray(msg.position, dtype=float))
     except BagError:
         raise
     except Exception as exc:
         raise BagError(f"cannot read {topic} from {path}: {exc}") from exc
+
+
+def read_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC) -> Measurements:
+    """Deserialize every measurement sample of a bag (in bag order), into memory."""
+    stamps, rows = [], []
+    names: list[str] = []
+    for stamp, names, values in iter_measurements(path, topic):
+        stamps.append(stamp)
+        rows.append(values)
     return Measurements(np.asarray(stamps), names, np.vstack(rows) if rows else np.zeros((0, 0)))
 
 
@@ -208,9 +232,10 @@ def analyze_bag(path: str | Path, *, channels: Iterable[str] = ("root_pitch", "t
     ``/analysis/flutter``), ``point_results`` (the full per-point results, JSON-ready), plus
     ``received`` and ``missing``.
     """
-    data = read_measurements(path)
     chans = list(channels)
-    settings = point_settings or PointSettings(channels=tuple(chans), noise_floor=noise_floor)
+    settings = point_settings or PointSettings(
+        channels=tuple(chans), noise_floor=noise_floor,
+        reference="tip_twist" if "tip_twist" in chans else chans[0])
     segmenter = PointSegmenter(chans, sample_rate, settings)
     monitor = FlutterMonitor(settings)
     points, flutter, results = [], [], []
@@ -229,10 +254,16 @@ def analyze_bag(path: str | Path, *, channels: Iterable[str] = ("root_pitch", "t
     analyzer = RollingAnalyzer(chans, sample_rate, window,
                                noise_floor={c: noise_floor for c in chans},
                                growth_threshold=growth_threshold)
-    index = {c: data.channels.index(c) for c in chans}
     updates = []
-    names = data.channels
-    for stamp, row in zip(data.stamps, data.values):
+    index: dict[str, int] = {}
+    seen_names: list[str] | None = None
+    for stamp, names, row in iter_measurements(path):      # streamed: bounded memory
+        if names is not seen_names:
+            missing = [c for c in chans if c not in names]
+            if missing:
+                raise BagError(f"{path}: channels {missing} are not in the measurements")
+            index = {c: names.index(c) for c in chans}
+            seen_names = names
         analyzer.add(float(stamp), {c: row[i] for c, i in index.items()})
         if analyzer.update_due(float(stamp), update_period):
             if analyzer.full:

@@ -20,7 +20,7 @@ SHORT = """\
 campaign: Short end-to-end check
 blade: model_II
 aerodynamics: {stall: false}
-rate_factor: 2.0
+rate_factor: 1.0   # real time: the suite runs two workers on two cores
 tunnel: {ramp_rate: 20.0}
 safety: {twist_limit_deg: %(limit)s, on_abort: continue}
 theory: flutter

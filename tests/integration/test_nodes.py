@@ -46,10 +46,13 @@ def test_pluck_decays_at_the_linear_model_frequency(ros):
     assert 17.0 < nearest < 20.0  # the first torsion mode dominates the root pitch
 
 
-def test_above_flutter_growing_then_safety_event_without_nan(ros):
-    """U = 27 m/s: the analyzer reports 'growing'; the simulator's interlock fires, no NaN."""
+@pytest.mark.parametrize("root", ["linear", "freeplay"])
+def test_above_flutter_growing_then_safety_event_without_nan(ros, root):
+    """U = 27 m/s: the analyzer reports 'growing'; the simulator's interlock fires, no NaN —
+    with the linear root spring and with a freeplay root (0.75° half-width)."""
+    extra = {"freeplay_half_width": math.radians(0.75)} if root == "freeplay" else {}
     sim = ros.add(SimulatorNode, airspeed=27.0, initial_root_pitch=math.radians(0.05),
-                  stall=False)
+                  stall=False, **extra)
     ros.add(AnalyzerNode, use_sim_time=True, window=0.6, update_period=0.2)
     probe = ros.probe()
     samples, events, metrics = [], [], []
@@ -91,11 +94,15 @@ def test_live_airspeed_parameter_and_rejection(ros):
     future = client.set_parameters([Parameter("airspeed", value=12.0)])
     assert ros.spin_until(future.done, 5.0) and future.result().results[0].successful
     assert ros.spin_until(lambda: speeds and speeds[-1].data == 12.0, 3.0)  # 2 m/s at 4 m/s²
-    for bad in (100.0, -1.0, float("nan")):
+    for bad in (100.0, 89.4, -1.0, float("nan"), float("inf")):
         future = client.set_parameters([Parameter("airspeed", value=bad)])
         assert ros.spin_until(future.done, 5.0)
         result = future.result().results[0]
-        assert not result.successful and result.reason
+        assert not result.successful and result.reason, bad
+    future = client.set_parameters([Parameter("air_speed", value=12.0)])   # a typo
+    assert ros.spin_until(future.done, 5.0)
+    result = future.result().results[0]
+    assert not result.successful and "undeclared" in result.reason   # (rclpy does not name it)
     count = len(speeds)
     ros.spin_for(0.3)
     assert len(speeds) > count and sim.tunnel.setpoint == 12.0  # still running, state kept
@@ -152,13 +159,36 @@ def test_malformed_commands_are_rejected_and_the_node_keeps_running(ros):
     probe = ros.probe()
     pub = probe.create_publisher(JointTrajectory, itf.EXCITATION_COMMAND, itf.COMMAND_QOS)
     ros.spin_for(0.3)
-    for names, positions in ((["cam_pitch"], [float("nan")]), (["wing_flap"], [0.1])):
+    from builtin_interfaces.msg import Duration
+
+    for names, positions in ((["cam_pitch"], [float("nan")]), (["wing_flap"], [0.1]),
+                             (["root_pluck"], [float("inf")])):
         msg = JointTrajectory(joint_names=names,
                               points=[JointTrajectoryPoint(positions=positions)])
         pub.publish(msg)
+    # points not increasing in time
+    same_time = [JointTrajectoryPoint(positions=[0.01], time_from_start=Duration(sec=1)),
+                 JointTrajectoryPoint(positions=[0.02], time_from_start=Duration(sec=1))]
+    pub.publish(JointTrajectory(joint_names=["cam_pitch"], points=same_time))
     before = sim.samples_published
     ros.spin_for(0.5)
-    assert sim.cam.size == 0 and sim.samples_published > before
+    assert sim.cam.size == 0 and not sim._plucks and sim.samples_published > before  # noqa: SLF001
+
+
+def test_excitation_rejects_out_of_limit_parameters_and_keeps_its_spec(ros):
+    excitation = ros.add(ExcitationNode, use_sim_time=False, type="sine", amplitude=0.01,
+                         frequency=4.3)
+    probe = ros.probe(sim_time=False)
+    client = AsyncParameterClient(probe, "excitation")
+    assert client.wait_for_services(timeout_sec=5.0)
+    for name, value, reason in (("amplitude", 0.2, "rig limit"), ("frequency", 600.0, "Nyquist"),
+                                ("amplitude", float("nan"), "finite"),
+                                ("frequency", -1.0, "> 0")):
+        future = client.set_parameters([Parameter(name, value=value)])
+        assert ros.spin_until(future.done, 5.0)
+        result = future.result().results[0]
+        assert not result.successful and reason in result.reason, (name, value, result.reason)
+    assert (excitation.spec.amplitude, excitation.spec.frequency) == (0.01, 4.3)
 
 
 def test_params_file_configures_the_nodes(tmp_path):

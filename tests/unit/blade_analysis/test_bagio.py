@@ -79,3 +79,69 @@ def test_bad_bags_give_clear_errors(tmp_path):
     (junk / "junk.mcap").write_bytes(b"not an mcap file at all")
     with pytest.raises(BagError, match="not an mcap file"):
         recover(junk)
+
+
+def _channels_message(k: int, names: list[str], values: list[float]) -> bytes:
+    JointState = TYPESTORE.types["sensor_msgs/msg/JointState"]
+    Header = TYPESTORE.types["std_msgs/msg/Header"]
+    Time = TYPESTORE.types["builtin_interfaces/msg/Time"]
+    sec, nsec = divmod(k * 1_000_000, 1_000_000_000)
+    msg = JointState(header=Header(stamp=Time(sec=sec, nanosec=nsec), frame_id="blade_root"),
+                     name=names, position=np.asarray(values, float), velocity=np.zeros(0),
+                     effort=np.zeros(0))
+    return bytes(TYPESTORE.serialize_cdr(msg, "sensor_msgs/msg/JointState"))
+
+
+def test_wrong_types_corrupt_and_truncated_bags_give_clear_errors(tmp_path):
+    from blade_analysis.bagio import analyze_bag
+
+    bag = tmp_path / "wrong"
+    with BagWriter(bag) as w:
+        w.add_topic(TOPIC, "std_msgs/msg/Float64")
+        Float64 = TYPESTORE.types["std_msgs/msg/Float64"]
+        w.write(TOPIC, 1, bytes(TYPESTORE.serialize_cdr(Float64(data=1.0), "std_msgs/msg/Float64")))
+    with pytest.raises(BagError, match="has type std_msgs/msg/Float64, expected"):
+        analyze_bag(bag)
+    good = tmp_path / "good"
+    with BagWriter(good) as w:
+        w.add_topic(TOPIC, "sensor_msgs/msg/JointState")
+        for k in range(1, 3001):
+            w.write(TOPIC, k * 1_000_000, _joint_state(k))
+    mcap = next(good.glob("*.mcap"))
+    data = bytearray(mcap.read_bytes())
+    corrupt = tmp_path / "corrupt"
+    shutil.copytree(good, corrupt)
+    blob = bytearray(data)
+    blob[len(blob) // 2: len(blob) // 2 + 64] = b"\xff" * 64        # a damaged chunk
+    (corrupt / mcap.name).write_bytes(bytes(blob))
+    truncated = tmp_path / "truncated"
+    shutil.copytree(good, truncated)
+    (truncated / mcap.name).write_bytes(bytes(data[: len(data) // 3]))
+    for broken in (corrupt, truncated):
+        with pytest.raises(BagError):
+            analyze_bag(broken, channels=("channel_0",))
+
+
+def test_offline_analysis_streams_the_bag(tmp_path):
+    """Peak memory of analyze_bag does not grow with the bag (the point buffer is capped)."""
+    import tracemalloc
+
+    from blade_analysis.bagio import analyze_bag
+    from blade_analysis.points import PointSettings
+
+    names = ["tip_twist", "tip_flap", "tip_lag", "root_pitch", "airspeed"]
+    peaks = []
+    for seconds in (20, 60):
+        bag = tmp_path / f"bag{seconds}"
+        with BagWriter(bag) as w:
+            w.add_topic(TOPIC, "sensor_msgs/msg/JointState")
+            for k in range(1, seconds * 1000 + 1):
+                w.write(TOPIC, k * 1_000_000, _channels_message(
+                    k, names, [1e-3 * np.sin(k * 0.1), 0.0, 0.0, 0.0, 15.0]))
+        settings = PointSettings(channels=tuple(names[:4]), max_point_duration=5.0)
+        tracemalloc.start()
+        report = analyze_bag(bag, point_settings=settings, channels=names[:4])
+        peaks.append(tracemalloc.get_traced_memory()[1])
+        tracemalloc.stop()
+        assert report["received"] == seconds * 1000
+    assert peaks[1] < 1.5 * peaks[0], peaks
