@@ -40,13 +40,18 @@ def _smoothstep(u: NDArray[np.float64]) -> Triple:
             60.0 * u * (1.0 - u) * (1.0 - 2.0 * u))
 
 
+#: Ramps shorter than this [s] are no ramp: 1/ramp² would overflow (found by the fuzz tests).
+MIN_RAMP = 1e-6
+
+
 def _envelope(t: NDArray[np.float64], start: float, stop: float, ramp: float) -> Triple:
-    """On/off envelope: 0 before start, 1 in between, 0 after stop, with C² quintic ramps."""
+    """On/off envelope: 0 before start, 1 in between, 0 after stop, with C² quintic ramps
+    (a ramp below MIN_RAMP is treated as none)."""
     on = (t >= start) & (t <= stop)
     e = on.astype(float)
     de = np.zeros_like(t)
     dde = np.zeros_like(t)
-    if ramp > 0.0:
+    if ramp >= MIN_RAMP:
         for edge, direction in ((start, 1.0), (stop, -1.0)):
             s = (t - edge) * direction  # time since the start / until the stop
             inside = on & (s >= 0.0) & (s < ramp)
@@ -188,7 +193,7 @@ class Step(_Waveform):
 
     def evaluate(self, t: ArrayLike) -> Triple:
         t = np.asarray(t, dtype=float)
-        if self.rise_time == 0.0:
+        if self.rise_time < MIN_RAMP:
             x = np.where(t >= self.time, self.amplitude, 0.0)
             return x, np.zeros_like(t), np.zeros_like(t)
         u = np.clip((t - self.time) / self.rise_time, 0.0, 1.0)

@@ -19,7 +19,7 @@ from blade_sim.errors import BladeSimError
 from blade_sim.params import ParameterError, load_blade
 from blade_sim.tunnel import MAX_AIRSPEED
 
-SETTINGS = settings(max_examples=60, deadline=None,
+SETTINGS = settings(max_examples=60, deadline=None, derandomize=True,  # reproducible in CI
                     suppress_health_check=[HealthCheck.too_slow])
 
 anything = st.recursive(
