@@ -1,7 +1,16 @@
-"""Node-suite throughput: simulator + excitation + analyzer (+ a counting subscriber) in one
-process, JointState per sample at 1 kHz. For each rate factor: achieved simulated seconds per
-wall second and lost samples (the probe counts gaps in the stamp grid; the analyzer reports its
-own). The baseline is rate factor 1 (real time) in the same run.
+"""Node-suite throughput in one process, per-sample messages against blocks of samples.
+
+simulator + excitation (4.3 Hz cam sine) + analyzer (+ a counting subscriber), one
+SingleThreadedExecutor, 1 kHz sampling, WALL_SECONDS of wall time per row:
+
+* ``samples``: one sensor_msgs/JointState per sample on /blade/measurements (the tools' topic);
+* ``blocks``: one std_msgs/Float64MultiArray per simulator tick on /blade/measurement_blocks
+  (``publish_samples:=false``, analyzer ``input:=blocks``), plus the recorder writing an mcap
+  bag of the blocks, as a fast campaign would.
+
+For each rate factor: achieved simulated seconds per wall second and lost samples (the probe's
+stamp grid; the analyzer's own count). The baseline is rate factor 1 of the same stream in the
+same run.
 
 Run:  ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_nodes.py
 """
@@ -11,48 +20,59 @@ from __future__ import annotations
 import os
 import platform
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", "91")
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "integration"))
 
-from ros_harness import RosHarness  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 from blade_analysis.ros.analyzer import AnalyzerNode  # noqa: E402
+from blade_analysis.ros.recorder import RecorderNode  # noqa: E402
 from blade_excitation.ros.excitation import ExcitationNode  # noqa: E402
 from blade_sim.ros import interfaces as itf  # noqa: E402
+from blade_sim.ros.harness import RosHarness  # noqa: E402
 from blade_sim.ros.simulator import SimulatorNode  # noqa: E402
 
 WALL_SECONDS = 6.0
 
 
-def run(rate: float) -> tuple[float, int, int, int, int]:
+def run(rate: float, stream: str) -> tuple[float, int, int, int]:
     h = RosHarness()
+    stamps: list[int] = []
     try:
-        sim = h.add(SimulatorNode, airspeed=15.0, rate_factor=rate, initial_root_pitch=0.0175)
-        h.add(ExcitationNode, use_sim_time=True, type="sine", amplitude=0.005, frequency=4.3)
-        analyzer = h.add(AnalyzerNode, use_sim_time=True)
+        blocks = stream == "blocks"
         probe = h.probe()
-        stamps: list[int] = []
-        probe.create_subscription(
-            JointState, itf.MEASUREMENTS,
-            lambda m: stamps.append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec),
-            itf.MEASUREMENT_QOS)
-        h.spin_for(1.0)  # discovery and start-up
+        if blocks:
+            folder = tempfile.mkdtemp()
+            h.add(RecorderNode, use_sim_time=True, output=str(Path(folder) / "bag"),
+                  topics=[itf.MEASUREMENT_BLOCKS], discovery_period=0.1)
+            probe.create_subscription(
+                Float64MultiArray, itf.MEASUREMENT_BLOCKS,
+                lambda m: stamps.extend(int(round(r[0] * 1e9))
+                                        for r in itf.block_rows(m)[1].tolist()),
+                itf.BLOCK_QOS)
+        else:
+            probe.create_subscription(
+                JointState, itf.MEASUREMENTS,
+                lambda m: stamps.append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec),
+                itf.MEASUREMENT_QOS)
+        analyzer = h.add(AnalyzerNode, use_sim_time=True, input=stream, point_analysis=False)
+        sim = h.add(SimulatorNode, airspeed=15.0, rate_factor=rate, initial_root_pitch=0.0175,
+                    publish_samples=not blocks, wait_for_subscribers=3 if blocks else 2)
+        h.add(ExcitationNode, use_sim_time=True, type="sine", amplitude=0.005, frequency=4.3)
+        h.spin_until(lambda: sim.integrator.time > 0.2, 10.0)  # discovery and start-up
         t_sim0, wall0 = sim.integrator.time, time.monotonic()
-        n0 = len(stamps)
         h.spin_for(WALL_SECONDS)
-        sim.set_parameters([__import__("rclpy").parameter.Parameter("rate_factor", value=1e-3)])
         rtf = (sim.integrator.time - t_sim0) / (time.monotonic() - wall0)
-        h.spin_for(0.5)  # let the queues drain before counting
-        received = len(stamps) - n0
+        h.pause(sim, 1.0)  # let the queues drain before counting
         published = sim.samples_published
         grid = sorted(set(stamps))
         lost = (grid[-1] - grid[0]) // 1_000_000 + 1 - len(grid) if grid else published
-        return rtf, published, received, lost, analyzer.analyzer.gaps
+        return rtf, published, lost, analyzer.analyzer.gaps
     finally:
         h.close()
 
@@ -60,16 +80,17 @@ def run(rate: float) -> tuple[float, int, int, int, int]:
 def main() -> None:
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"Python {platform.python_version()}")
-    baseline = None
-    print(f"{'rate factor':>11} {'achieved RTF':>12} {'published':>10} {'lost (probe)':>12} "
-          f"{'missing (analyzer)':>18} {'vs real time':>12}")
-    for rate in (1.0, 2.0, 3.0, 5.0, 0.0):
-        rtf, published, _received, lost, gaps = run(rate)
-        baseline = baseline or rtf
-        label = "unpaced" if rate == 0 else f"{rate:g}"
-        print(f"{label:>11} {rtf:12.2f} {published:10d} {lost:12d} {gaps:18d} "
-              f"{rtf / baseline:11.2f}x")
+    print(f"{'stream':>8} {'rate factor':>11} {'achieved RTF':>12} {'published':>10} "
+          f"{'lost (probe)':>12} {'missing (analyzer)':>18} {'vs real time':>12}")
+    for stream, rates in (("samples", (1.0, 3.0, 5.0)), ("blocks", (1.0, 5.0, 10.0, 20.0, 0.0))):
+        baseline = None
+        for rate in rates:
+            rtf, published, lost, gaps = run(rate, stream)
+            baseline = baseline or rtf
+            label = "unpaced" if rate == 0 else f"{rate:g}"
+            print(f"{stream:>8} {label:>11} {rtf:12.2f} {published:10d} {lost:12d} {gaps:18d} "
+                  f"{rtf / baseline:11.2f}x", flush=True)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -39,6 +39,8 @@ __all__ = ["BagError", "BagWriter", "analyze_bag", "bag_info", "read_measurement
 
 MEASUREMENTS_TOPIC = "/blade/measurements"
 PROGRAMME_TOPIC = "/excitation/programme"
+BLOCKS_TOPIC = "/blade/measurement_blocks"
+FLOAT64_MULTI_ARRAY = "std_msgs/msg/Float64MultiArray"
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 
@@ -159,6 +161,8 @@ def iter_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC
     """Stream (stamp [s], channel names, values) of every measurement sample, in bag order.
 
     One message at a time: memory does not grow with the bag (offline analysis of a long run).
+    A bag recorded from ``/blade/measurement_blocks`` only (fast runs) is read block by block,
+    row by row; its stamps equal the per-sample header stamps bit for bit.
 
     Raises
     ------
@@ -168,6 +172,10 @@ def iter_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC
     try:
         with Reader(Path(path)) as reader:
             conns = [c for c in reader.connections if c.topic == topic]
+            blocks = [c for c in reader.connections if c.topic == BLOCKS_TOPIC]
+            if not conns and topic == MEASUREMENTS_TOPIC and blocks:
+                yield from _iter_blocks(path, reader, blocks)
+                return
             if not conns:
                 raise BagError(f"{path} has no {topic} topic")
             wrong = [c.msgtype for c in conns if c.msgtype != JOINT_STATE]
@@ -184,6 +192,30 @@ def iter_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC
         raise
     except Exception as exc:
         raise BagError(f"cannot read {topic} from {path}: {exc}") from exc
+
+
+def _iter_blocks(path: str | Path, reader: Reader, conns: list
+                 ) -> Iterator[tuple[float, list[str], np.ndarray]]:
+    """The rows of ``/blade/measurement_blocks`` (std_msgs/Float64MultiArray), one by one."""
+    wrong = [c.msgtype for c in conns if c.msgtype != FLOAT64_MULTI_ARRAY]
+    if wrong:
+        raise BagError(f"{path}: {BLOCKS_TOPIC} has type {wrong[0]}, "
+                       f"expected {FLOAT64_MULTI_ARRAY}")
+    names: list[str] = []
+    for conn, _t, raw in reader.messages(connections=conns):
+        msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
+        dims = msg.layout.dim
+        if len(dims) != 2 or not dims[1].label.startswith("time|"):
+            raise BagError(f"{path}: a malformed measurement block (layout {dims!r})")
+        columns = dims[1].label.split("|")[1:]
+        if columns != names:
+            names = columns
+        data = np.asarray(msg.data, dtype=float)
+        if data.size != dims[0].size * dims[1].size:
+            raise BagError(f"{path}: a measurement block holds {data.size} values, its layout "
+                           f"says {dims[0].size} x {dims[1].size}")
+        for row in data.reshape(dims[0].size, dims[1].size):
+            yield float(row[0]), names, row[1:]
 
 
 def read_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC) -> Measurements:

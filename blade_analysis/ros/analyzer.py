@@ -63,6 +63,10 @@ class AnalyzerNode(Node):
                                                     floating_point_range=[FloatingPointRange(
                                                         from_value=low, to_value=high, step=0.0)]))
         defaults = PointSettings()
+        self.declare_parameter("input", "samples", d(
+            description="samples: /blade/measurements (one JointState per sample); blocks: "
+                        "/blade/measurement_blocks (one message per tick, for fast runs)",
+            read_only=True))
         self.declare_parameter("point_analysis", True, d(
             description="analyse each airspeed plateau (modes, LCO, flutter prediction)",
             read_only=True))
@@ -134,25 +138,44 @@ class AnalyzerNode(Node):
                         os.environ.pop(k, None)
                     else:
                         os.environ[k] = v
-        self.create_subscription(JointState, itf.MEASUREMENTS, self._on_sample, itf.MEASUREMENT_QOS)
+        if p("input") not in ("samples", "blocks"):
+            raise ValueError(f"input={p('input')!r}: choose samples or blocks")
+        if p("input") == "blocks":
+            self.create_subscription(Float64MultiArray, itf.MEASUREMENT_BLOCKS, self._on_block,
+                                     itf.BLOCK_QOS)
+        else:
+            self.create_subscription(JointState, itf.MEASUREMENTS, self._on_sample,
+                                     itf.MEASUREMENT_QOS)
         if self.point_analysis:
             self.create_subscription(DiagnosticArray, itf.PROGRAMME_STATUS, self._on_programme,
                                      itf.STATUS_QOS)
 
     def _on_sample(self, msg: JointState) -> None:
-        if self._index is None or len(self._index) != len(msg.name):
-            self._index = {name: i for i, name in enumerate(msg.name)}
+        self._add(itf.stamp_to_seconds(msg.header.stamp), msg.name, msg.position)
+
+    def _on_block(self, msg: Float64MultiArray) -> None:
+        try:
+            names, rows = itf.block_rows(msg)
+        except ValueError as exc:
+            self.get_logger().error(f"ignored a malformed measurement block: {exc}")
+            return
+        for row in rows.tolist():
+            self._add(row[0], names, row[1:])
+
+    def _add(self, stamp: float, names: list[str], position: list[float]) -> None:
+        """One sample, from either input (the same code path, so the same numbers)."""
+        if self._index is None or len(self._index) != len(names):
+            self._index = {name: i for i, name in enumerate(names)}
             missing = [c for c in self.channels if c not in self._index]
             if missing:
-                self.get_logger().error(f"channels {missing} are not in {itf.MEASUREMENTS}")
-        stamp = itf.stamp_to_seconds(msg.header.stamp)
-        values = {c: msg.position[i] for c, i in self._index.items() if c in self.channels}
+                self.get_logger().error(f"channels {missing} are not in the measurements")
+        values = {c: position[i] for c, i in self._index.items() if c in self.channels}
         self.analyzer.add(stamp, values)
         if self.analyzer.update_due(stamp, self.update_period) and self.analyzer.full:
             self._publish(stamp)
         if self.point_analysis:
             with self._lock:
-                closed = self.segmenter.add(stamp, {c: msg.position[i]
+                closed = self.segmenter.add(stamp, {c: position[i]
                                                     for c, i in self._index.items()})
             for point in closed:
                 self._submit(point)

@@ -10,6 +10,7 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 FRAME_ID = "blade_root"
 
 MEASUREMENTS = "/blade/measurements"          # sensor_msgs/JointState, one per sample
+MEASUREMENT_BLOCKS = "/blade/measurement_blocks"  # std_msgs/Float64MultiArray, one per tick
 EVENTS = "/blade/events"                      # diagnostic_msgs/DiagnosticArray (safety events)
 AIRSPEED = "/tunnel/airspeed"                 # std_msgs/Float64, per tick
 AIRSPEED_SETPOINT = "/tunnel/airspeed_setpoint"  # std_msgs/Float64
@@ -43,6 +44,52 @@ STATUS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 #: /clock: reliable depth 10 (rclpy's TimeSource subscribes best-effort, which matches).
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                        reliability=ReliabilityPolicy.RELIABLE)
+
+
+#: Blocks of samples: one message per simulator tick; 200 blocks ≥ 4 s at 50 ticks per second.
+BLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+#: First column of a block: the sample's stamp [s], rounded to the nanosecond like a header.
+BLOCK_TIME = "time"
+
+
+def block_layout(channels: list[str], samples: int) -> list:
+    """The MultiArrayLayout dims of a measurement block: [samples, 1 + channels], row-major."""
+    from std_msgs.msg import MultiArrayDimension
+
+    width = 1 + len(channels)
+    return [MultiArrayDimension(label="samples", size=samples, stride=samples * width),
+            MultiArrayDimension(label="|".join([BLOCK_TIME, *channels]), size=width,
+                                stride=width)]
+
+
+def block_rows(msg: object) -> tuple[list[str], "np.ndarray"]:
+    """(channel names, values[samples, 1 + channels]) of a measurement block; column 0 is the
+    stamp. Raises ValueError for a malformed block."""
+    import numpy as np
+
+    dims = msg.layout.dim  # type: ignore[attr-defined]
+    if len(dims) != 2:
+        raise ValueError(f"a measurement block needs 2 dims, got {len(dims)}")
+    names = dims[1].label.split("|")
+    if not names or names[0] != BLOCK_TIME or len(names) != dims[1].size:
+        raise ValueError(f"bad block columns {dims[1].label!r}")
+    data = np.asarray(msg.data, dtype=float)  # type: ignore[attr-defined]
+    if data.size != dims[0].size * dims[1].size:
+        raise ValueError(f"block holds {data.size} values, layout says "
+                         f"{dims[0].size} x {dims[1].size}")
+    return names[1:], data.reshape(dims[0].size, dims[1].size)
+
+
+def ns_seconds(seconds: "np.ndarray") -> "np.ndarray":
+    """Seconds rounded to the nanosecond and recombined as stamp_to_seconds does, so that block
+    stamps equal the per-sample header stamps bit for bit."""
+    import numpy as np
+
+    total = np.rint(np.asarray(seconds, dtype=float) * 1e9).astype(np.int64)
+    sec, nsec = np.divmod(total, 1_000_000_000)
+    return sec.astype(float) + nsec.astype(float) * 1e-9
 
 
 def stamp_to_seconds(stamp: object) -> float:

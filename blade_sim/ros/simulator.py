@@ -11,6 +11,7 @@ console script).
 
 from __future__ import annotations
 
+import array
 import math
 import time
 
@@ -22,7 +23,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from .. import BladeSystem, DivergenceLimits, Excitation, Integrator, OperatingPoint, load_blade
@@ -35,6 +36,8 @@ __all__ = ["SimulatorNode", "main"]
 
 #: Most samples published in one tick (kept below the measurement QoS depth).
 MAX_SAMPLES_PER_TICK = 100
+#: The same when only blocks are published (one message per tick, whatever its size).
+MAX_BLOCK_SAMPLES_PER_TICK = 2000
 #: Fraction of a tick period the simulator may spend integrating and publishing. The rest is
 #: left to the subscribers: in one process (one executor, one GIL) a simulator that is always
 #: behind would otherwise run on every executor iteration and starve them (their histories
@@ -91,6 +94,12 @@ class SimulatorNode(Node):
                 _float("limit_tip_deflection", 0.25, "safety limit on the tip deflection [m]",
                        0.001, 1.0, read_only=True)):
             self.declare_parameter(name, default, d)
+        self.declare_parameter("publish_samples", True, desc(
+            description="publish one sensor_msgs/JointState per sample on /blade/measurements",
+            read_only=True))
+        self.declare_parameter("publish_blocks", True, desc(
+            description="publish each tick's samples as one Float64MultiArray on "
+                        "/blade/measurement_blocks (for high rates)", read_only=True))
         self.declare_parameter("geometric_nonlinearity", True, desc(
             description="type 1 (true) or type 0 (false)", read_only=True))
         self.declare_parameter("stall", True, desc(
@@ -103,7 +112,8 @@ class SimulatorNode(Node):
                                                      read_only=True))
         self.declare_parameter("wait_for_subscribers", 0, desc(
             description="do not start until this many subscribers have matched "
-                        "/blade/measurements (e.g. 1 for a recorder)", read_only=True,
+                        "/blade/measurements and /blade/measurement_blocks (e.g. 1 for a "
+                        "recorder)", read_only=True,
             integer_range=[IntegerRange(from_value=0, to_value=100, step=1)]))
         self._excitation_latched = False
         self._started = False
@@ -147,6 +157,10 @@ class SimulatorNode(Node):
 
         self.pub_measurements = self.create_publisher(JointState, itf.MEASUREMENTS,
                                                       itf.MEASUREMENT_QOS)
+        self.pub_blocks = self.create_publisher(Float64MultiArray, itf.MEASUREMENT_BLOCKS,
+                                                itf.BLOCK_QOS)
+        self._publish_samples = bool(p("publish_samples"))
+        self._publish_blocks = bool(p("publish_blocks"))
         self.pub_clock = self.create_publisher(Clock, itf.CLOCK, itf.CLOCK_QOS)
         self.pub_airspeed = self.create_publisher(Float64, itf.AIRSPEED, itf.STATUS_QOS)
         self.pub_events = self.create_publisher(DiagnosticArray, itf.EVENTS, itf.STATUS_QOS)
@@ -241,7 +255,8 @@ class SimulatorNode(Node):
             return
         if not self._started:
             wanted = self._param("wait_for_subscribers")
-            if self.pub_measurements.get_subscription_count() < wanted:
+            if (self.pub_measurements.get_subscription_count()
+                    + self.pub_blocks.get_subscription_count()) < wanted:
                 return
             self._started = True
             # The writer sees a reader before that reader has matched the writer, and a volatile
@@ -253,8 +268,8 @@ class SimulatorNode(Node):
             return
         rate = self._param("rate_factor")
         now = self.integrator.time
-        cap = max(1, min(MAX_SAMPLES_PER_TICK,
-                         int(TICK_DUTY * self._tick_period / self._cost_per_sample)))
+        most = MAX_SAMPLES_PER_TICK if self._publish_samples else MAX_BLOCK_SAMPLES_PER_TICK
+        cap = max(1, min(most, int(TICK_DUTY * self._tick_period / self._cost_per_sample)))
         if rate == 0.0:
             samples = cap
         else:
@@ -344,13 +359,22 @@ class SimulatorNode(Node):
         if np.any(noise > 0):
             std = np.where(self._noise_class >= 0, noise[np.maximum(self._noise_class, 0)], 0.0)
             values = values + self._rng.normal(size=values.shape) * std
-        for t, row in zip(times, values):
-            msg = JointState()
-            itf.seconds_to_stamp(float(t), msg.header.stamp)
-            msg.header.frame_id = itf.FRAME_ID
-            msg.name = self.channels
-            msg.position = row.tolist()
-            self.pub_measurements.publish(msg)
+        if self._publish_samples:
+            for t, row in zip(times, values):
+                msg = JointState()
+                itf.seconds_to_stamp(float(t), msg.header.stamp)
+                msg.header.frame_id = itf.FRAME_ID
+                msg.name = self.channels
+                msg.position = row.tolist()
+                self.pub_measurements.publish(msg)
+        if self._publish_blocks:
+            block = Float64MultiArray()
+            block.layout.dim = itf.block_layout(self.channels, times.size)
+            packed = array.array("d")
+            packed.frombytes(np.ascontiguousarray(
+                np.column_stack([itf.ns_seconds(times), values]), dtype=np.float64).tobytes())
+            block.data = packed
+            self.pub_blocks.publish(block)
         self.samples_published += times.size
         self._publish_clock(float(times[-1]))
         self.pub_airspeed.publish(Float64(data=float(speed)))

@@ -1,0 +1,60 @@
+"""Blocks of samples (`/blade/measurement_blocks`): the same samples as the per-sample topic,
+bit for bit; an analyzer fed by blocks gives the same numbers; a fast run records losslessly."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from blade_analysis.bagio import analyze_bag, read_measurements
+from blade_analysis.ros.analyzer import AnalyzerNode
+from blade_analysis.ros.recorder import RecorderNode
+from blade_sim.ros import interfaces as itf
+from blade_sim.ros.simulator import SimulatorNode
+
+pytestmark = pytest.mark.timeout(180)
+
+
+def test_blocks_carry_the_same_samples_as_the_per_sample_topic(ros):
+    sim = ros.add(SimulatorNode, airspeed=15.0, initial_root_pitch=math.radians(1.0),
+                  wait_for_subscribers=2, noise_angle=1e-4, rate_factor=2.0)
+    probe = ros.probe()
+    samples, blocks = [], []
+    probe.create_subscription(JointState, itf.MEASUREMENTS, samples.append, itf.MEASUREMENT_QOS)
+    probe.create_subscription(Float64MultiArray, itf.MEASUREMENT_BLOCKS, blocks.append,
+                              itf.BLOCK_QOS)
+    assert ros.spin_until(lambda: sim.integrator.time >= 2.0, 30.0)
+    ros.pause(sim, 0.5)
+    per_sample = {itf.stamp_to_seconds(m.header.stamp): list(m.position) for m in samples}
+    rows = np.vstack([itf.block_rows(b)[1] for b in blocks])
+    assert itf.block_rows(blocks[0])[0] == list(samples[0].name)
+    assert rows.shape[0] == len(per_sample) == sim.samples_published
+    for row in rows:
+        assert per_sample[row[0]] == row[1:].tolist()     # same stamp, same values, exactly
+
+
+@pytest.mark.parametrize("rate", [8.0])
+def test_a_fast_run_on_blocks_is_lossless_and_offline_equals_live(ros, tmp_path, rate):
+    bag = tmp_path / "bag"
+    recorder = ros.add(RecorderNode, use_sim_time=True, output=str(bag),
+                       topics=[itf.MEASUREMENT_BLOCKS, itf.METRICS], discovery_period=0.1)
+    analyzer = ros.add(AnalyzerNode, use_sim_time=True, input="blocks", window=1.0,
+                       update_period=0.5, point_analysis=False)
+    sim = ros.add(SimulatorNode, airspeed=15.0, initial_root_pitch=math.radians(1.0),
+                  wait_for_subscribers=2, rate_factor=rate, publish_samples=False)
+    assert ros.spin_until(lambda: sim.integrator.time >= 20.0, 60.0)
+    ros.pause(sim, 1.0)
+    assert analyzer.analyzer.gaps == 0 and analyzer.analyzer.received == sim.samples_published
+    ros.remove(recorder)
+    data = read_measurements(bag)
+    grid = np.round(data.stamps * 1000).astype(int)
+    assert data.stamps.size == sim.samples_published and np.all(np.diff(grid) == 1)
+    offline = {u["stamp"]: u["channels"] for u in analyze_bag(bag, window=1.0,
+                                                              update_period=0.5)["updates"]}
+    assert len(offline) >= 30
+    last = max(offline)
+    assert offline[last]["root_pitch"] == analyzer.latest["root_pitch"]
