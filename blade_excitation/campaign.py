@@ -34,8 +34,8 @@ __all__ = ["Campaign", "CampaignError", "SafetyLimits", "find_campaign", "load_c
            "parse_campaign", "shipped_campaigns"]
 
 TOP_LEVEL = {"campaign", "description", "blade", "setting_angle_deg", "root", "aerodynamics",
-             "sample_rate", "mode", "rate_factor", "tunnel", "sensors", "safety", "analysis",
-             "points", "paper", "theory"}
+             "sample_rate", "mode", "rate_factor", "stream", "tunnel", "sensors", "safety",
+             "analysis", "points", "paper", "theory"}
 ROOT_KEYS = {"condition", "freeplay_half_width_deg"}
 AERO_KEYS = {"stall", "geometric_nonlinearity", "modes", "strips"}
 SAFETY_KEYS = {"twist_limit_deg", "tip_deflection_limit_mm", "on_abort"}
@@ -77,7 +77,8 @@ class Campaign:
     strips: int = 0
     sample_rate: float = 1000.0
     mode: str = "fast"
-    rate_factor: float = 2.0
+    rate_factor: float = 5.0
+    stream: str = "blocks"            # measurements as blocks (fast, lossless) or per sample
     ramp_rate: float = 10.0
     initial_airspeed: float = 0.0     # the tunnel runs at this speed when the blade starts at rest
     noise: dict[str, float] = field(default_factory=dict)
@@ -125,7 +126,8 @@ class Campaign:
             "airspeed": self.initial_airspeed,
             "airspeed_ramp_rate": self.ramp_rate, "limit_twist": self.safety.twist,
             "limit_tip_deflection": self.safety.tip_deflection, "modes": self.modes,
-            "strips": self.strips, "root_condition": self.root_condition}
+            "strips": self.strips, "root_condition": self.root_condition,
+            "publish_samples": self.stream == "samples", "publish_blocks": True}
         if self.freeplay_half_width is not None:
             params["freeplay_half_width"] = self.freeplay_half_width
         params.update({f"noise_{k}": v for k, v in self.noise.items()})
@@ -133,7 +135,7 @@ class Campaign:
 
     def analyzer_parameters(self) -> dict[str, Any]:
         """ROS parameters of the analyzer for this campaign."""
-        params = {"sample_rate": self.sample_rate}
+        params: dict[str, Any] = {"sample_rate": self.sample_rate, "input": self.stream}
         params.update(self.analysis)
         return params
 
@@ -304,7 +306,10 @@ def parse_campaign(text: str, path: str | Path = "<campaign>") -> Campaign:
     mode = top.get("mode", "fast")
     if mode not in ("fast", "real_time"):
         raise ctx.error("mode", f"must be fast or real_time, got {mode!r}")
-    rate = _number(ctx, top.get("rate_factor", 2.0), "rate_factor", low=0.0, high=1000.0)
+    rate = _number(ctx, top.get("rate_factor", 5.0), "rate_factor", low=0.0, high=1000.0)
+    stream = top.get("stream", "blocks")
+    if stream not in ("blocks", "samples"):
+        raise ctx.error("stream", f"must be blocks or samples, got {stream!r}")
     tunnel = _mapping(ctx, top.get("tunnel"), "tunnel", {"ramp_rate", "initial_airspeed"})
     ramp = _number(ctx, tunnel.get("ramp_rate", 10.0), "tunnel.ramp_rate", low=0.01, high=50.0)
     initial_airspeed = _number(ctx, tunnel.get("initial_airspeed", 0.0), "tunnel.initial_airspeed",
@@ -379,7 +384,8 @@ def parse_campaign(text: str, path: str | Path = "<campaign>") -> Campaign:
                     description=str(description).strip(), setting_angle=theta0,
                     root_condition=condition, freeplay_half_width=freeplay, stall=stall,
                     geometric_nonlinearity=geometric, modes=modes, strips=strips,
-                    sample_rate=sample_rate, mode=mode, rate_factor=rate, ramp_rate=ramp,
+                    sample_rate=sample_rate, mode=mode, rate_factor=rate, stream=stream,
+                    ramp_rate=ramp,
                     initial_airspeed=initial_airspeed,
                     noise=noise, safety=safety, analysis=analysis, programme=programme,
                     setting_angles=tuple(angles), labels=tuple(labels), paper=dict(paper),

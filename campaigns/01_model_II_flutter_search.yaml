@@ -13,7 +13,7 @@ setting_angle_deg: 0.0
 aerodynamics: {stall: false, geometric_nonlinearity: true}
 sample_rate: 1000
 mode: fast
-rate_factor: 2.0
+rate_factor: 5.0
 tunnel: {ramp_rate: 10.0}
 safety: {twist_limit_deg: 8.0, tip_deflection_limit_mm: 100, on_abort: stop}
 analysis: {reference_channel: tip_twist, flutter_margin: 0.15}

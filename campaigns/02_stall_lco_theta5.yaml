@@ -10,7 +10,7 @@ setting_angle_deg: 5.0
 aerodynamics: {stall: true, geometric_nonlinearity: true}
 sample_rate: 1000
 mode: fast
-rate_factor: 2.0
+rate_factor: 5.0
 tunnel: {ramp_rate: 10.0}
 safety: {twist_limit_deg: 40.0, tip_deflection_limit_mm: 250, on_abort: continue}
 analysis: {reference_channel: tip_twist, lco_window: 5.0}

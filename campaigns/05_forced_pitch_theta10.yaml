@@ -9,7 +9,7 @@ setting_angle_deg: 10.0
 aerodynamics: {stall: true, geometric_nonlinearity: true}
 sample_rate: 1000
 mode: fast
-rate_factor: 2.0
+rate_factor: 5.0
 tunnel: {ramp_rate: 10.0}
 safety: {twist_limit_deg: 40.0, on_abort: continue}
 analysis: {reference_channel: tip_twist, lco_window: 6.0}

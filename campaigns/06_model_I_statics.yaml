@@ -4,13 +4,12 @@ description: >
   Model I (cantilever, clamped root), nonlinear static aerodynamics (stall on), type 1. The
   setting angle is stepped from 0 to 12 deg at U = 18.03 and 25.5 m/s; each point's mean tip
   flap, lag and elastic twist is set against the model's static equilibrium (Newton-Raphson,
-  blade_sim.statics) and the paper's Fig. 2. Fast mode runs at 1.5x: model I (N = 3, 15 RK4
-  substeps per sample) with four nodes in one process is lossless up to about 1.5x here.
+  blade_sim.statics) and the paper's Fig. 2.
 blade: model_I
 aerodynamics: {stall: true, geometric_nonlinearity: true}
 sample_rate: 1000
 mode: fast
-rate_factor: 1.5
+rate_factor: 4.0
 tunnel: {ramp_rate: 20.0}
 safety: {twist_limit_deg: 40.0, on_abort: continue}
 analysis: {reference_channel: tip_flap, lco_window: 3.0, min_dwell: 1.0,

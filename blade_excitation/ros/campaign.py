@@ -40,8 +40,8 @@ from ..campaign import Campaign
 
 __all__ = ["CampaignMonitor", "RunOutcome", "run_campaign"]
 
-RECORDED_TOPICS = [itf.MEASUREMENTS, itf.PROGRAMME_STATUS, itf.EVENTS, itf.POINTS, itf.FLUTTER,
-                   itf.METRICS, itf.AIRSPEED, itf.AIRSPEED_SETPOINT, itf.EXCITATION_COMMAND]
+RECORDED_TOPICS = [itf.PROGRAMME_STATUS, itf.EVENTS, itf.POINTS, itf.FLUTTER, itf.METRICS,
+                   itf.AIRSPEED, itf.AIRSPEED_SETPOINT, itf.EXCITATION_COMMAND]
 
 
 def _keys(status: Any) -> dict[str, str]:
@@ -205,7 +205,9 @@ def run_campaign(campaign: Campaign, run_dir: Path, *, processes: bool = False,
         "excitation": {"use_sim_time": True, "programme_file": str(programme_file),
                        "sample_rate": campaign.sample_rate},
         "analyzer": {"use_sim_time": True, **campaign.analyzer_parameters()},
-        "recorder": {"use_sim_time": True, "output": str(bag), "topics": RECORDED_TOPICS,
+        "recorder": {"use_sim_time": True, "output": str(bag),
+                     "topics": [itf.MEASUREMENT_BLOCKS if campaign.stream == "blocks"
+                                else itf.MEASUREMENTS, *RECORDED_TOPICS],
                      "discovery_period": 0.1, "blade_file": campaign.blade
                      if campaign.blade.endswith((".yaml", ".yml")) else "",
                      "metadata": json.dumps({"campaign": campaign.name,

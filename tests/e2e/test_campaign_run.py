@@ -20,7 +20,7 @@ SHORT = """\
 campaign: Short end-to-end check
 blade: model_II
 aerodynamics: {stall: false}
-rate_factor: 1.0   # real time: the suite runs two workers on two cores
+rate_factor: 3.0   # measurement blocks: lossless far beyond this, even beside another worker
 tunnel: {ramp_rate: 20.0}
 safety: {twist_limit_deg: %(limit)s, on_abort: continue}
 theory: flutter
@@ -46,7 +46,11 @@ def test_short_campaign_end_to_end(tmp_path, capsys):
     assert "Short end-to-end check" in printed and "live = offline: yes" in printed
     info = bag_info(out / "bag")
     run = summary["run"]
-    assert info["topics"]["/blade/measurements"]["count"] == run["samples_recorded"] \
+    from blade_analysis.bagio import read_measurements
+
+    blocks = info["topics"]["/blade/measurement_blocks"]["count"]
+    assert 0 < blocks < run["samples_recorded"]                       # one block per tick
+    assert read_measurements(out / "bag").stamps.size == run["samples_recorded"] \
         == run["samples_published"]
     assert run["grid_gaps"] == 0 and run["duplicates"] == 0
     assert info["topics"]["/analysis/points"]["count"] == 3
