@@ -127,7 +127,9 @@ class Campaign:
             "airspeed_ramp_rate": self.ramp_rate, "limit_twist": self.safety.twist,
             "limit_tip_deflection": self.safety.tip_deflection, "modes": self.modes,
             "strips": self.strips, "root_condition": self.root_condition,
-            "publish_samples": self.stream == "samples", "publish_blocks": True}
+            "publish_samples": self.stream == "samples", "publish_blocks": True,
+            # real time: short ticks for latency (p99 6 ms); fast: long ticks for throughput
+            "tick_rate": 200.0 if self.mode == "real_time" else 50.0}
         if self.freeplay_half_width is not None:
             params["freeplay_half_width"] = self.freeplay_half_width
         params.update({f"noise_{k}": v for k, v in self.noise.items()})

@@ -1,0 +1,27 @@
+# Convenience targets; every one sets up .venv first (tools/bootstrap.sh).
+.PHONY: run test bench soak docs
+
+run:
+	./run.sh
+
+test:
+	./test.sh
+
+# The benchmark suite (a few minutes on 2 cores); figures go to benchmarks/RESULTS.md by hand.
+bench:
+	tools/bootstrap.sh test
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_core.py
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_analysis.py
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_nodes.py
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_latency.py 20
+
+# Ten minutes of real time at 1 kHz with recorder and analyzer (not part of CI).
+soak:
+	tools/bootstrap.sh test
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_soak.py
+
+# Regenerate the validation report and the shipped campaigns' reports.
+docs:
+	tools/bootstrap.sh test
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python docs/make_validation.py
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python docs/make_campaigns.py
