@@ -75,7 +75,8 @@ class SimulatorNode(Node):
                        read_only=True),
                 _float("sample_rate", 1000.0, "output sample rate [Hz]", 10.0, 20000.0,
                        read_only=True),
-                _float("tick_rate", 50.0, "publishing ticks per wall second [Hz]: 50 for throughput, 200 for latency (p99 21 -> 6 ms at 1x)", 1.0, 1000.0,
+                _float("tick_rate", 50.0, "publishing ticks per wall second [Hz]: 50 for "
+                       "throughput, 200 for latency (p99 21 -> 6 ms at 1x)", 1.0, 1000.0,
                        read_only=True),
                 _float("rate_factor", 1.0,
                        "simulated seconds per wall second; 0 = unpaced (as fast as possible)",
