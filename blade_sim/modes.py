@@ -21,6 +21,7 @@ Every function of the span takes the nondimensional station :math:`\\bar x=x/R`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -176,10 +177,20 @@ class GalerkinIntegrals:
     torsion_root: FloatArray
 
 
+@lru_cache(maxsize=16)
+def gauss_legendre(points: int) -> tuple[FloatArray, FloatArray]:
+    """Gauss–Legendre nodes and weights on [−1, 1], cached and read-only: numpy computes them
+    by an eigenvalue problem (≈ 3 ms for 96 points), which used to dominate building a system."""
+    nodes, weights = np.polynomial.legendre.leggauss(points)
+    nodes.setflags(write=False)
+    weights.setflags(write=False)
+    return nodes, weights
+
+
 def galerkin_integrals(bending: BendingModes, torsion: TorsionModes,
                        points: int = QUADRATURE_POINTS) -> GalerkinIntegrals:
     """Compute every Galerkin integral by Gauss-Legendre quadrature (any N)."""
-    nodes, weights = np.polynomial.legendre.leggauss(points)
+    nodes, weights = gauss_legendre(points)
     x = 0.5 * (nodes + 1.0)
     w = 0.5 * weights
     psi, dpsi, ddpsi = (bending.values(x, k) for k in (0, 1, 2))

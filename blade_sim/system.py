@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 from .aero import AERO_STATES_PER_STRIP, OneraCoefficients, StripAerodynamics, inflow_angle
 from .errors import SimulationError
 from .excitation import Excitation
+from .modes import gauss_legendre
 from .params import BladeModel
 from .structure import StructuralModel
 
@@ -164,7 +165,7 @@ class BladeSystem:
             stations = (np.arange(nn) + 0.5) / nn
             widths = np.full(nn, 1.0 / nn)
         else:
-            nodes, weights = np.polynomial.legendre.leggauss(nn)
+            nodes, weights = gauss_legendre(nn)
             stations, widths = 0.5 * (nodes + 1.0), 0.5 * weights
         self.strip_stations = stations
         self.strip_widths = widths

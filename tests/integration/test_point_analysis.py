@@ -44,11 +44,14 @@ def test_live_point_analysis_equals_offline(ros, tmp_path):
     programme = tmp_path / "programme.yaml"
     programme.write_text(PROGRAMME)
     bag = tmp_path / "run"
-    sim = ros.add(SimulatorNode, airspeed=0.0, airspeed_ramp_rate=40.0, rate_factor=2.0,
-                  wait_for_subscribers=2)
-    analyzer = ros.add(AnalyzerNode, use_sim_time=True)
+    # measurement blocks, as a campaign streams them (per-sample messages at this pace lose
+    # samples beside another test worker; RESULTS.md)
+    sim = ros.add(SimulatorNode, airspeed=0.0, airspeed_ramp_rate=40.0, rate_factor=3.0,
+                  wait_for_subscribers=2, publish_samples=False)
+    analyzer = ros.add(AnalyzerNode, use_sim_time=True, input="blocks")
     recorder = ros.add(RecorderNode, use_sim_time=True, output=str(bag),
-                       topics=[itf.MEASUREMENTS, itf.POINTS, itf.FLUTTER, itf.PROGRAMME_STATUS],
+                       topics=[itf.MEASUREMENT_BLOCKS, itf.POINTS, itf.FLUTTER,
+                               itf.PROGRAMME_STATUS],
                        discovery_period=0.1)
     excitation = ros.add(ExcitationNode, use_sim_time=True, programme_file=str(programme))
     assert ros.spin_until(lambda: excitation.finished and sim.tunnel.airspeed == 0.0, 60.0)

@@ -95,21 +95,26 @@ def test_replay_republishes_the_bag_with_clock(ros, tmp_path):
 
 
 @pytest.mark.timeout(200)
-@pytest.mark.parametrize("rate", [2.0, 1.0], ids=["fast_2x", "real_time"])
-def test_nothing_lost_over_sixty_seconds(ros, tmp_path, rate):
-    """Every published sample is in the bag, in order, none duplicated (60 s at 1 kHz).
-
-    2× (not the 3× the benchmark shows lossless): the suite runs two workers on two cores.
-    """
+@pytest.mark.parametrize("rate, stream", [(1.0, "samples"), (5.0, "blocks")],
+                         ids=["real_time_samples", "fast_5x_blocks"])
+def test_nothing_lost_over_sixty_seconds(ros, tmp_path, rate, stream):
+    """Every published sample is in the bag, in order, none duplicated (60 s at 1 kHz): per
+    sample in real time, and as blocks in fast mode (per-sample messages are lossless only to
+    about 2-3x in one process, and less beside another test worker; see RESULTS.md)."""
     bag = tmp_path / "bag"
+    blocks = stream == "blocks"
     recorder = ros.add(RecorderNode, use_sim_time=True, output=str(bag),
-                       topics=[itf.MEASUREMENTS], discovery_period=0.1)
+                       topics=[itf.MEASUREMENT_BLOCKS if blocks else itf.MEASUREMENTS],
+                       discovery_period=0.1)
     sim = ros.add(SimulatorNode, airspeed=14.0, rate_factor=rate, wait_for_subscribers=1,
-                  initial_root_pitch=0.01)
+                  initial_root_pitch=0.01, publish_samples=not blocks)
     assert ros.spin_until(lambda: sim.integrator.time >= 60.0, 60.0 / rate + 30.0)
     ros.pause(sim, 0.5)
     published = sim.samples_published
-    assert ros.spin_until(lambda: recorder.received >= published, 5.0)
+    if not blocks:
+        assert ros.spin_until(lambda: recorder.received >= published, 5.0)
+    else:
+        ros.spin_for(1.0)
     ros.remove(recorder)
     data = read_measurements(bag)
     grid = np.round(data.stamps * 1000).astype(int)
