@@ -29,6 +29,8 @@ from scipy.signal import welch
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
+from machine import cpu_name  # noqa: E402  (benchmarks/machine.py)
+
 from blade_analysis.points import (FlutterMonitor, PointSettings, TestPoint,  # noqa: E402
                                    analyze_point)
 from blade_analysis.rolling import RollingAnalyzer  # noqa: E402
@@ -36,17 +38,6 @@ from blade_sim import BladeSystem, OperatingPoint, load_blade, simulate  # noqa:
 
 CHANNELS = ("tip_twist", "tip_flap", "tip_lag", "root_pitch")
 BUDGET = 0.020
-
-
-def _cpu() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def _best(fn, repeat: int = 15) -> float:
@@ -90,7 +81,7 @@ def main() -> None:
     t_monitor = _best(monitor.predictions, 5)
     result = analyze_point(lco, settings_lco)
 
-    print(f"machine: {_cpu()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+    print(f"machine: {cpu_name()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
           f"numpy {np.__version__}")
     print(f"window: 10 s x 4 channels at 1 kHz; budget {BUDGET * 1e3:.0f} ms")
     print(f"baseline scipy.signal.welch x4: {baseline * 1e3:.2f} ms")

@@ -30,16 +30,7 @@ from blade_sim import kernel
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-
-def _cpu() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
+from machine import cpu_name  # noqa: E402  (benchmarks/machine.py)
 
 
 def main() -> None:
@@ -79,7 +70,7 @@ def main() -> None:
             fn()
         timings[name] = (time.perf_counter() - start) / 3000 * 1e6
 
-    print(f"machine: {_cpu()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+    print(f"machine: {cpu_name()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
           f"numpy {np.__version__}")
     print("case: model II, stall + freeplay 1.5 deg, theta0 = 10 deg, U = 12 m/s, 1 kHz grid")
     for backend, result in rows.items():

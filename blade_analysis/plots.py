@@ -25,6 +25,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy import signal as sps  # noqa: E402
 
+from blade_sim.plots import save_figure as _save  # noqa: E402
 from .spectra import SpectrumSettings, find_peaks_spectrum, power_spectrum  # noqa: E402
 from .tracking import Track  # noqa: E402
 
@@ -41,15 +42,6 @@ def display_scale(channel: str) -> tuple[float, str]:
     if channel in ("tip_flap", "tip_lag"):
         return 1000.0, "mm"
     return 1.0, ""
-
-
-def _save(fig: plt.Figure, path: str | Path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 def plot_vg_vf_measured(tracks: Sequence[Track], path: str | Path, *,

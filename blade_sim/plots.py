@@ -24,13 +24,17 @@ __all__ = ["plot_forced", "plot_lco_amplitude", "plot_lco_branches", "plot_psd",
            "plot_root_locus", "plot_statics", "plot_vg_vf"]
 
 
-def _save(fig: plt.Figure, path: str | Path) -> Path:
+def save_figure(fig: plt.Figure, path: str | Path) -> Path:
+    """Write ``fig`` as a PNG (110 dpi, tight layout), creating the folder; close it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+_save = save_figure
 
 
 def plot_vg_vf(result: FlutterResult, path: str | Path, title: str = "") -> Path:
