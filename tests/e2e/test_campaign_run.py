@@ -87,3 +87,18 @@ def test_malformed_campaign_fails_before_anything_starts(tmp_path, capsys):
     err = capsys.readouterr().err
     assert f"{path}:11: points[0].colour: unknown field" in err
     assert not (tmp_path / "never").exists()
+
+
+def test_campaign_with_each_node_in_its_own_process(tmp_path):
+    """`--processes`: simulator, excitation, analyzer and recorder as processes over DDS."""
+    path = tmp_path / "proc.yaml"
+    path.write_text((SHORT % {"limit": 20.0, "pluck": 1.0}).replace("[15, 18, 21]", "[15, 18]"))
+    out = tmp_path / "proc"
+    status = main(["run", str(path), "--output", str(out), "--quiet", "--processes",
+                   "--no-plots"])
+    summary = json.loads((out / "summary.json").read_text())
+    assert status == 0, summary["run"]
+    assert summary["run"]["mode"] == "separate processes"
+    assert [p["status"] for p in summary["points"]] == ["completed", "completed"]
+    assert summary["live_vs_offline"]["points_identical"] and summary["run"]["grid_gaps"] == 0
+    assert (out / "logs" / "simulator.log").exists()
