@@ -1,8 +1,11 @@
 """Shared test setup.
 
 DDS must stay on loopback: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST is set here, at import,
-before any test can call rclpy.init(). Each pytest-xdist worker gets its own ROS_DOMAIN_ID
-(base 40, or BLADE_TUNNEL_TEST_DOMAIN_BASE) so parallel runs cannot cross-talk.
+before any test can call rclpy.init(). Each pytest-xdist worker gets its own ROS_DOMAIN_ID:
+base + worker index. The base is BLADE_TUNNEL_TEST_DOMAIN_BASE if set, else drawn from the
+run's xdist id (shared by its workers) among 10, 12, …, 98, so that two test runs on one host
+(two checkouts, a CI job beside a developer) do not cross-talk either: a fixed base did, and
+a second run's simulator then fed the first run's recorders.
 """
 
 from __future__ import annotations
@@ -13,8 +16,18 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_STATIC_PEERS", None)
 _worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
 _index = int(_worker[2:]) if _worker.startswith("gw") and _worker[2:].isdigit() else 0
-os.environ["ROS_DOMAIN_ID"] = str(
-    (int(os.environ.get("BLADE_TUNNEL_TEST_DOMAIN_BASE", "40")) + _index) % 100)
+
+
+def _domain_base() -> int:
+    if "BLADE_TUNNEL_TEST_DOMAIN_BASE" in os.environ:
+        return int(os.environ["BLADE_TUNNEL_TEST_DOMAIN_BASE"])
+    import zlib
+
+    run = os.environ.get("PYTEST_XDIST_TESTRUNUID") or f"pid{os.getpid()}"
+    return 10 + 2 * (zlib.crc32(run.encode()) % 45)
+
+
+os.environ["ROS_DOMAIN_ID"] = str((_domain_base() + _index) % 100)
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
