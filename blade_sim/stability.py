@@ -213,11 +213,12 @@ def flutter_search(model: BladeModel, airspeeds: Sequence[float], *, setting_ang
     if configure is not None:
         model = configure(model)
 
-    def solve_at(U: float, guess: FloatArray | None) -> LinearModes:
+    def solve_at(U: float, guess: FloatArray | None,
+                 static_jacobian: FloatArray | None = None) -> LinearModes:
         system = BladeSystem(model, OperatingPoint(airspeed=U, setting_angle=setting_angle,
                                                    geometric_nonlinearity=geometric_nonlinearity,
                                                    stall=stall))
-        eq = solve_static(system, guess)
+        eq = solve_static(system, guess, jacobian=static_jacobian)   # chord from the last speed
         return linear_modes(system, eq)
 
     first = solve_at(speeds[0], None)
@@ -232,7 +233,7 @@ def flutter_search(model: BladeModel, airspeeds: Sequence[float], *, setting_ang
     guess = first.equilibrium.state[: 3 * model.discretisation.modes]
     largest_real = [_largest_real(first)]
     for k in range(1, speeds.size):
-        modes = solve_at(speeds[k], guess)
+        modes = solve_at(speeds[k], guess, history[-1].equilibrium.jacobian)
         guess = modes.equilibrium.state[: 3 * model.discretisation.modes]
         new_cols = _match(history[-1], columns[-1], modes)
         eig[k] = modes.eigenvalues[new_cols]
@@ -255,7 +256,7 @@ def flutter_search(model: BladeModel, airspeeds: Sequence[float], *, setting_ang
 
             def tracked_root(U: float) -> complex:
                 """The continuation of the crossing mode from the lower bracket (same rule)."""
-                m = solve_at(U, guess_lo)
+                m = solve_at(U, guess_lo, lo_modes.equilibrium.jacobian)
                 return complex(m.eigenvalues[_match(lo_modes, lo_index, m)[0]])
 
             def real_part(U: float) -> float:

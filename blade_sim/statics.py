@@ -16,7 +16,7 @@ backtracking on the residual norm.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -46,6 +46,7 @@ class StaticEquilibrium:
     angle_of_attack : α per strip [rad].
     iterations : Newton iterations used.
     residual : final residual norm [J].
+    jacobian : the last static Jacobian used (3N × 3N); pass it to the next solve of a sweep.
     """
 
     state: FloatArray
@@ -57,6 +58,7 @@ class StaticEquilibrium:
     angle_of_attack: FloatArray
     iterations: int
     residual: float
+    jacobian: FloatArray | None = field(default=None, compare=False, repr=False)
 
 
 def steady_state(system: BladeSystem, q: FloatArray) -> FloatArray:
@@ -83,8 +85,13 @@ def _residual(system: BladeSystem, q: FloatArray) -> FloatArray:
 
 
 def solve_static(system: BladeSystem, initial: FloatArray | None = None, *,
-                 tolerance: float = 1e-11, max_iterations: int = 60) -> StaticEquilibrium:
+                 tolerance: float = 1e-11, max_iterations: int = 60,
+                 jacobian: FloatArray | None = None) -> StaticEquilibrium:
     """Solve the 3N static equations by damped Newton-Raphson.
+
+    With ``jacobian`` (e.g. the previous point of a sweep) the first iterations reuse it (a chord
+    method) while it keeps halving the residual; then the true Jacobian is formed again. The
+    convergence test is the same either way.
 
     Parameters
     ----------
@@ -106,13 +113,16 @@ def solve_static(system: BladeSystem, initial: FloatArray | None = None, *,
     scale = float(np.max(np.abs(np.diag(system.structure.stiffness))))
     r = _residual(system, q)
     norm = float(np.linalg.norm(r))
+    chord = jacobian is not None and np.shape(jacobian) == (n3, n3)
+    jac = np.array(jacobian, dtype=float) if chord else None
     for iteration in range(1, max_iterations + 1):
-        jac = np.empty((n3, n3))
-        for j in range(n3):
-            h = 1e-7 * max(1.0, abs(q[j]))
-            dq = np.zeros(n3)
-            dq[j] = h
-            jac[:, j] = (_residual(system, q + dq) - _residual(system, q - dq)) / (2.0 * h)
+        if not chord:
+            jac = np.empty((n3, n3))
+            for j in range(n3):
+                h = 1e-7 * max(1.0, abs(q[j]))
+                dq = np.zeros(n3)
+                dq[j] = h
+                jac[:, j] = (_residual(system, q + dq) - _residual(system, q - dq)) / (2.0 * h)
         try:
             step = np.linalg.solve(jac, -r)
         except np.linalg.LinAlgError as exc:
@@ -128,9 +138,11 @@ def solve_static(system: BladeSystem, initial: FloatArray | None = None, *,
             factor *= 0.5
         if not np.isfinite(norm_trial):
             raise ConvergenceError(f"non-finite static residual at iteration {iteration}")
+        if chord and not (factor == 1.0 and norm_trial <= 0.5 * norm):
+            chord = False                  # the old Jacobian no longer serves: form it again
         q, r, norm = trial, r_trial, norm_trial
         if np.max(np.abs(factor * step)) < tolerance and norm < tolerance * scale:
-            return _equilibrium(system, q, iteration, norm)
+            return _equilibrium(system, q, iteration, norm, jac)
     raise ConvergenceError(
         f"Newton-Raphson did not converge in {max_iterations} iterations at U = "
         f"{system.airspeed:g} m/s, theta0 = {np.degrees(system.setting_angle):.3g} deg: "
@@ -138,7 +150,7 @@ def solve_static(system: BladeSystem, initial: FloatArray | None = None, *,
 
 
 def _equilibrium(system: BladeSystem, q: FloatArray, iterations: int,
-                 residual: float) -> StaticEquilibrium:
+                 residual: float, jacobian: FloatArray | None = None) -> StaticEquilibrium:
     y = steady_state(system, q)
     out = dict(zip(system.output_channels, system.outputs(y)))
     n = system.structure.n
@@ -146,4 +158,4 @@ def _equilibrium(system: BladeSystem, q: FloatArray, iterations: int,
     return StaticEquilibrium(state=y, tip_flap=out["tip_flap"], tip_lag=out["tip_lag"],
                              tip_twist=out["tip_twist"], root_pitch=out["root_pitch"],
                              tip_elastic_twist=out["tip_elastic_twist"], angle_of_attack=alpha,
-                             iterations=iterations, residual=residual)
+                             iterations=iterations, residual=residual, jacobian=jacobian)
