@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from .aero import AERO_STATES_PER_STRIP
 from .system import BladeSystem
 
-__all__ = ["KernelModel", "pack", "rhs", "rk4_step", "integrate_block",
+__all__ = ["KernelModel", "pack", "rhs", "rhs_jacobian", "rk4_step", "integrate_block",
            "STATUS_DONE", "STATUS_EVENT", "STATUS_NONFINITE", "STATUS_LIMIT"]
 
 FloatArray = NDArray[np.float64]
@@ -185,6 +185,28 @@ def _deficits(km: KernelModel, alpha: float, value: FloatArray, slope: FloatArra
         for z in range(3):
             value[z] += km.polar_end_slopes[1, z] * (alpha - hi)
             slope[z] = km.polar_end_slopes[1, z]
+
+
+@njit(cache=True)
+def rhs_jacobian(km: KernelModel, airspeed: float, y: FloatArray, steps: FloatArray
+                 ) -> FloatArray:
+    """∂ẏ/∂y at ``y`` by central differences of :func:`rhs` (step ``steps[j]`` for state j),
+    no excitation: the whole matrix in one compiled call (stability.jacobian)."""
+    size = y.size
+    jac = np.empty((size, size))
+    plus = y.copy()
+    minus = y.copy()
+    for j in range(size):
+        h = steps[j]
+        plus[j] = y[j] + h
+        minus[j] = y[j] - h
+        column = (rhs(km, airspeed, plus, 0.0, 0.0, 0.0)
+                  - rhs(km, airspeed, minus, 0.0, 0.0, 0.0)) / (2.0 * h)
+        for i in range(size):
+            jac[i, j] = column[i]
+        plus[j] = y[j]
+        minus[j] = y[j]
+    return jac
 
 
 @njit(cache=True)

@@ -60,19 +60,12 @@ def _kept_states(system: BladeSystem) -> NDArray[np.int64]:
 
 
 def jacobian(system: BladeSystem, state: FloatArray) -> FloatArray:
-    """A = ∂ẏ/∂y at ``state`` (central differences of the compiled right-hand side)."""
+    """A = ∂ẏ/∂y at ``state`` (central differences of the compiled right-hand side, step
+    1e-6 · max(1, |y_j|), all columns in one compiled call: kernel.rhs_jacobian)."""
     km = kernel.pack(system)
-    U = float(system.airspeed)
-    size = state.size
-    jac = np.empty((size, size))
-    for j in range(size):
-        h = 1e-6 * max(1.0, abs(state[j]))
-        plus, minus = state.copy(), state.copy()
-        plus[j] += h
-        minus[j] -= h
-        jac[:, j] = (kernel.rhs(km, U, plus, 0.0, 0.0, 0.0)
-                     - kernel.rhs(km, U, minus, 0.0, 0.0, 0.0)) / (2.0 * h)
-    return jac
+    y = np.ascontiguousarray(state, dtype=float)
+    steps = 1e-6 * np.maximum(1.0, np.abs(y))
+    return kernel.rhs_jacobian(km, float(system.airspeed), y, steps)
 
 
 @dataclass(frozen=True)
@@ -213,11 +206,16 @@ def flutter_search(model: BladeModel, airspeeds: Sequence[float], *, setting_ang
     if configure is not None:
         model = configure(model)
 
+    # One system for the whole sweep, its airspeed set per point (as the simulator node does
+    # live): building a BladeSystem (structure, quadrature, polar) costs more than the solve.
+    system = BladeSystem(model, OperatingPoint(airspeed=float(speeds[0]),
+                                               setting_angle=setting_angle,
+                                               geometric_nonlinearity=geometric_nonlinearity,
+                                               stall=stall))
+
     def solve_at(U: float, guess: FloatArray | None,
                  static_jacobian: FloatArray | None = None) -> LinearModes:
-        system = BladeSystem(model, OperatingPoint(airspeed=U, setting_angle=setting_angle,
-                                                   geometric_nonlinearity=geometric_nonlinearity,
-                                                   stall=stall))
+        system.airspeed = float(U)
         eq = solve_static(system, guess, jacobian=static_jacobian)   # chord from the last speed
         return linear_modes(system, eq)
 

@@ -84,3 +84,32 @@ def test_divergence_is_reported_identically_by_both_backends():
     assert results["numba"].status == results["numpy"].status == "diverged"
     assert results["numba"].divergence_time == results["numpy"].divergence_time
     assert results["numba"].message == results["numpy"].message
+
+
+def test_compiled_jacobian_matches_column_by_column_differences():
+    """kernel.rhs_jacobian (one compiled call) = central differences of the readable
+    right-hand side column by column, on a random state, to the differencing error."""
+    system = BladeSystem(load_blade("model_II"), OperatingPoint(airspeed=18.0, stall=False))
+    rng = np.random.default_rng(3)
+    y = 1e-3 * rng.standard_normal(system.layout.size)
+    steps = 1e-6 * np.maximum(1.0, np.abs(y))
+    fast = kernel.rhs_jacobian(kernel.pack(system), 18.0, y, steps)
+    slow = np.empty_like(fast)
+    for j in range(y.size):
+        e = np.zeros(y.size)
+        e[j] = steps[j]
+        slow[:, j] = (system.rhs(0.0, y + e) - system.rhs(0.0, y - e)) / (2 * steps[j])
+    np.testing.assert_allclose(fast, slow, rtol=1e-6, atol=1e-6 * np.max(np.abs(slow)))
+
+
+def test_sweep_reusing_one_system_gives_the_same_modes_as_fresh_systems():
+    from blade_sim.stability import linear_modes
+
+    model = load_blade("model_II")
+    shared = BladeSystem(model, OperatingPoint(airspeed=12.0))
+    for u in (12.0, 20.0, 24.0):
+        shared.airspeed = u
+        fresh = BladeSystem(model, OperatingPoint(airspeed=u))
+        a, b = linear_modes(shared), linear_modes(fresh)
+        np.testing.assert_allclose(np.sort_complex(a.eigenvalues), np.sort_complex(b.eigenvalues),
+                                   rtol=1e-9, atol=1e-9)
