@@ -1,7 +1,7 @@
 """Rolling-window metrics of measured channels (pure; used live by the analyzer node).
 
 Per channel over the last ``window`` seconds: RMS about the mean, peak bounds, Welch PSD
-(scipy.signal.welch, Hann), the dominant frequency (parabolic interpolation of the log-PSD peak),
+(scipy.signal.welch, Hann), the dominant frequency (:func:`blade_analysis.spectra.dominant_peak`),
 and a motion state from the envelope growth rate:
 
 * ``quiet`` — RMS below the channel's noise floor;
@@ -21,6 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 from scipy.signal import welch
+
+from .spectra import dominant_peak
 
 __all__ = ["ChannelMetrics", "RollingAnalyzer", "channel_metrics", "envelope_growth_rate",
            "format_metrics"]
@@ -66,13 +68,8 @@ def channel_metrics(name: str, x: FloatArray, sample_rate: float, *, nperseg: in
     seg = min(nperseg, n)
     freq, psd = welch(x, fs=sample_rate, window="hann", nperseg=seg, nfft=max(nfft, seg),
                       detrend="constant")
-    k = int(np.argmax(psd[1:])) + 1 if psd.size > 2 else 0
-    dominant = float(freq[k]) if k else 0.0
-    if 1 <= k < psd.size - 1 and np.all(psd[k - 1:k + 2] > 0):
-        a, b, c = np.log(psd[k - 1:k + 2])
-        denom = a - 2 * b + c
-        if denom != 0:
-            dominant = float(freq[k] + 0.5 * (a - c) / denom * (freq[1] - freq[0]))
+    peak = dominant_peak(freq, psd)
+    dominant = peak.frequency if peak is not None else 0.0
     sigma = envelope_growth_rate(x, sample_rate)
     if rms <= noise_floor:
         state = "quiet"
