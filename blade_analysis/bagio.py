@@ -30,6 +30,8 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
+from blade_sim.blocks import block_rows
+
 from .points import (FlutterMonitor, PointSegmenter, PointSettings, TestPoint, analyze_point,
                      point_keys, prediction_keys)
 from .rolling import RollingAnalyzer, format_metrics
@@ -201,20 +203,12 @@ def _iter_blocks(path: str | Path, reader: Reader, conns: list
     if wrong:
         raise BagError(f"{path}: {BLOCKS_TOPIC} has type {wrong[0]}, "
                        f"expected {FLOAT64_MULTI_ARRAY}")
-    names: list[str] = []
     for conn, _t, raw in reader.messages(connections=conns):
-        msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
-        dims = msg.layout.dim
-        if len(dims) != 2 or not dims[1].label.startswith("time|"):
-            raise BagError(f"{path}: a malformed measurement block (layout {dims!r})")
-        columns = dims[1].label.split("|")[1:]
-        if columns != names:
-            names = columns
-        data = np.asarray(msg.data, dtype=float)
-        if data.size != dims[0].size * dims[1].size:
-            raise BagError(f"{path}: a measurement block holds {data.size} values, its layout "
-                           f"says {dims[0].size} x {dims[1].size}")
-        for row in data.reshape(dims[0].size, dims[1].size):
+        try:
+            names, rows = block_rows(TYPESTORE.deserialize_cdr(raw, conn.msgtype))
+        except ValueError as exc:
+            raise BagError(f"{path}: a malformed measurement block: {exc}") from exc
+        for row in rows:
             yield float(row[0]), names, row[1:]
 
 
@@ -228,26 +222,28 @@ def read_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC) -> Meas
     return Measurements(np.asarray(stamps), names, np.vstack(rows) if rows else np.zeros((0, 0)))
 
 
-def read_programme_marks(path: str | Path, topic: str = PROGRAMME_TOPIC
-                         ) -> list[tuple[float, int | None]]:
-    """(time, point index) of every programme status in the bag (empty without a programme)."""
-    marks = []
+def read_statuses(path: str | Path, topic: str) -> list[tuple[str, dict[str, str]]]:
+    """(message, key/value dictionary) of every DiagnosticStatus recorded on ``topic`` (a
+    DiagnosticArray topic), in bag order; empty if the bag has no such topic."""
+    out: list[tuple[str, dict[str, str]]] = []
     try:
         with Reader(Path(path)) as reader:
             conns = [c for c in reader.connections if c.topic == topic]
             if not conns:           # (an empty list would make rosbags read every topic)
-                return []
+                return out
             for conn, _t, raw in reader.messages(connections=conns):
                 msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
-                for status in msg.status:
-                    keys = {kv.key: kv.value for kv in status.values}
-                    if "time" in keys:
-                        point = keys.get("point")
-                        marks.append((float(keys["time"]),
-                                      int(point) if point not in (None, "") else None))
+                out += [(st.message, {kv.key: kv.value for kv in st.values}) for st in msg.status]
     except Exception as exc:
         raise BagError(f"cannot read {topic} from {path}: {exc}") from exc
-    return marks
+    return out
+
+
+def read_programme_marks(path: str | Path, topic: str = PROGRAMME_TOPIC
+                         ) -> list[tuple[float, int | None]]:
+    """(time, point index) of every programme status in the bag (empty without a programme)."""
+    return [(float(keys["time"]), int(keys["point"]) if keys.get("point") else None)
+            for _message, keys in read_statuses(path, topic) if "time" in keys]
 
 
 def analyze_bag(path: str | Path, *, channels: Iterable[str] = ("root_pitch", "tip_twist",

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .bagio import TYPESTORE, BagError, analyze_bag, bag_info, read_measurements
+from .bagio import analyze_bag, bag_info, read_measurements, read_statuses
 from .classify import poincare_maxima
 from .points import PointSettings
 from .spectra import find_peaks_spectrum, power_spectrum
@@ -35,23 +35,7 @@ DEG = 180.0 / math.pi
 
 def live_statuses(bag: str | Path, topic: str) -> list[dict[str, str]]:
     """The key/value dictionaries of every status recorded on ``topic`` (a DiagnosticArray)."""
-    from rosbags.rosbag2 import Reader
-
-    out: list[dict[str, str]] = []
-    try:
-        with Reader(Path(bag)) as reader:
-            conns = [c for c in reader.connections if c.topic == topic]
-            if not conns:
-                return out
-            for conn, _t, raw in reader.messages(connections=conns):
-                msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
-                for status in msg.status:
-                    keys = {kv.key: kv.value for kv in status.values}
-                    keys["_message"] = status.message
-                    out.append(keys)
-    except Exception as exc:
-        raise BagError(f"cannot read {topic} from {bag}: {exc}") from exc
-    return out
+    return [keys for _message, keys in read_statuses(bag, topic)]
 
 
 def _float(keys: Mapping[str, str], key: str) -> float | None:
@@ -115,10 +99,8 @@ def build_report(run_dir: str | Path, *, campaign: Mapping[str, Any], bag: str |
     info = bag_info(bag)
     offline = analyze_bag(bag, channels=settings.channels, sample_rate=run.get(
         "sample_rate", 1000.0), point_settings=settings, keep_monitor=True)
-    live_points = [{k: v for k, v in d.items() if k != "_message"}
-                   for d in live_statuses(bag, "/analysis/points")]
-    live_flutter = [{k: v for k, v in d.items() if k != "_message"}
-                    for d in live_statuses(bag, "/analysis/flutter")]
+    live_points = live_statuses(bag, "/analysis/points")
+    live_flutter = live_statuses(bag, "/analysis/flutter")
     same_points = offline["points"] == live_points
     same_flutter = offline["flutter"] == live_flutter
     differing = [i for i, (a, b) in enumerate(zip(offline["points"], live_points)) if a != b]
@@ -137,18 +119,10 @@ def build_report(run_dir: str | Path, *, campaign: Mapping[str, Any], bag: str |
         if r.get("programme_point") is not None:
             by_programme.setdefault(int(r["programme_point"]), []).append(k)
     critical_f = theory.get("critical") or []
-    index = {round(float(s), 9): i for i, s in enumerate(data.stamps)}
-
-    def window(r: Mapping[str, Any], channel: str) -> np.ndarray | None:
-        i0 = index.get(round(r["start_s"], 9))
-        if i0 is None or channel not in data.channels:
-            return None
-        n = int(round(r["duration_s"] * fs)) + 1
-        x = data.channel(channel)[i0:i0 + n]
-        return x[-min(x.size, int(settings.lco_window * fs)):]
+    windows = _PointWindows(data, fs, settings.lco_window)
 
     def peaks(r: Mapping[str, Any], channel: str) -> list[float]:
-        x = window(r, channel)
+        x = windows.tail(r, channel)
         if x is None or x.size < 64 or np.std(x) == 0:
             return []
         f, p = power_spectrum(x, fs, settings.spectrum)
@@ -214,7 +188,7 @@ def build_report(run_dir: str | Path, *, campaign: Mapping[str, Any], bag: str |
         "events": list(events)}
     figures: list[tuple[str, str]] = []
     if plots:
-        figures = _plots(run_dir, campaign, data, offline, results, settings, theory)
+        figures = _plots(run_dir, campaign, data, offline, results, settings, theory, windows)
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=1, default=_jsonable) + "\n",
                                           encoding="utf-8")
     (run_dir / "report.md").write_text(_markdown(summary, figures, settings), encoding="utf-8")
@@ -231,9 +205,29 @@ def _jsonable(x: Any) -> Any:
     return str(x)
 
 
+class _PointWindows:
+    """The samples of an analysed point (from its start stamp and duration) in the run's data,
+    whole or its last ``lco_window`` seconds (the part the point analysis used)."""
+
+    def __init__(self, data: Any, sample_rate: float, lco_window: float) -> None:
+        self.data, self.fs = data, sample_rate
+        self.last = int(lco_window * sample_rate)
+        self.index = {round(float(s), 9): i for i, s in enumerate(data.stamps)}
+
+    def whole(self, r: Mapping[str, Any], channel: str) -> np.ndarray | None:
+        i0 = self.index.get(round(r["start_s"], 9))
+        if i0 is None or channel not in self.data.channels:
+            return None
+        return self.data.channel(channel)[i0:i0 + int(round(r["duration_s"] * self.fs)) + 1]
+
+    def tail(self, r: Mapping[str, Any], channel: str) -> np.ndarray | None:
+        x = self.whole(r, channel)
+        return None if x is None else x[-min(x.size, self.last):]
+
+
 def _plots(run_dir: Path, campaign: Mapping[str, Any], data: Any, offline: Mapping[str, Any],
            results: Sequence[Mapping[str, Any]], settings: PointSettings,
-           theory: Mapping[str, Any]) -> list[tuple[str, str]]:
+           theory: Mapping[str, Any], windows: _PointWindows) -> list[tuple[str, str]]:
     from . import plots
 
     figures = []
@@ -261,19 +255,14 @@ def _plots(run_dir: Path, campaign: Mapping[str, Any], data: Any, offline: Mappi
             title="identified modes (markers ±1σ), theory (grey)").name))
     # per-point figures for the steady / forced points, the PSD of every point's window
     names = [c for c in settings.channels if c in data.channels]
-    index = {round(s, 9): i for i, s in enumerate(data.stamps)}
     bif = []
     for r in results:
-        i0 = index.get(round(r["start_s"], 9))
-        if i0 is None:
-            continue
-        n = int(round(r["duration_s"] * 1000.0)) + 1
-        window = {c: data.channel(c)[i0:i0 + n] for c in names}
+        window = {c: windows.whole(r, c) for c in names}
         x = window.get(ref)
         if x is None or x.size < 64:
             continue
-        tail = x[-min(x.size, int(settings.lco_window * 1000.0)):]
-        sec = poincare_maxima(tail, 1000.0, min_distance=0.5 / r["dominant_frequency_hz"]
+        tail = windows.tail(r, ref)
+        sec = poincare_maxima(tail, windows.fs, min_distance=0.5 / r["dominant_frequency_hz"]
                               if r["dominant_frequency_hz"] > 0 else 0.0)[:, 1]
         bif.append((r["airspeed_m_s"], sec))
         if r["motion"] in ("decaying", "quiet") and len(results) > 3:
@@ -281,12 +270,12 @@ def _plots(run_dir: Path, campaign: Mapping[str, Any], data: Any, offline: Mappi
         tag = f"point{r['index']:02d}"
         figures.append((f"PSD, U = {r['airspeed_m_s']:g} m/s ({r['motion']})",
                         plots.plot_psd_peaks({c: window[c][-tail.size:] for c in names[:3]},
-                                             1000.0, run_dir / f"{tag}_psd.png",
+                                             windows.fs, run_dir / f"{tag}_psd.png",
                                              title=f"U = {r['airspeed_m_s']:g} m/s").name))
         if r["motion"] not in ("decaying", "quiet"):
             other = "tip_flap" if ref != "tip_flap" and "tip_flap" in window else None
             figures.append((f"phase plane, U = {r['airspeed_m_s']:g} m/s", plots.plot_phase_plane(
-                tail, 1000.0, run_dir / f"{tag}_phase.png", channel=ref,
+                tail, windows.fs, run_dir / f"{tag}_phase.png", channel=ref,
                 other=None if other is None else window[other][-tail.size:],
                 other_channel=other or "", title=f"U = {r['airspeed_m_s']:g} m/s").name))
             figures.append((f"Poincaré section, U = {r['airspeed_m_s']:g} m/s",
@@ -298,7 +287,7 @@ def _plots(run_dir: Path, campaign: Mapping[str, Any], data: Any, offline: Mappi
             title="peaks of the last window of each point").name))
     if ref in data.channels and t.size > 2000:
         figures.append(("spectrogram", plots.plot_spectrogram(
-            data.channel(ref), 1000.0, run_dir / "spectrogram.png", channel=ref).name))
+            data.channel(ref), windows.fs, run_dir / "spectrogram.png", channel=ref).name))
     return figures
 
 

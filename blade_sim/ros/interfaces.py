@@ -50,8 +50,9 @@ CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 BLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
-#: First column of a block: the sample's stamp [s], rounded to the nanosecond like a header.
-BLOCK_TIME = "time"
+#: The measurement-block format itself is pure (rosbags messages decode the same way):
+#: blade_sim/blocks.py. Re-exported here for the nodes.
+from ..blocks import BLOCK_TIME, block_rows, ns_seconds  # noqa: E402,F401
 
 
 def block_layout(channels: list[str], samples: int) -> list:
@@ -62,34 +63,6 @@ def block_layout(channels: list[str], samples: int) -> list:
     return [MultiArrayDimension(label="samples", size=samples, stride=samples * width),
             MultiArrayDimension(label="|".join([BLOCK_TIME, *channels]), size=width,
                                 stride=width)]
-
-
-def block_rows(msg: object) -> tuple[list[str], "np.ndarray"]:
-    """(channel names, values[samples, 1 + channels]) of a measurement block; column 0 is the
-    stamp. Raises ValueError for a malformed block."""
-    import numpy as np
-
-    dims = msg.layout.dim  # type: ignore[attr-defined]
-    if len(dims) != 2:
-        raise ValueError(f"a measurement block needs 2 dims, got {len(dims)}")
-    names = dims[1].label.split("|")
-    if not names or names[0] != BLOCK_TIME or len(names) != dims[1].size:
-        raise ValueError(f"bad block columns {dims[1].label!r}")
-    data = np.asarray(msg.data, dtype=float)  # type: ignore[attr-defined]
-    if data.size != dims[0].size * dims[1].size:
-        raise ValueError(f"block holds {data.size} values, layout says "
-                         f"{dims[0].size} x {dims[1].size}")
-    return names[1:], data.reshape(dims[0].size, dims[1].size)
-
-
-def ns_seconds(seconds: "np.ndarray") -> "np.ndarray":
-    """Seconds rounded to the nanosecond and recombined as stamp_to_seconds does, so that block
-    stamps equal the per-sample header stamps bit for bit."""
-    import numpy as np
-
-    total = np.rint(np.asarray(seconds, dtype=float) * 1e9).astype(np.int64)
-    sec, nsec = np.divmod(total, 1_000_000_000)
-    return sec.astype(float) + nsec.astype(float) * 1e-9
 
 
 def stamp_to_seconds(stamp: object) -> float:
