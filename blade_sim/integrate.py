@@ -9,8 +9,10 @@ at the same instants, "in a time step fashion").
 
 Two backends run the same equations: ``"numba"`` (default) integrates blocks of samples in the
 compiled kernel of :mod:`blade_sim.kernel`; ``"numpy"`` steps the readable
-:meth:`BladeSystem.rhs <blade_sim.system.BladeSystem.rhs>` (the reference). A sample in which a
-freeplay edge is crossed, or that fails a check, is always integrated by the Python path below.
+:meth:`BladeSystem.rhs <blade_sim.system.BladeSystem.rhs>` (the reference) through the Python
+event path below. The kernel locates band-edge crossings itself, by the same steps; a sample that
+fails a check (or has more than 16 crossings in one substep) is handed to the Python path, which
+reports it.
 
 Divergence: after every sample the measured amplitudes are checked against
 :class:`DivergenceLimits`, and every substep is checked for non-finite values. On divergence the
@@ -346,9 +348,10 @@ class Integrator:
         states = np.empty((samples, size))
         outputs = np.empty((samples, len(self.system.output_channels)))
         check_events = self.system.switching_functions(self.time, self.y).size > 0
-        done, _status = kernel.integrate_block(
+        done, _status, crossings = kernel.integrate_block(
             km, float(self.system.airspeed), self.y, h, m, samples, exc, check_events,
             self.limits.tip_deflection, self.limits.twist, states, outputs)
+        self._crossings += crossings
         if done:
             self.y = states[done - 1].copy()
             self.sample_index += done

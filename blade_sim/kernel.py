@@ -8,9 +8,12 @@ Galerkin integrals have one source), and :func:`rhs` re-states the readable
 two on random states to round-off; any change to the equations must change both.
 
 What stays in Python: evaluating the excitation waveforms (they are sampled at the RK4 stage
-times for a block of samples, vectorised) and the rare samples in which a freeplay band edge is
-crossed (the kernel hands such a sample back, and the event-locating Python path integrates it
-with this kernel's right-hand side).
+times for a block of samples, vectorised). Freeplay band-edge crossings are located in the kernel
+(:func:`_substep_with_events`, the compiled twin of ``Integrator._substep``, with a port of
+scipy's brentq); a partial RK4 step takes the excitation at its stage times by quadratic
+interpolation through the substep's three stage values (error O(h³), ~1e-12 rad for a 12 Hz cam
+at h = 0.25 ms). The per-call functions work in caller-owned scratch arrays (:func:`rhs_into`),
+so the sample loop allocates nothing.
 """
 
 from __future__ import annotations
@@ -24,12 +27,21 @@ from numpy.typing import NDArray
 from .aero import AERO_STATES_PER_STRIP
 from .system import BladeSystem
 
-__all__ = ["KernelModel", "pack", "rhs", "rhs_jacobian", "rk4_step", "integrate_block",
+__all__ = ["KernelModel", "pack", "rhs", "rhs_into", "rhs_jacobian", "rk4_step", "integrate_block",
+           "workspace_shape",
            "STATUS_DONE", "STATUS_EVENT", "STATUS_NONFINITE", "STATUS_LIMIT"]
 
 FloatArray = NDArray[np.float64]
 
 STATUS_DONE, STATUS_EVENT, STATUS_NONFINITE, STATUS_LIMIT = 0, 1, 2, 3
+
+#: numba options of every kernel function. ``error_model="numpy"``: a division by zero gives
+#: inf/NaN (which the sample check reports) instead of a per-division Python-style test.
+_JIT = {"cache": True, "error_model": "numpy"}
+#: The same, inlined into the caller at the numba IR level. A call that passes the
+#: :class:`KernelModel` (about twenty arrays, flattened into ~200 arguments) costs ~0.25 µs,
+#: as much as a third of the right-hand side; the sample loop therefore has no such calls.
+_INLINE = {**_JIT, "inline": "always"}
 _INFLOW_CODES = {"small_angle": 0, "paper": 1, "exact": 2}
 
 
@@ -128,12 +140,77 @@ def pack(system: BladeSystem) -> KernelModel:
     )
 
 
-@njit(cache=True)
-def _solve(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Gaussian elimination with partial pivoting (small dense systems; copies its inputs)."""
-    n = b.size
-    m = a.copy()
-    x = b.copy()
+@njit(**_JIT)
+def _deficits(km: KernelModel, alpha: float, value: FloatArray, slope: FloatArray) -> None:
+    """PCHIP ΔC(α) and ∂ΔC/∂α for (lift, drag, moment), linear beyond the table."""
+    x = km.polar_x
+    lo, hi = x[0], x[-1]
+    a = min(max(alpha, lo), hi)
+    i = np.searchsorted(x, a, side="right") - 1
+    i = min(max(i, 0), x.size - 2)
+    d = a - x[i]
+    for z in range(3):
+        c0, c1, c2, c3 = km.polar_c[0, i, z], km.polar_c[1, i, z], km.polar_c[2, i, z], km.polar_c[3, i, z]
+        value[z] = ((c0 * d + c1) * d + c2) * d + c3
+        slope[z] = (3.0 * c0 * d + 2.0 * c1) * d + c2
+    if alpha < lo:
+        for z in range(3):
+            value[z] += km.polar_end_slopes[0, z] * (alpha - lo)
+            slope[z] = km.polar_end_slopes[0, z]
+    elif alpha > hi:
+        for z in range(3):
+            value[z] += km.polar_end_slopes[1, z] * (alpha - hi)
+            slope[z] = km.polar_end_slopes[1, z]
+
+
+@njit(**_JIT)
+def rhs_jacobian(km: KernelModel, airspeed: float, y: FloatArray, steps: FloatArray
+                 ) -> FloatArray:
+    """∂ẏ/∂y at ``y`` by central differences of :func:`rhs` (step ``steps[j]`` for state j),
+    no excitation: the whole matrix in one compiled call (stability.jacobian)."""
+    size = y.size
+    jac = np.empty((size, size))
+    plus = y.copy()
+    minus = y.copy()
+    for j in range(size):
+        h = steps[j]
+        plus[j] = y[j] + h
+        minus[j] = y[j] - h
+        column = (rhs(km, airspeed, plus, 0.0, 0.0, 0.0)
+                  - rhs(km, airspeed, minus, 0.0, 0.0, 0.0)) / (2.0 * h)
+        for i in range(size):
+            jac[i, j] = column[i]
+        plus[j] = y[j]
+        minus[j] = y[j]
+    return jac
+
+
+def workspace_shape(km: KernelModel) -> tuple[int, int]:
+    """Shape of the scratch array :func:`rhs_into` needs (so the sample loop allocates nothing).
+
+    Rows: the added-mass matrix (3N), ∂α/∂q̈ per strip (NN), then six vectors. A 2-D array and
+    not a reshaped 1-D one: in numba a reshape per call costs more than the mass matrix solve.
+    """
+    n3, nn = 3 * km.n, km.nn
+    return n3 + nn + 6, max(n3, nn, 3)
+
+
+@njit(**_JIT)
+def rhs(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
+        table_velocity: float, table_acceleration: float) -> FloatArray:
+    """ẏ for state ``y`` with the excitation values (θ, v̇_b, v̈_b) at that instant."""
+    ydot = np.empty(y.size)
+    n3, nn = 3 * km.n, km.nn
+    work = np.empty((n3 + nn + 6, max(n3, nn, 3)))
+    rhs_into(km, airspeed, y, cam_pitch, table_velocity, table_acceleration, ydot, work)
+    return ydot
+
+
+@njit(**_JIT)
+def _solve_in_place(m: FloatArray, x: FloatArray) -> None:
+    """Gaussian elimination with partial pivoting (small dense systems): overwrites ``m`` and
+    leaves the solution in ``x``."""
+    n = x.size
     for k in range(n):
         p = k
         big = abs(m[k, k])
@@ -161,65 +238,28 @@ def _solve(a: FloatArray, b: FloatArray) -> FloatArray:
         for j in range(k + 1, n):
             s -= m[k, j] * x[j]
         x[k] = s / m[k, k]
-    return x
 
 
-@njit(cache=True)
-def _deficits(km: KernelModel, alpha: float, value: FloatArray, slope: FloatArray) -> None:
-    """PCHIP ΔC(α) and ∂ΔC/∂α for (lift, drag, moment), linear beyond the table."""
-    x = km.polar_x
-    lo, hi = x[0], x[-1]
-    a = min(max(alpha, lo), hi)
-    i = np.searchsorted(x, a, side="right") - 1
-    i = min(max(i, 0), x.size - 2)
-    d = a - x[i]
-    for z in range(3):
-        c0, c1, c2, c3 = km.polar_c[0, i, z], km.polar_c[1, i, z], km.polar_c[2, i, z], km.polar_c[3, i, z]
-        value[z] = ((c0 * d + c1) * d + c2) * d + c3
-        slope[z] = (3.0 * c0 * d + 2.0 * c1) * d + c2
-    if alpha < lo:
-        for z in range(3):
-            value[z] += km.polar_end_slopes[0, z] * (alpha - lo)
-            slope[z] = km.polar_end_slopes[0, z]
-    elif alpha > hi:
-        for z in range(3):
-            value[z] += km.polar_end_slopes[1, z] * (alpha - hi)
-            slope[z] = km.polar_end_slopes[1, z]
-
-
-@njit(cache=True)
-def rhs_jacobian(km: KernelModel, airspeed: float, y: FloatArray, steps: FloatArray
-                 ) -> FloatArray:
-    """∂ẏ/∂y at ``y`` by central differences of :func:`rhs` (step ``steps[j]`` for state j),
-    no excitation: the whole matrix in one compiled call (stability.jacobian)."""
-    size = y.size
-    jac = np.empty((size, size))
-    plus = y.copy()
-    minus = y.copy()
-    for j in range(size):
-        h = steps[j]
-        plus[j] = y[j] + h
-        minus[j] = y[j] - h
-        column = (rhs(km, airspeed, plus, 0.0, 0.0, 0.0)
-                  - rhs(km, airspeed, minus, 0.0, 0.0, 0.0)) / (2.0 * h)
-        for i in range(size):
-            jac[i, j] = column[i]
-        plus[j] = y[j]
-        minus[j] = y[j]
-    return jac
-
-
-@njit(cache=True)
-def rhs(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
-        table_velocity: float, table_acceleration: float) -> FloatArray:
-    """ẏ for state ``y`` with the excitation values (θ, v̇_b, v̈_b) at that instant."""
+@njit(**_INLINE)
+def rhs_into(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
+             table_velocity: float, table_acceleration: float, ydot: FloatArray,
+             work: FloatArray) -> None:
+    """:func:`rhs` written into ``ydot``, with ``work`` (:func:`workspace_shape`) as scratch."""
     n = km.n
     n3 = 3 * n
     nn = km.nn
     q = y[:n3]
     qd = y[n3:2 * n3]
     aero = y[2 * n3:]
-    force = np.empty(n3)
+    mass = work[:n3, :n3]
+    j_alpha = work[n3:n3 + nn, :n3]
+    row = n3 + nn
+    force = work[row, :n3]
+    alpha_arr = work[row + 1, :nn]
+    alpha_dot0 = work[row + 2, :nn]
+    phi_dot_arr = work[row + 3, :nn]
+    value = work[row + 4, :3]
+    slope = work[row + 5, :3]
     for i in range(n3):
         acc = 0.0
         for j in range(n3):
@@ -249,17 +289,21 @@ def rhs(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
     for i in range(n3):
         force[i] += km.lateral_inertia[i] * table_acceleration
 
-    ydot = np.empty(y.size)
-    ydot[:n3] = qd
+    for i in range(n3):
+        ydot[i] = qd[i]
     if not (km.aero_enabled and airspeed > 0.0):
         for i in range(n3):
             acc = 0.0
             for j in range(n3):
                 acc += km.mass_inverse[i, j] * force[j]
             ydot[n3 + i] = acc
-        ydot[2 * n3:] = 0.0
-        return ydot
+        for i in range(2 * n3, y.size):
+            ydot[i] = 0.0
+        return
 
+    for i in range(n3):
+        for j in range(n3):
+            mass[i, j] = km.mass[i, j]
     cf = km.coef
     s_l, kv_l, sigma_l, lam, alpha_l, a0 = cf[0], cf[1], cf[2], cf[3], cf[4], cf[5]
     s_m, sigma_m, kv_m, s_d = cf[6], cf[7], cf[8], cf[9]
@@ -268,11 +312,6 @@ def rhs(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
     pressure = 0.5 * km.density * U * U
     chord = km.chord
     R = km.span
-    mass = km.mass.copy()
-    alpha_arr = np.empty(nn)
-    alpha_dot0 = np.empty(nn)
-    phi_dot_arr = np.empty(nn)
-    j_alpha = np.zeros((nn, n3))
     for l in range(nn):
         vdot = table_velocity
         wdot = 0.0
@@ -309,6 +348,7 @@ def rhs(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
         for j in range(n):
             j_alpha[l, j] = -d_dv * R * km.psi[l, j]
             j_alpha[l, n + j] = -d_dw * R * km.psi[l, j]
+            j_alpha[l, 2 * n + j] = 0.0
         states_clg = aero[0 * nn + l]
         # coefficient parts (C_l, C_d, C_m about c/4)
         base_l = states_clg + aero[1 * nn + l]
@@ -341,11 +381,11 @@ def rhs(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
                 mass[i, col] -= km.project_bending[i, l] * gv
                 mass[n + i, col] -= km.project_bending[i, l] * gw
                 mass[2 * n + i, col] -= km.project_torsion[i, l] * gx
-    qdd = _solve(mass, force)
-    ydot[n3:2 * n3] = qdd
+    _solve_in_place(mass, force)
+    qdd = force
+    for i in range(n3):
+        ydot[n3 + i] = qdd[i]
 
-    value = np.empty(3)
-    slope = np.empty(3)
     out = ydot[2 * n3:]
     for l in range(nn):
         alpha = alpha_arr[l]
@@ -378,79 +418,223 @@ def rhs(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
             idv = (2 + 2 * z) * nn + l
             out[iv] = aero[idv]
             out[idv] = (forcing - damp * tt * aero[idv] - r * aero[iv]) / (tt * tt)
-    return ydot
 
 
-@njit(cache=True)
-def rk4_step(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArray) -> FloatArray:
-    """One RK4 step; ``exc`` is (3 stages: t, t+h/2, t+h) × (θ, v̇_b, v̈_b)."""
+@njit(**_INLINE)
+def _rk4_into(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArray,
+              out: FloatArray, stages: FloatArray, work: FloatArray) -> None:
+    """One RK4 step into ``out``; ``stages`` is (5, size) scratch, ``exc`` as in :func:`rk4_step`."""
     size = y.size
-    tmp = np.empty(size)
-    k1 = rhs(km, U, y, exc[0, 0], exc[0, 1], exc[0, 2])
+    k1, k2, k3, k4, tmp = stages[0], stages[1], stages[2], stages[3], stages[4]
+    rhs_into(km, U, y, exc[0, 0], exc[0, 1], exc[0, 2], k1, work)
     for i in range(size):
         tmp[i] = y[i] + 0.5 * h * k1[i]
-    k2 = rhs(km, U, tmp, exc[1, 0], exc[1, 1], exc[1, 2])
+    rhs_into(km, U, tmp, exc[1, 0], exc[1, 1], exc[1, 2], k2, work)
     for i in range(size):
         tmp[i] = y[i] + 0.5 * h * k2[i]
-    k3 = rhs(km, U, tmp, exc[1, 0], exc[1, 1], exc[1, 2])
+    rhs_into(km, U, tmp, exc[1, 0], exc[1, 1], exc[1, 2], k3, work)
     for i in range(size):
         tmp[i] = y[i] + h * k3[i]
-    k4 = rhs(km, U, tmp, exc[2, 0], exc[2, 1], exc[2, 2])
-    out = np.empty(size)
+    rhs_into(km, U, tmp, exc[2, 0], exc[2, 1], exc[2, 2], k4, work)
     for i in range(size):
         out[i] = y[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+
+
+@njit(**_JIT)
+def rk4_step(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArray) -> FloatArray:
+    """One RK4 step; ``exc`` is (3 stages: t, t+h/2, t+h) × (θ, v̇_b, v̈_b)."""
+    n3, nn = 3 * km.n, km.nn
+    work = np.empty((n3 + nn + 6, max(n3, nn, 3)))
+    stages = np.empty((5, y.size))
+    out = np.empty(y.size)
+    _rk4_into(km, U, y, h, exc, out, stages, work)
     return out
 
 
-@njit(cache=True)
+@njit(**_JIT)
+def _band_offsets(km: KernelModel, y: FloatArray, cam_pitch: float, g: FloatArray) -> None:
+    """Δ − Δ₋ and Δ − Δ₊ (BladeSystem.switching_functions)."""
+    twist = -cam_pitch
+    for i in range(3 * km.n):
+        twist += km.root[i] * y[i]
+    g[0] = twist - km.band_lo
+    g[1] = twist - km.band_hi
+
+
+@njit(**_JIT)
+def _edge_time(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArray, span: float,
+               offset: float, edge: int, g_start: float, g_end: float, trial: FloatArray,
+               stages: FloatArray, work: FloatArray, part: FloatArray, g: FloatArray) -> float:
+    """Zero in (0, span) of band offset ``edge`` along the RK4 map from ``y``, which starts
+    ``offset`` into the substep of length h whose excitation is ``exc``. Brent's method, a line
+    by line port of scipy.optimize.brentq (scipy/optimize/Zeros/brentq.c) with the Python path's
+    tolerance, xtol = 1e-13·h + 1e-15 and rtol = 4ε, so both backends take the same iterates."""
+    xtol = 1e-13 * h + 1e-15
+    rtol = 4.0 * 2.220446049250313e-16
+    xpre, xcur = 0.0, span
+    fpre, fcur = g_start, g_end
+    xblk = fblk = spre = scur = 0.0
+    if fpre == 0.0:
+        return xpre
+    if fcur == 0.0:
+        return xcur
+    for _ in range(100):
+        if fpre != 0.0 and fcur != 0.0 and (fpre < 0.0) != (fcur < 0.0):
+            xblk = xpre
+            fblk = fpre
+            spre = scur = xcur - xpre
+        if abs(fblk) < abs(fcur):
+            xpre = xcur
+            xcur = xblk
+            xblk = xpre
+            fpre = fcur
+            fcur = fblk
+            fblk = fpre
+        delta = (xtol + rtol * abs(xcur)) / 2.0
+        sbis = (xblk - xcur) / 2.0
+        if fcur == 0.0 or abs(sbis) < delta:
+            return xcur
+        if abs(spre) > delta and abs(fcur) < abs(fpre):
+            if xpre == xblk:
+                stry = -fcur * (xcur - xpre) / (fcur - fpre)
+            else:
+                dpre = (fpre - fcur) / (xpre - xcur)
+                dblk = (fblk - fcur) / (xblk - xcur)
+                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+            if 2.0 * abs(stry) < min(abs(spre), 3.0 * abs(sbis) - delta):
+                spre = scur
+                scur = stry
+            else:
+                spre = sbis
+                scur = sbis
+        else:
+            spre = sbis
+            scur = sbis
+        xpre = xcur
+        fpre = fcur
+        if abs(scur) > delta:
+            xcur += scur
+        else:
+            xcur += delta if sbis > 0.0 else -delta
+        _sub_excitation(exc, offset / h, (offset + xcur) / h, part)
+        _rk4_into(km, U, y, xcur, part, trial, stages, work)
+        _band_offsets(km, trial, part[2, 0], g)
+        fcur = g[edge]
+    return xcur
+
+
+@njit(**_JIT)
+def _sub_excitation(exc: FloatArray, start: float, end: float, out: FloatArray) -> None:
+    """Excitation at the stage times of an RK4 step from ``start`` to ``end`` (fractions of the
+    substep whose stage values are ``exc``), by the interpolation of :func:`_partial_excitation`."""
+    for row in range(3):
+        s = start + 0.5 * (end - start) * row
+        l0 = 2.0 * (s - 0.5) * (s - 1.0)
+        l1 = -4.0 * s * (s - 1.0)
+        l2 = 2.0 * s * (s - 0.5)
+        for ch in range(3):
+            out[row, ch] = l0 * exc[0, ch] + l1 * exc[1, ch] + l2 * exc[2, ch]
+
+
+@njit(**_JIT)
+def _substep_with_events(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArray,
+                         out: FloatArray, trial: FloatArray, stages: FloatArray,
+                         work: FloatArray, part: FloatArray, g0: FloatArray,
+                         g1: FloatArray) -> int:
+    """One RK4 substep into ``out``, cut at every freeplay band-edge crossing (the compiled
+    twin of ``Integrator._substep``): returns the crossings located, or -1 if more than 16."""
+    for i in range(y.size):
+        out[i] = y[i]
+    offset = 0.0
+    remaining = h
+    crossings = 0
+    _band_offsets(km, out, exc[0, 0], g0)
+    for _ in range(16):
+        _sub_excitation(exc, offset / h, (offset + remaining) / h, part)
+        _rk4_into(km, U, out, remaining, part, trial, stages, work)
+        _band_offsets(km, trial, part[2, 0], g1)
+        tau = remaining
+        found = False
+        for edge in range(2):
+            if abs(g0[edge]) > 1e-13 and (g0[edge] > 0.0) != (g1[edge] > 0.0):
+                # the root finder reuses trial and g1: the full step is redone after it
+                t_edge = _edge_time(km, U, out, h, exc, remaining, offset, edge, g0[edge],
+                                    g1[edge], trial, stages, work, part, g1)
+                _sub_excitation(exc, offset / h, (offset + remaining) / h, part)
+                _rk4_into(km, U, out, remaining, part, trial, stages, work)
+                _band_offsets(km, trial, part[2, 0], g1)
+                if not found or t_edge < tau:
+                    tau = t_edge
+                found = True
+        if not found:
+            for i in range(y.size):
+                out[i] = trial[i]
+            return crossings
+        _sub_excitation(exc, offset / h, (offset + tau) / h, part)
+        _rk4_into(km, U, out, tau, part, trial, stages, work)
+        for i in range(y.size):
+            out[i] = trial[i]
+        offset += tau
+        remaining -= tau
+        crossings += 1
+        _band_offsets(km, out, part[2, 0], g0)
+        if remaining <= 1e-12 * h:
+            return crossings
+    return -1
+
+
+@njit(**_JIT)
 def integrate_block(km: KernelModel, U: float, y0: FloatArray, h: float, substeps: int,
                     samples: int, exc: FloatArray, check_events: bool, limit_deflection: float,
                     limit_twist: float, states: FloatArray, outputs: FloatArray
-                    ) -> tuple[int, int]:
-    """Integrate up to ``samples`` samples; returns (samples done, status).
+                    ) -> tuple[int, int, int]:
+    """Integrate up to ``samples`` samples; returns (samples done, status, crossings located).
 
     ``exc[k, stage, channel]`` holds the excitation for substep k of the block. ``states`` and
-    ``outputs`` receive one row per completed sample. Status: DONE; EVENT (sample ``done`` crosses
-    a freeplay band edge and was not integrated); NONFINITE or LIMIT (sample ``done`` failed and
-    was not accepted).
+    ``outputs`` receive one row per completed sample. Freeplay band-edge crossings are located
+    inside the kernel (:func:`_substep_with_events`). Status: DONE; EVENT (sample ``done`` has
+    more than 16 crossings in one substep and was not integrated); NONFINITE or LIMIT (sample
+    ``done`` failed and was not accepted).
     """
+    size = y0.size
     y = y0.copy()
-    n3 = 3 * km.n
+    y_new = np.empty(size)
+    trial = np.empty(size)
+    stages = np.empty((5, size))
+    n3, nn = 3 * km.n, km.nn
+    work = np.empty((n3 + nn + 6, max(n3, nn, 3)))
+    part = np.empty((3, 3))
+    g0 = np.empty(2)
+    g1 = np.empty(2)
+    out = np.empty(km.output_matrix.shape[0])
+    crossings = 0
     for s in range(samples):
-        event = False
         for k in range(substeps):
             e = exc[s * substeps + k]
-            y_new = rk4_step(km, U, y, h, e)
             if check_events:
-                t0 = -e[0, 0]
-                t1 = -e[2, 0]
-                for i in range(n3):
-                    t0 += km.root[i] * y[i]
-                    t1 += km.root[i] * y_new[i]
-                for edge in (km.band_lo, km.band_hi):
-                    g0, g1 = t0 - edge, t1 - edge
-                    if abs(g0) > 1e-13 and (g0 > 0.0) != (g1 > 0.0):
-                        event = True
-            if event:
-                break
-            y = y_new
-        if event:
-            return s, STATUS_EVENT
-        for i in range(y.size):
+                located = _substep_with_events(km, U, y, h, e, y_new, trial, stages, work,
+                                               part, g0, g1)
+                if located < 0:
+                    return s, STATUS_EVENT, crossings
+                crossings += located
+            else:
+                _rk4_into(km, U, y, h, e, y_new, stages, work)
+            for i in range(size):
+                y[i] = y_new[i]
+        for i in range(size):
             if not np.isfinite(y[i]):
-                return s, STATUS_NONFINITE
-        out = np.zeros(km.output_matrix.shape[0])
+                return s, STATUS_NONFINITE, crossings
         for r in range(out.size):
             acc = 0.0
-            for i in range(y.size):
+            for i in range(size):
                 acc += km.output_matrix[r, i] * y[i]
             out[r] = acc
         for r in km.deflection_rows:
             if abs(out[r]) > limit_deflection:
-                return s, STATUS_LIMIT
+                return s, STATUS_LIMIT, crossings
         for r in km.twist_rows:
             if abs(out[r]) > limit_twist:
-                return s, STATUS_LIMIT
+                return s, STATUS_LIMIT, crossings
         states[s] = y
         outputs[s] = out
-    return samples, STATUS_DONE
+    return samples, STATUS_DONE, crossings
