@@ -14,7 +14,8 @@ Quick start::
 
 from .errors import BladeSimError, ParameterError, SimulationError
 from .excitation import Excitation
-from .integrate import DivergenceLimits, Integrator, SimulationResult, simulate
+from .integrate import (DivergenceLimits, EnsembleResult, Integrator, SimulationResult, simulate,
+                        simulate_ensemble)
 from .params import BladeModel, load_blade
 from .structure import StructuralModel
 from .system import OUTPUT_CHANNELS, BladeSystem, OperatingPoint
@@ -34,5 +35,7 @@ __all__ = [
     "StructuralModel",
     "load_blade",
     "simulate",
+    "simulate_ensemble",
+    "EnsembleResult",
 ]
 __version__ = "0.1.0"

@@ -32,7 +32,8 @@ from scipy.optimize import brentq
 from .errors import SimulationError
 from .system import BladeSystem
 
-__all__ = ["DivergenceLimits", "Integrator", "SimulationResult", "default_substeps", "simulate"]
+__all__ = ["DivergenceLimits", "EnsembleResult", "Integrator", "SimulationResult", "default_substeps",
+           "simulate", "simulate_ensemble"]
 
 FloatArray = NDArray[np.float64]
 
@@ -128,6 +129,20 @@ def _evaluate(signal: object, times: FloatArray) -> tuple[FloatArray, FloatArray
         return np.asarray(x, dtype=float), np.asarray(dx, dtype=float), np.asarray(ddx, dtype=float)
     values = np.array([signal(t) for t in times], dtype=float).reshape(-1, 3)  # type: ignore[operator]
     return values[:, 0], values[:, 1], values[:, 2]
+
+
+def _stage_excitation(system: BladeSystem, start_time: float, first_step: int, steps: int,
+                      h: float) -> FloatArray:
+    """(θ, v̇_b, v̈_b) at the RK4 stage times (t, t + h/2, t + h) of ``steps`` substeps from
+    substep ``first_step``: array (steps, 3 stages, 3 channels), for the compiled kernels."""
+    index = first_step + np.arange(steps, dtype=float)
+    flat = (np.stack([index, index + 0.5, index + 1.0], axis=1) * h + start_time).ravel()
+    exc = np.empty((steps, 3, 3))
+    exc[:, :, 0] = _evaluate(system.excitation.pitch, flat)[0].reshape(-1, 3)
+    _vb, vb_dot, vb_ddot = _evaluate(system.excitation.lateral, flat)
+    exc[:, :, 1] = vb_dot.reshape(-1, 3)
+    exc[:, :, 2] = vb_ddot.reshape(-1, 3)
+    return exc
 
 
 def default_substeps(system: BladeSystem, sample_rate: float) -> int:
@@ -335,15 +350,8 @@ class Integrator:
         km = self._kernel_model()
         m = self.substeps
         h = 1.0 / (self.sample_rate * m)
-        base = self.sample_index * m
-        steps = base + np.arange(samples * m, dtype=float)
-        stage_times = np.stack([steps, steps + 0.5, steps + 1.0], axis=1) * h + self.start_time
-        flat = stage_times.ravel()
-        exc = np.empty((samples * m, 3, 3))
-        exc[:, :, 0] = _evaluate(self.system.excitation.pitch, flat)[0].reshape(-1, 3)
-        _vb, vb_dot, vb_ddot = _evaluate(self.system.excitation.lateral, flat)
-        exc[:, :, 1] = vb_dot.reshape(-1, 3)
-        exc[:, :, 2] = vb_ddot.reshape(-1, 3)
+        exc = _stage_excitation(self.system, self.start_time, self.sample_index * m,
+                                samples * m, h)
         size = self.system.layout.size
         states = np.empty((samples, size))
         outputs = np.empty((samples, len(self.system.output_channels)))
@@ -413,3 +421,141 @@ def simulate(system: BladeSystem, duration: float, *, sample_rate: float = 1000.
     )
 
 
+
+
+@dataclass
+class EnsembleResult:
+    """Samples of M trajectories of one model (:func:`simulate_ensemble`).
+
+    Attributes
+    ----------
+    time : (K,) sample times [s], k/f_s from 0 (shared).
+    outputs : (M, K, C) measured channels, named by ``channels``; a trajectory that diverged
+        holds NaN after its last valid sample (``valid_samples``).
+    airspeeds : (M,) [m/s].
+    status : M strings, ``"completed"`` or ``"diverged"``.
+    messages : M human-readable reasons.
+    divergence_times : (M,) [s], NaN where completed.
+    valid_samples : (M,) samples of each trajectory that are valid (K where completed).
+    freeplay_crossings : (M,) band-edge events located.
+    final_states : (M, 6N+7NN) the last valid state of each trajectory.
+    wall_time : seconds of wall clock spent integrating.
+    """
+
+    time: FloatArray
+    outputs: FloatArray
+    channels: list[str]
+    airspeeds: FloatArray
+    status: list[str]
+    messages: list[str]
+    divergence_times: FloatArray
+    valid_samples: NDArray[np.int64]
+    freeplay_crossings: NDArray[np.int64]
+    final_states: FloatArray
+    wall_time: float
+    sample_rate: float
+    substeps: int
+
+    def channel(self, name: str) -> FloatArray:
+        """One output channel of every trajectory, (M, K)."""
+        try:
+            return self.outputs[:, :, self.channels.index(name)]
+        except ValueError:
+            raise KeyError(f"no channel {name!r}; channels are {self.channels}") from None
+
+    @property
+    def trajectory_seconds_per_second(self) -> float:
+        """Simulated seconds summed over the trajectories, per wall second."""
+        simulated = float(np.sum(self.valid_samples - 1)) / self.sample_rate
+        return simulated / self.wall_time if self.wall_time > 0 else math.inf
+
+
+def simulate_ensemble(system: BladeSystem, duration: float, *, airspeeds: FloatArray,
+                      initial_states: FloatArray | None = None, sample_rate: float = 1000.0,
+                      substeps: int | None = None, limits: DivergenceLimits | None = None
+                      ) -> EnsembleResult:
+    """M trajectories of ``system`` at the airspeeds ``airspeeds`` (M,) from ``initial_states``
+    (M, 6N+7NN; default the undeformed blade at rest), in the compiled ensemble kernel
+    (:mod:`blade_sim.kernel_ensemble`: vectorised across trajectories, batches on all cores).
+
+    Each trajectory is the run :func:`simulate` gives for that airspeed and initial state, to
+    round-off (tested); the system's setting angle, excitation and model are shared. A
+    divergence stops that trajectory only.
+
+    Raises
+    ------
+    SimulationError
+        Bad duration, sample rate, substeps, airspeeds or initial states.
+    """
+    from . import kernel, kernel_ensemble
+
+    if not (math.isfinite(duration) and duration > 0.0):
+        raise SimulationError(f"duration={duration!r} s must be finite and > 0")
+    if not (math.isfinite(sample_rate) and sample_rate > 0.0):
+        raise SimulationError(f"sample_rate={sample_rate!r} Hz must be finite and > 0")
+    speeds = np.array(airspeeds, dtype=float).reshape(-1)
+    if speeds.size == 0 or not np.all(np.isfinite(speeds)) or np.any(speeds < 0.0):
+        raise SimulationError(f"airspeeds must be finite and >= 0 m/s, got {airspeeds!r}")
+    if system.aerodynamics_on and np.any(speeds == 0.0):
+        raise SimulationError("airspeeds of 0 m/s need aerodynamics off in an ensemble "
+                              "(OperatingPoint(aerodynamics=False))")
+    size = system.layout.size
+    if initial_states is None:
+        states = np.tile(system.zero_state(), (speeds.size, 1))
+    else:
+        states = np.array(initial_states, dtype=float)
+        if states.shape != (speeds.size, size):
+            raise SimulationError(f"initial_states has shape {states.shape}, expected "
+                                  f"({speeds.size}, {size})")
+        if not np.all(np.isfinite(states)):
+            raise SimulationError("initial_states contains NaN or inf")
+    substeps = substeps if substeps is not None else default_substeps(system, sample_rate)
+    if substeps < 1:
+        raise SimulationError(f"substeps={substeps!r} must be >= 1")
+    limits = limits or DivergenceLimits()
+    km = kernel.pack(system)
+    samples = int(round(duration * sample_rate))
+    count = speeds.size
+    channels = list(system.output_channels)
+    outputs = np.full((count, samples + 1, len(channels)), np.nan)
+    outputs[:, 0] = states @ system._output_matrix.T  # noqa: SLF001
+    status = np.zeros(count, dtype=np.int64)
+    valid = np.ones(count, dtype=np.int64)
+    crossings = np.zeros(count, dtype=np.int64)
+    h = 1.0 / (sample_rate * substeps)
+    check_events = system.switching_functions(0.0, states[0]).size > 0
+    start = _time.perf_counter()
+    position = 0
+    while position < samples and np.any(status == kernel.STATUS_DONE):
+        block = min(_BLOCK_SAMPLES, samples - position)
+        exc = _stage_excitation(system, 0.0, position * substeps, block * substeps, h)
+        block_out = np.empty((count, block, len(channels)))
+        done = np.zeros(count, dtype=np.int64)
+        kernel_ensemble.integrate_ensemble_block(
+            km, speeds, states, h, substeps, block, exc, check_events, limits.tip_deflection,
+            limits.twist, block_out, status, done, crossings)
+        for m in range(count):
+            if done[m]:
+                outputs[m, valid[m]:valid[m] + done[m]] = block_out[m, :done[m]]
+                valid[m] += done[m]
+        position += block
+    wall = _time.perf_counter() - start
+    reasons = {kernel.STATUS_NONFINITE: "the state became non-finite",
+               kernel.STATUS_LIMIT: "the measured amplitude exceeded the divergence limits",
+               kernel.STATUS_EVENT: "more than 16 freeplay crossings in one substep"}
+    names, messages = [], []
+    divergence_times = np.full(count, np.nan)
+    for m in range(count):
+        if status[m] == kernel.STATUS_DONE:
+            names.append("completed")
+            messages.append(f"completed {samples} samples ({duration:g} s) at {sample_rate:g} Hz")
+        else:
+            t_fail = valid[m] / sample_rate
+            divergence_times[m] = t_fail
+            names.append("diverged")
+            messages.append(f"diverged: {reasons[int(status[m])]} at t = {t_fail:.4f} s")
+    return EnsembleResult(
+        time=np.arange(samples + 1) / sample_rate, outputs=outputs, channels=channels,
+        airspeeds=speeds, status=names, messages=messages, divergence_times=divergence_times,
+        valid_samples=valid, freeplay_crossings=crossings, final_states=states,
+        wall_time=wall, sample_rate=sample_rate, substeps=substeps)
