@@ -487,6 +487,8 @@ def simulate_ensemble(system: BladeSystem, duration: float, *, airspeeds: FloatA
     SimulationError
         Bad duration, sample rate, substeps, airspeeds or initial states.
     """
+    import numba
+
     from . import kernel, kernel_ensemble
 
     if not (math.isfinite(duration) and duration > 0.0):
@@ -524,6 +526,7 @@ def simulate_ensemble(system: BladeSystem, duration: float, *, airspeeds: FloatA
     crossings = np.zeros(count, dtype=np.int64)
     h = 1.0 / (sample_rate * substeps)
     check_events = system.switching_functions(0.0, states[0]).size > 0
+    batch = kernel_ensemble.batch_width(count, numba.get_num_threads())
     start = _time.perf_counter()
     position = 0
     while position < samples and np.any(status == kernel.STATUS_DONE):
@@ -533,7 +536,7 @@ def simulate_ensemble(system: BladeSystem, duration: float, *, airspeeds: FloatA
         done = np.zeros(count, dtype=np.int64)
         kernel_ensemble.integrate_ensemble_block(
             km, speeds, states, h, substeps, block, exc, check_events, limits.tip_deflection,
-            limits.twist, block_out, status, done, crossings)
+            limits.twist, block_out, status, done, crossings, batch)
         for m in range(count):
             if done[m]:
                 outputs[m, valid[m]:valid[m] + done[m]] = block_out[m, :done[m]]

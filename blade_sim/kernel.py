@@ -38,9 +38,11 @@ STATUS_DONE, STATUS_EVENT, STATUS_NONFINITE, STATUS_LIMIT = 0, 1, 2, 3
 #: numba options of every kernel function. ``error_model="numpy"``: a division by zero gives
 #: inf/NaN (which the sample check reports) instead of a per-division Python-style test.
 _JIT = {"cache": True, "error_model": "numpy"}
-#: The same, inlined into the caller at the numba IR level. A call that passes the
-#: :class:`KernelModel` (about twenty arrays, flattened into ~200 arguments) costs ~0.25 µs,
-#: as much as a third of the right-hand side; the sample loop therefore has no such calls.
+#: The same, inlined into the caller at the numba IR level: the right-hand side inside the RK4
+#: step. A call that passes the :class:`KernelModel` (about twenty arrays, each referenced and
+#: released) costs ~0.2 µs, a third of the right-hand side, so the RK4 step makes one such call,
+#: not four. (Inlining the RK4 step as well into its callers gained another ~10 % but took the
+#: first compilation from ~20 s to ~160 s.)
 _INLINE = {**_JIT, "inline": "always"}
 _INFLOW_CODES = {"small_angle": 0, "paper": 1, "exact": 2}
 
@@ -420,7 +422,7 @@ def rhs_into(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
             out[idv] = (forcing - damp * tt * aero[idv] - r * aero[iv]) / (tt * tt)
 
 
-@njit(**_INLINE)
+@njit(**_JIT)
 def _rk4_into(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArray,
               out: FloatArray, stages: FloatArray, work: FloatArray) -> None:
     """One RK4 step into ``out``; ``stages`` is (5, size) scratch, ``exc`` as in :func:`rk4_step`."""

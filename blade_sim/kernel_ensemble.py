@@ -4,7 +4,7 @@ on all cores.
 The same model as :mod:`blade_sim.kernel` (the same :class:`~blade_sim.kernel.KernelModel`), with
 the trajectory index as the innermost, contiguous axis: every array is ``[..., trajectory]``, so
 each loop of the right-hand side runs over a batch of trajectories and compiles to SIMD code.
-Batches of :data:`BATCH` trajectories run in parallel (numba ``prange``). What differs from the
+Batches of trajectories (:func:`batch_width`) run in parallel (numba ``prange``). What differs from the
 single-trajectory kernel, and why:
 
 * the mass matrix (structural plus aerodynamic added mass) is factorised *without* pivoting
@@ -30,12 +30,20 @@ from .aero import AERO_STATES_PER_STRIP
 from .kernel import (STATUS_DONE, STATUS_EVENT, STATUS_LIMIT, STATUS_NONFINITE, KernelModel,
                      _substep_with_events)
 
-__all__ = ["BATCH", "rhs_batch", "integrate_ensemble_block"]
+__all__ = ["MAX_BATCH", "batch_width", "rhs_batch", "rows_shape", "integrate_ensemble_block"]
 
 FloatArray = NDArray[np.float64]
 
-#: Trajectories per vectorised batch (one batch per parallel task).
-BATCH = 8
+#: Widest batch of trajectories (one batch per parallel task). Measured, model II: 1, 8, 32 and
+#: 64 trajectories per batch run 1.0, 1.1, 2.0 and 2.6× the trajectory-seconds per second of
+#: batches of 1: short loops do not amortise the vector set-up.
+MAX_BATCH = 64
+
+
+def batch_width(trajectories: int, threads: int) -> int:
+    """Trajectories per batch: enough batches for every thread, at most :data:`MAX_BATCH`."""
+    per_thread = -(-trajectories // max(threads, 1))
+    return max(1, min(MAX_BATCH, per_thread))
 
 _JIT = {"cache": True, "error_model": "numpy"}
 
@@ -67,27 +75,41 @@ def _deficits_batch(km: KernelModel, alpha: FloatArray, value: FloatArray, slope
                 slope[z, b] = km.polar_end_slopes[1, z]
 
 
+#: Per-trajectory temporaries of :func:`rhs_batch`, one row each of its ``rows`` scratch.
+(_TT, _PRESSURE, _VDOT, _WDOT, _PHI, _INFLOW, _D_DV, _D_DW, _DA_L, _DA_D, _DA_M, _DP_L, _DP_M,
+ _LEVER, _FW, _FV, _MX, _GW, _GV, _GX, _R, _DAMP, _E, _ADOT, _FAC) = range(25)
+_TEMPORARIES = 25
+
+
+def rows_shape(km: KernelModel, width: int) -> tuple[int, int]:
+    """Shape of the ``rows`` scratch of :func:`rhs_batch`."""
+    return _TEMPORARIES + 3 * km.n + 3 * km.nn + 6, width
+
+
 @njit(**_JIT)
 def rhs_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, cam_pitch: float,
               table_velocity: float, table_acceleration: float, ydot: FloatArray,
               mass: FloatArray, j_alpha: FloatArray, rows: FloatArray) -> None:
-    """ẏ[:, b] of kernel.rhs for the columns y[:, b], b < width, written into ``ydot``.
+    """ẏ[:, b] of kernel.rhs for the columns y[:, b] (b < width), written into ``ydot``.
 
-    Scratch: ``mass`` (3N, 3N, B), ``j_alpha`` (NN, 3N, B), ``rows`` (3N + 3 NN + 7, B).
-    Airspeeds must be > 0 when aerodynamics is on (the ensemble checks).
+    The statements of kernel.rhs_into in the same order, each a loop over the batch (innermost,
+    branch-free, so it vectorises). Scratch: ``mass`` (3N, 3N, B), ``j_alpha`` (NN, 3N, B),
+    ``rows`` (:func:`rows_shape`). Airspeeds must be > 0 when aerodynamics is on.
     """
     n = km.n
     n3 = 3 * n
     nn = km.nn
     width = y.shape[1]
-    force = rows[:n3]
-    alpha_arr = rows[n3:n3 + nn]
-    alpha_dot0 = rows[n3 + nn:n3 + 2 * nn]
-    phi_dot_arr = rows[n3 + 2 * nn:n3 + 3 * nn]
-    r0 = n3 + 3 * nn
-    value = rows[r0:r0 + 3]
-    slope = rows[r0 + 3:r0 + 6]
-    fac = rows[r0 + 6]
+    t = rows[:_TEMPORARIES]
+    r0 = _TEMPORARIES
+    force = rows[r0:r0 + n3]
+    alpha_arr = rows[r0 + n3:r0 + n3 + nn]
+    alpha_dot0 = rows[r0 + n3 + nn:r0 + n3 + 2 * nn]
+    phi_dot_arr = rows[r0 + n3 + 2 * nn:r0 + n3 + 3 * nn]
+    r1 = r0 + n3 + 3 * nn
+    value = rows[r1:r1 + 3]
+    slope = rows[r1 + 3:r1 + 6]
+    fac = t[_FAC]
     for i in range(n3):
         for b in range(width):
             force[i, b] = 0.0
@@ -115,10 +137,13 @@ def rhs_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, cam_pitch: f
     if km.has_spring:
         ks = km.spring_stiffness
         for b in range(width):
-            twist = -cam_pitch
-            for i in range(n3):
-                twist += km.root[i] * y[i, b]
-            clipped = min(max(twist, km.band_lo), km.band_hi)
+            fac[b] = -cam_pitch
+        for i in range(n3):
+            ri = km.root[i]
+            for b in range(width):
+                fac[b] += ri * y[i, b]
+        for b in range(width):
+            clipped = min(max(fac[b], km.band_lo), km.band_hi)
             fac[b] = ks * cam_pitch - (km.preload - ks * clipped)
         for i in range(n3):
             ri = km.root[i]
@@ -155,75 +180,101 @@ def rhs_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, cam_pitch: f
     th0 = km.theta0
     cs, sn = np.cos(th0), np.sin(th0)
     a_base = 2 * n3
+    tt, pressure = t[_TT], t[_PRESSURE]
+    vdot, wdot, phi_l, inflow = t[_VDOT], t[_WDOT], t[_PHI], t[_INFLOW]
+    d_dv, d_dw = t[_D_DV], t[_D_DW]
+    da_l, da_d, da_m, dp_l, dp_m, lever = t[_DA_L], t[_DA_D], t[_DA_M], t[_DP_L], t[_DP_M], t[_LEVER]
+    fw0, fv0, mx0, gw, gv, gx = t[_FW], t[_FV], t[_MX], t[_GW], t[_GV], t[_GX]
+    for b in range(width):
+        tt[b] = km.semichord / airspeed[b]
+        pressure[b] = 0.5 * km.density * airspeed[b] * airspeed[b]
     for l in range(nn):
+        phi_dot = phi_dot_arr[l]
         for b in range(width):
-            U = airspeed[b]
-            tt = km.semichord / U
-            pressure = 0.5 * km.density * U * U
-            vdot = table_velocity
-            wdot = 0.0
-            phi = 0.0
-            phi_dot = 0.0
-            for j in range(n):
-                vdot += R * km.psi[l, j] * y[n3 + j, b]
-                wdot += R * km.psi[l, j] * y[n3 + n + j, b]
-                phi += km.theta[l, j] * y[2 * n + j, b]
-                phi_dot += km.theta[l, j] * y[n3 + 2 * n + j, b]
-            if km.inflow == 0:
-                d = U + vdot
-                inflow = wdot / d
-                d_dw = 1.0 / d
-                d_dv = -wdot / (d * d)
-            elif km.inflow == 1:
-                d = U + vdot + wdot * th0
-                inflow = wdot / d
-                d_dw = (U + vdot) / (d * d)
-                d_dv = -wdot / (d * d)
-            else:
-                num = wdot * cs + vdot * sn
-                den = U + vdot * cs - wdot * sn
+            vdot[b] = table_velocity
+            wdot[b] = 0.0
+            phi_l[b] = 0.0
+            phi_dot[b] = 0.0
+        for j in range(n):
+            pj = R * km.psi[l, j]
+            tj = km.theta[l, j]
+            for b in range(width):
+                vdot[b] += pj * y[n3 + j, b]
+                wdot[b] += pj * y[n3 + n + j, b]
+                phi_l[b] += tj * y[2 * n + j, b]
+                phi_dot[b] += tj * y[n3 + 2 * n + j, b]
+        if km.inflow == 0:
+            for b in range(width):
+                d = airspeed[b] + vdot[b]
+                inflow[b] = wdot[b] / d
+                d_dw[b] = 1.0 / d
+                d_dv[b] = -wdot[b] / (d * d)
+        elif km.inflow == 1:
+            for b in range(width):
+                d = airspeed[b] + vdot[b] + wdot[b] * th0
+                inflow[b] = wdot[b] / d
+                d_dw[b] = (airspeed[b] + vdot[b]) / (d * d)
+                d_dv[b] = -wdot[b] / (d * d)
+        else:
+            for b in range(width):
+                num = wdot[b] * cs + vdot[b] * sn
+                den = airspeed[b] + vdot[b] * cs - wdot[b] * sn
                 r2 = num * num + den * den
-                inflow = np.arctan2(num, den)
-                d_dw = (cs * den + sn * num) / r2
-                d_dv = (sn * den - cs * num) / r2
-            alpha = th0 + phi - inflow
-            a_dot0 = phi_dot - d_dv * table_acceleration
+                inflow[b] = np.arctan2(num, den)
+                d_dw[b] = (cs * den + sn * num) / r2
+                d_dv[b] = (sn * den - cs * num) / r2
+        for b in range(width):
+            alpha = th0 + phi_l[b] - inflow[b]
+            a_dot0 = phi_dot[b] - d_dv[b] * table_acceleration
             alpha_arr[l, b] = alpha
             alpha_dot0[l, b] = a_dot0
-            phi_dot_arr[l, b] = phi_dot
-            for j in range(n):
-                j_alpha[l, j, b] = -d_dv * R * km.psi[l, j]
-                j_alpha[l, n + j, b] = -d_dw * R * km.psi[l, j]
-                j_alpha[l, 2 * n + j, b] = 0.0
+            ttb = tt[b]
             base_l = y[a_base + l, b] + y[a_base + nn + l, b]
             base_d = km.cd0 + km.kd * alpha * alpha + y[a_base + 3 * nn + l, b]
-            base_m = km.cm0 + sigma_m * tt * phi_dot + y[a_base + 5 * nn + l, b]
-            da_l, da_d, da_m = s_l * tt, s_d * tt * alpha, s_m * tt
-            dp_l, dp_m = kv_l * tt * tt, kv_m * tt * tt
-            cl0 = base_l + da_l * a_dot0
-            cd0 = base_d + da_d * a_dot0
-            cm0 = base_m + da_m * a_dot0
-            lever = inflow - th0
-            fw0 = pressure * chord * (cl0 - lever * cd0)
-            fv0 = pressure * chord * (-cd0 - lever * cl0)
-            mx0 = pressure * chord * chord * cm0 + km.d_ac * fw0
-            for i in range(n):
-                force[i, b] += km.project_bending[i, l] * fv0
-                force[n + i, b] += km.project_bending[i, l] * fw0
-                force[2 * n + i, b] += km.project_torsion[i, l] * mx0
-            for col in range(n3):
+            base_m = km.cm0 + sigma_m * ttb * phi_dot[b] + y[a_base + 5 * nn + l, b]
+            da_l[b] = s_l * ttb
+            da_d[b] = s_d * ttb * alpha
+            da_m[b] = s_m * ttb
+            dp_l[b] = kv_l * ttb * ttb
+            dp_m[b] = kv_m * ttb * ttb
+            cl0 = base_l + da_l[b] * a_dot0
+            cd0 = base_d + da_d[b] * a_dot0
+            cm0 = base_m + da_m[b] * a_dot0
+            lever[b] = inflow[b] - th0
+            fw0[b] = pressure[b] * chord * (cl0 - lever[b] * cd0)
+            fv0[b] = pressure[b] * chord * (-cd0 - lever[b] * cl0)
+            mx0[b] = pressure[b] * chord * chord * cm0 + km.d_ac * fw0[b]
+        for i in range(n):
+            pb = km.project_bending[i, l]
+            pt = km.project_torsion[i, l]
+            for b in range(width):
+                force[i, b] += pb * fv0[b]
+                force[n + i, b] += pb * fw0[b]
+                force[2 * n + i, b] += pt * mx0[b]
+        for j in range(n):
+            pj = R * km.psi[l, j]
+            for b in range(width):
+                j_alpha[l, j, b] = -d_dv[b] * pj
+                j_alpha[l, n + j, b] = -d_dw[b] * pj
+                j_alpha[l, 2 * n + j, b] = 0.0
+        for col in range(n3):
+            jp = km.theta[l, col - 2 * n] if col >= 2 * n else 0.0
+            for b in range(width):
                 ja = j_alpha[l, col, b]
-                jp = km.theta[l, col - 2 * n] if col >= 2 * n else 0.0
-                gl = da_l * ja + dp_l * jp
-                gd = da_d * ja
-                gm = da_m * ja + dp_m * jp
-                gw = pressure * chord * (gl - lever * gd)
-                gv = pressure * chord * (-gd - lever * gl)
-                gx = pressure * chord * chord * gm + km.d_ac * gw
-                for i in range(n):
-                    mass[i, col, b] -= km.project_bending[i, l] * gv
-                    mass[n + i, col, b] -= km.project_bending[i, l] * gw
-                    mass[2 * n + i, col, b] -= km.project_torsion[i, l] * gx
+                gl = da_l[b] * ja + dp_l[b] * jp
+                gd = da_d[b] * ja
+                gm = da_m[b] * ja + dp_m[b] * jp
+                pc = pressure[b] * chord
+                gw[b] = pc * (gl - lever[b] * gd)
+                gv[b] = pc * (-gd - lever[b] * gl)
+                gx[b] = pc * chord * gm + km.d_ac * gw[b]
+            for i in range(n):
+                pb = km.project_bending[i, l]
+                pt = km.project_torsion[i, l]
+                for b in range(width):
+                    mass[i, col, b] -= pb * gv[b]
+                    mass[n + i, col, b] -= pb * gw[b]
+                    mass[2 * n + i, col, b] -= pt * gx[b]
     # Gaussian elimination without pivoting, the batch innermost
     for kk in range(n3):
         for i in range(kk + 1, n3):
@@ -244,20 +295,24 @@ def rhs_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, cam_pitch: f
         for b in range(width):
             ydot[n3 + i, b] = force[i, b]
 
+    a_dot, phi_dd = t[_ADOT], t[_PHI]
+    rr, damp, ee = t[_R], t[_DAMP], t[_E]
     for l in range(nn):
         for b in range(width):
-            U = airspeed[b]
-            tt = km.semichord / U
-            a_dot = alpha_dot0[l, b]
-            phi_dd = 0.0
-            for col in range(n3):
-                a_dot += j_alpha[l, col, b] * force[col, b]
-            for j in range(n):
-                phi_dd += km.theta[l, j] * force[2 * n + j, b]
-            alpha_dot0[l, b] = a_dot
+            a_dot[b] = alpha_dot0[l, b]
+            phi_dd[b] = 0.0
+        for col in range(n3):
+            for b in range(width):
+                a_dot[b] += j_alpha[l, col, b] * force[col, b]
+        for j in range(n):
+            tj = km.theta[l, j]
+            for b in range(width):
+                phi_dd[b] += tj * force[2 * n + j, b]
+        for b in range(width):
+            ttb = tt[b]
             ydot[a_base + l, b] = (
-                lam * (a0 * alpha_arr[l, b] + sigma_l * tt * phi_dot_arr[l, b] - y[a_base + l, b])
-                + alpha_l * (tt * a0 * a_dot + tt * tt * sigma_l * phi_dd)) / tt
+                lam * (a0 * alpha_arr[l, b] + sigma_l * ttb * phi_dot_arr[l, b] - y[a_base + l, b])
+                + alpha_l * (ttb * a0 * a_dot[b] + ttb * ttb * sigma_l * phi_dd[b])) / ttb
         if not km.stall:
             for row in range(1, AERO_STATES_PER_STRIP):
                 for b in range(width):
@@ -265,24 +320,26 @@ def rhs_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, cam_pitch: f
             continue
         _deficits_batch(km, alpha_arr[l], value, slope, width)
         for b in range(width):
-            U = airspeed[b]
-            tt = km.semichord / U
-            a_dot = alpha_dot0[l, b]
             dcl2 = value[0, b] * value[0, b]
             root_r = cf[10] + cf[11] * dcl2
-            r = root_r * root_r
-            damp = cf[12] + cf[13] * dcl2
-            e = cf[14] + cf[15] * dcl2
-            for z in range(3):
-                rate_term = e * tt * slope[z, b] * a_dot
-                if km.e_paper:
-                    forcing = -r * (value[z, b] + rate_term)
-                else:
-                    forcing = -(r * value[z, b] + rate_term)
-                iv = a_base + (1 + 2 * z) * nn + l
-                idv = a_base + (2 + 2 * z) * nn + l
-                ydot[iv, b] = y[idv, b]
-                ydot[idv, b] = (forcing - damp * tt * y[idv, b] - r * y[iv, b]) / (tt * tt)
+            rr[b] = root_r * root_r
+            damp[b] = cf[12] + cf[13] * dcl2
+            ee[b] = cf[14] + cf[15] * dcl2
+        for z in range(3):
+            iv = a_base + (1 + 2 * z) * nn + l
+            idv = a_base + (2 + 2 * z) * nn + l
+            if km.e_paper:
+                for b in range(width):
+                    ttb = tt[b]
+                    forcing = -rr[b] * (value[z, b] + ee[b] * ttb * slope[z, b] * a_dot[b])
+                    ydot[iv, b] = y[idv, b]
+                    ydot[idv, b] = (forcing - damp[b] * ttb * y[idv, b] - rr[b] * y[iv, b]) / (ttb * ttb)
+            else:
+                for b in range(width):
+                    ttb = tt[b]
+                    forcing = -(rr[b] * value[z, b] + ee[b] * ttb * slope[z, b] * a_dot[b])
+                    ydot[iv, b] = y[idv, b]
+                    ydot[idv, b] = (forcing - damp[b] * ttb * y[idv, b] - rr[b] * y[iv, b]) / (ttb * ttb)
 
 
 @njit(**_JIT)
@@ -328,7 +385,7 @@ def _run_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, h: float, s
     stages = np.empty((5, size, width))
     mass = np.empty((n3, n3, width))
     j_alpha = np.empty((nn, n3, width))
-    rows = np.empty((n3 + 3 * nn + 7, width))
+    rows = np.empty((_TEMPORARIES + n3 + 3 * nn + 6, width))
     # single-trajectory scratch for the substeps cut at band edges
     y1 = np.empty(size)
     out1 = np.empty(size)
@@ -339,25 +396,29 @@ def _run_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, h: float, s
     g0 = np.empty(2)
     g1 = np.empty(2)
     channels = km.output_matrix.shape[0]
+    twist0 = np.empty(width)
+    twist1 = np.empty(width)
+    sample_out = np.empty((channels, width))
     for s in range(samples):
         for k in range(substeps):
             e = exc[s * substeps + k]
             _rk4_batch(km, airspeed, y, h, e, y_new, stages, mass, j_alpha, rows)
             if check_events:
                 for b in range(width):
-                    if status[b] != STATUS_DONE:
-                        continue
-                    t0 = -e[0, 0]
-                    t1 = -e[2, 0]
-                    for i in range(n3):
-                        t0 += km.root[i] * y[i, b]
-                        t1 += km.root[i] * y_new[i, b]
+                    twist0[b] = -e[0, 0]
+                    twist1[b] = -e[2, 0]
+                for i in range(n3):
+                    ri = km.root[i]
+                    for b in range(width):
+                        twist0[b] += ri * y[i, b]
+                        twist1[b] += ri * y_new[i, b]
+                for b in range(width):
                     crossed = False
                     for edge in (km.band_lo, km.band_hi):
-                        ga, gb = t0 - edge, t1 - edge
+                        ga, gb = twist0[b] - edge, twist1[b] - edge
                         if abs(ga) > 1e-13 and (ga > 0.0) != (gb > 0.0):
                             crossed = True
-                    if not crossed:
+                    if not crossed or status[b] != STATUS_DONE:
                         continue
                     for i in range(size):
                         y1[i] = y[i, b]
@@ -369,41 +430,43 @@ def _run_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, h: float, s
                     crossings[b] += located
                     for i in range(size):
                         y_new[i, b] = out1[i]
+            for i in range(size):
+                for b in range(width):
+                    y[i, b] = y_new[i, b]
+        for r in range(channels):
             for b in range(width):
-                if status[b] == STATUS_DONE:
-                    for i in range(size):
-                        y[i, b] = y_new[i, b]
+                sample_out[r, b] = 0.0
+            for i in range(size):
+                m_ri = km.output_matrix[r, i]
+                if m_ri != 0.0:
+                    for b in range(width):
+                        sample_out[r, b] += m_ri * y[i, b]
         for b in range(width):
-            if status[b] != STATUS_DONE:
-                continue
-            finite = True
-            for i in range(size):
-                if not np.isfinite(y[i, b]):
-                    finite = False
-            if not finite:
-                status[b] = STATUS_NONFINITE
-                continue
-            for r in range(channels):
-                acc = 0.0
+            if status[b] == STATUS_DONE:
+                finite = True
                 for i in range(size):
-                    acc += km.output_matrix[r, i] * y[i, b]
-                outputs[b, s, r] = acc
-            beyond = False
-            for r in km.deflection_rows:
-                if abs(outputs[b, s, r]) > limit_deflection:
-                    beyond = True
-            for r in km.twist_rows:
-                if abs(outputs[b, s, r]) > limit_twist:
-                    beyond = True
-            if beyond:
-                status[b] = STATUS_LIMIT
-                continue
-            done[b] += 1
-            for i in range(size):
-                last[i, b] = y[i, b]
-    for b in range(width):
-        for i in range(size):
-            y[i, b] = last[i, b]
+                    if not np.isfinite(y[i, b]):
+                        finite = False
+                if not finite:
+                    status[b] = STATUS_NONFINITE
+                else:
+                    for r in km.deflection_rows:
+                        if abs(sample_out[r, b]) > limit_deflection:
+                            status[b] = STATUS_LIMIT
+                    for r in km.twist_rows:
+                        if abs(sample_out[r, b]) > limit_twist:
+                            status[b] = STATUS_LIMIT
+            if status[b] == STATUS_DONE:
+                for r in range(channels):
+                    outputs[b, s, r] = sample_out[r, b]
+                done[b] += 1
+                for i in range(size):
+                    last[i, b] = y[i, b]
+            else:
+                # a stopped trajectory keeps integrating its last valid state (ignored), so the
+                # batch computes with finite numbers only
+                for i in range(size):
+                    y[i, b] = last[i, b]
 
 
 @njit(parallel=True, **_JIT)
@@ -411,16 +474,16 @@ def integrate_ensemble_block(km: KernelModel, airspeed: FloatArray, states: Floa
                              substeps: int, samples: int, exc: FloatArray, check_events: bool,
                              limit_deflection: float, limit_twist: float, outputs: FloatArray,
                              status: NDArray[np.int64], done: NDArray[np.int64],
-                             crossings: NDArray[np.int64]) -> None:
+                             crossings: NDArray[np.int64], batch: int) -> None:
     """Advance the trajectories ``states`` (M, size) in place by ``samples`` samples, in batches
-    of :data:`BATCH` run in parallel. ``outputs`` is (M, samples, channels); ``status``, ``done``
+    of ``batch`` trajectories run in parallel (:func:`batch_width`). ``outputs`` is (M, samples, channels); ``status``, ``done``
     (samples completed in this call) and ``crossings`` are per trajectory. A trajectory whose
     status is not DONE keeps its state (the last valid sample)."""
     total, size = states.shape
-    batches = (total + BATCH - 1) // BATCH
+    batches = (total + batch - 1) // batch
     for index in prange(batches):
-        lo = index * BATCH
-        hi = min(lo + BATCH, total)
+        lo = index * batch
+        hi = min(lo + batch, total)
         width = hi - lo
         y = np.empty((size, width))
         for b in range(width):

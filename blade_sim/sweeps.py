@@ -13,7 +13,7 @@ the settled motion in an analysis window:
 * ``diverged`` — an amplitude limit was exceeded (:class:`~blade_sim.integrate.DivergenceLimits`).
 
 LC_u and LC_l are the upper and lower bounds of the chosen channel (default the tip twist, as in
-Fig. 3) over the window. Airspeeds run in parallel over the machine's cores.
+Fig. 3) over the window. The points run as one compiled ensemble on all cores.
 
 :func:`forced_response` gives amplitude (half peak-to-peak, or rms when aperiodic) of flap, lag
 and twist against excitation frequency, for pitch-cam or shake-table excitation, either from the
@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 from . import kernel
 from .errors import BladeSimError
 from .excitation import Excitation
-from .integrate import DivergenceLimits, simulate
+from .integrate import DivergenceLimits, simulate, simulate_ensemble
 from .params import BladeModel
 from .stability import _kept_states, jacobian
 from .statics import ConvergenceError, solve_static
@@ -98,28 +98,69 @@ def classify_motion(x: FloatArray, sample_rate: float, *, disturbance: float = 0
     return ("lco" if scatter < periodic_tolerance else "aperiodic"), frequency, scatter
 
 
-def _sweep_point(args: tuple) -> SweepPoint:
-    (model, U, theta0, geometric, stall, pluck, duration, settle, channel, sample_rate,
-     limits, backend) = args
-    system = BladeSystem(model, OperatingPoint(airspeed=U, setting_angle=theta0,
-                                               geometric_nonlinearity=geometric, stall=stall))
+def _sweep_system(model: BladeModel, U: float, theta0: float, geometric: bool, stall: bool
+                  ) -> BladeSystem:
+    return BladeSystem(model, OperatingPoint(airspeed=U, setting_angle=theta0,
+                                             geometric_nonlinearity=geometric, stall=stall))
+
+
+def _sweep_start(system: BladeSystem, pluck: float) -> FloatArray:
+    """The static equilibrium (or rest, if it does not converge) plus the root-pitch pluck."""
     try:
         y0 = solve_static(system).state
     except ConvergenceError:
         y0 = system.zero_state()
     if system.structure.spring is not None:
         y0 = y0 + system.pluck_state(pluck)
-    result = simulate(system, duration, sample_rate=sample_rate, initial_state=y0,
-                      limits=limits, backend=backend)
-    x = result.channel(channel)
-    if result.diverged:
+    return y0
+
+
+def _classified(U: float, x: FloatArray, pluck: float, diverged: bool,
+                divergence_time: float | None, settle: float, sample_rate: float) -> SweepPoint:
+    if diverged:
         return SweepPoint(U, "diverged", float(np.max(x)), float(np.min(x)), float(np.mean(x)),
-                          0.5 * float(np.ptp(x)), 0.0, 0.0, result.divergence_time, pluck)
+                          0.5 * float(np.ptp(x)), 0.0, 0.0, divergence_time, pluck)
     window = x[int(settle * sample_rate):]
     status, freq, scatter = classify_motion(window, sample_rate, disturbance=pluck)
     return SweepPoint(U, status, float(np.max(window)), float(np.min(window)),
                       float(np.mean(window)), 0.5 * float(np.ptp(window)), freq, scatter, None,
                       pluck)
+
+
+def _sweep_point(args: tuple) -> SweepPoint:
+    (model, U, theta0, geometric, stall, pluck, duration, settle, channel, sample_rate,
+     limits, backend) = args
+    system = _sweep_system(model, U, theta0, geometric, stall)
+    result = simulate(system, duration, sample_rate=sample_rate,
+                      initial_state=_sweep_start(system, pluck), limits=limits, backend=backend)
+    return _classified(U, result.channel(channel), pluck, result.diverged,
+                       result.divergence_time, settle, sample_rate)
+
+
+def _ensemble_sweep(model: BladeModel, jobs: list[tuple[float, float]], theta0: float,
+                    geometric: bool, stall: bool, duration: float, settle: float, channel: str,
+                    sample_rate: float, limits: DivergenceLimits | None) -> list[SweepPoint]:
+    """All (airspeed, pluck) jobs as one compiled ensemble (:func:`simulate_ensemble`)."""
+    if not jobs:
+        return []
+    systems = {U: _sweep_system(model, U, theta0, geometric, stall) for U, _ in jobs}
+    starts = np.array([_sweep_start(systems[U], pluck) for U, pluck in jobs])
+    shared = systems[jobs[0][0]]
+    speeds = np.array([U for U, _ in jobs])
+    if not shared.aerodynamics_on or np.any(speeds == 0.0):
+        return [_sweep_point((model, U, theta0, geometric, stall, pluck, duration, settle,
+                              channel, sample_rate, limits, "numba")) for U, pluck in jobs]
+    result = simulate_ensemble(shared, duration, airspeeds=speeds, initial_states=starts,
+                               sample_rate=sample_rate, limits=limits)
+    x_all = result.channel(channel)
+    points = []
+    for m, (U, pluck) in enumerate(jobs):
+        valid = int(result.valid_samples[m])
+        diverged = result.status[m] == "diverged"
+        points.append(_classified(U, x_all[m, :valid], pluck, diverged,
+                                  float(result.divergence_times[m]) if diverged else None,
+                                  settle, sample_rate))
+    return points
 
 
 def _map(function, jobs: list, processes: int | None) -> list:
@@ -136,14 +177,24 @@ def lco_sweep(model: BladeModel, airspeeds: Sequence[float], *, setting_angle: f
               initial_root_pitch: float | Sequence[float] = math.radians(1.0),
               duration: float = 4.0, settle: float = 2.5, channel: str = "tip_twist",
               sample_rate: float = 1000.0, limits: DivergenceLimits | None = None,
-              processes: int | None = None, backend: str = "numba") -> list[SweepPoint]:
+              processes: int | None = None, backend: str = "ensemble") -> list[SweepPoint]:
     """Settled motion against airspeed (and against φ_r(0) if several are given).
 
     Returns one :class:`SweepPoint` per (airspeed, initial disturbance), airspeed-major.
+    ``backend``: ``"ensemble"`` (default) integrates all of them as one compiled ensemble,
+    vectorised across trajectories on all cores (:func:`~blade_sim.integrate.simulate_ensemble`);
+    ``"numba"`` or ``"numpy"`` run one :func:`~blade_sim.integrate.simulate` per point over
+    ``processes`` worker processes. The points are the same to round-off (tested).
     """
     if settle >= duration:
         raise BladeSimError(f"settle={settle} s must be shorter than duration={duration} s")
+    if backend not in ("ensemble", "numba", "numpy"):
+        raise BladeSimError(f"backend={backend!r} must be 'ensemble', 'numba' or 'numpy'")
     plucks = np.atleast_1d(np.asarray(initial_root_pitch, dtype=float))
+    if backend == "ensemble":
+        return _ensemble_sweep(model, [(float(U), float(p)) for U in airspeeds for p in plucks],
+                               setting_angle, geometric_nonlinearity, stall, duration, settle,
+                               channel, sample_rate, limits)
     jobs = [(model, float(U), setting_angle, geometric_nonlinearity, stall, float(p), duration,
              settle, channel, sample_rate, limits, backend) for U in airspeeds for p in plucks]
     return _map(_sweep_point, jobs, processes)

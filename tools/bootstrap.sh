@@ -37,3 +37,6 @@ fi
 target="."
 [ -n "$extra" ] && target=".[$extra]"
 .venv/bin/python -m pip install --quiet --upgrade --upgrade-strategy only-if-needed "$target"
+# Compile the numba kernels into their on-disk cache now (about a minute on a fresh install,
+# under a second afterwards), not in the first test or simulation.
+.venv/bin/python -m blade_sim.warmup

@@ -36,11 +36,15 @@ def test_attached_flow_sweep_brackets_the_eigenvalue_flutter_speed(model_ii):
 
 def test_sweep_runs_in_parallel_with_identical_results(model_ii):
     speeds = [18.0, 24.5]
-    serial = lco_sweep(model_ii, speeds, setting_angle=math.radians(5), duration=2.0, settle=1.0,
-                       processes=1)
-    parallel = lco_sweep(model_ii, speeds, setting_angle=math.radians(5), duration=2.0, settle=1.0,
-                         processes=2)
+    kwargs = {"setting_angle": math.radians(5), "duration": 2.0, "settle": 1.0}
+    serial = lco_sweep(model_ii, speeds, processes=1, backend="numba", **kwargs)
+    parallel = lco_sweep(model_ii, speeds, processes=2, backend="numba", **kwargs)
     assert serial == parallel
+    ensemble = lco_sweep(model_ii, speeds, **kwargs)   # one vectorised ensemble (default)
+    for a, b in zip(serial, ensemble):
+        assert a.status == b.status
+        for name in ("upper", "lower", "mean", "amplitude", "frequency"):
+            assert getattr(a, name) == pytest.approx(getattr(b, name), rel=1e-9, abs=1e-12)
 
 
 def test_initial_disturbance_decides_the_freeplay_outcome():
