@@ -137,15 +137,23 @@ def _sweep_point(args: tuple) -> SweepPoint:
                        result.divergence_time, settle, sample_rate)
 
 
+def _start_job(args: tuple) -> FloatArray:
+    model, U, theta0, geometric, stall, pluck = args
+    return _sweep_start(_sweep_system(model, U, theta0, geometric, stall), pluck)
+
+
 def _ensemble_sweep(model: BladeModel, jobs: list[tuple[float, float]], theta0: float,
                     geometric: bool, stall: bool, duration: float, settle: float, channel: str,
-                    sample_rate: float, limits: DivergenceLimits | None) -> list[SweepPoint]:
+                    sample_rate: float, limits: DivergenceLimits | None,
+                    processes: int | None) -> list[SweepPoint]:
     """All (airspeed, pluck) jobs as one compiled ensemble (:func:`simulate_ensemble`)."""
     if not jobs:
         return []
-    systems = {U: _sweep_system(model, U, theta0, geometric, stall) for U, _ in jobs}
-    starts = np.array([_sweep_start(systems[U], pluck) for U, pluck in jobs])
-    shared = systems[jobs[0][0]]
+    # the statics run per point over the cores (a freeplay case spends 60 failed Newton
+    # iterations per airspeed, ~0.15 s, more than its share of the ensemble)
+    starts = np.array(_map(_start_job, [(model, U, theta0, geometric, stall, pluck)
+                                        for U, pluck in jobs], processes))
+    shared = _sweep_system(model, jobs[0][0], theta0, geometric, stall)
     speeds = np.array([U for U, _ in jobs])
     if not shared.aerodynamics_on or np.any(speeds == 0.0):
         return [_sweep_point((model, U, theta0, geometric, stall, pluck, duration, settle,
@@ -184,7 +192,8 @@ def lco_sweep(model: BladeModel, airspeeds: Sequence[float], *, setting_angle: f
     ``backend``: ``"ensemble"`` (default) integrates all of them as one compiled ensemble,
     vectorised across trajectories on all cores (:func:`~blade_sim.integrate.simulate_ensemble`);
     ``"numba"`` or ``"numpy"`` run one :func:`~blade_sim.integrate.simulate` per point over
-    ``processes`` worker processes. The points are the same to round-off (tested).
+    ``processes`` worker processes (with the ensemble, the per-point statics use them). The
+    points are the same to round-off (tested).
     """
     if settle >= duration:
         raise BladeSimError(f"settle={settle} s must be shorter than duration={duration} s")
@@ -194,7 +203,7 @@ def lco_sweep(model: BladeModel, airspeeds: Sequence[float], *, setting_angle: f
     if backend == "ensemble":
         return _ensemble_sweep(model, [(float(U), float(p)) for U in airspeeds for p in plucks],
                                setting_angle, geometric_nonlinearity, stall, duration, settle,
-                               channel, sample_rate, limits)
+                               channel, sample_rate, limits, processes)
     jobs = [(model, float(U), setting_angle, geometric_nonlinearity, stall, float(p), duration,
              settle, channel, sample_rate, limits, backend) for U in airspeeds for p in plucks]
     return _map(_sweep_point, jobs, processes)

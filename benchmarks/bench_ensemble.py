@@ -1,0 +1,117 @@
+"""Ensembles: trajectory-seconds per wall second for 64 trajectories, against one-at-a-time runs
+of the single-trajectory kernel in the same process.
+
+Case: model II, stall on, θ₀ = 5°, pluck φ_r(0) = 2°, 64 airspeeds from 9 to 16 m/s, 4 s each,
+1 kHz, with freeplay φ_a = 1.5° (LCOs with band-edge events) and without (decays and stall
+LCOs). Paths:
+
+* baseline: :func:`blade_sim.simulate` per trajectory, one after another (one core);
+* ``simulate_ensemble``: the vectorised ensemble kernel on 1 and on all threads, at the default
+  substeps (4 per sample) and at 1 substep (h = 1 ms).
+
+Accuracy of the 1-substep ensemble: LCO frequency and amplitude of the tip twist over the last
+2 s, against the same ensemble at 16 substeps (largest error over the trajectories in LCO).
+
+Then what a user waits for: :func:`blade_sim.sweeps.lco_sweep` over 32 airspeeds (statics at
+each, then the runs), the ensemble (default) against one process per core running one trajectory
+at a time.
+
+Run:  ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_ensemble.py
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import time
+
+import numba
+import numpy as np
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+from blade_sim import BladeSystem, OperatingPoint, load_blade, simulate, simulate_ensemble  # noqa: E402
+from blade_sim.sweeps import lco_sweep  # noqa: E402
+
+from bench_core import lco_frequency_and_amplitude  # noqa: E402
+from machine import cpu_name  # noqa: E402
+
+DEG = math.pi / 180.0
+TRAJECTORIES = 64
+DURATION = 4.0
+
+
+def main() -> None:
+    threads = numba.get_num_threads()
+    print(f"machine: {cpu_name()}, {os.cpu_count()} cores ({threads} numba threads), "
+          f"Python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}")
+    speeds = np.linspace(9.0, 16.0, TRAJECTORIES)
+    for label, overrides in (("freeplay 1.5 deg", {"root.freeplay_half_width": 1.5 * DEG}),
+                             ("no freeplay", {})):
+        model = load_blade("model_II", overrides)
+        shared = BladeSystem(model, OperatingPoint(airspeed=12.0, setting_angle=5 * DEG))
+        starts = np.tile(shared.pluck_state(2 * DEG), (TRAJECTORIES, 1))
+        simulate_ensemble(shared, 0.01, airspeeds=speeds[:2], initial_states=starts[:2])
+        print(f"\ncase: model II, stall, {label}, theta0 = 5 deg, {TRAJECTORIES} airspeeds "
+              f"9-16 m/s, {DURATION:g} s each, 1 kHz")
+
+        subset = 8
+        start = time.perf_counter()
+        for U in speeds[:subset]:
+            simulate(BladeSystem(model, OperatingPoint(airspeed=U, setting_angle=5 * DEG)),
+                     DURATION, initial_state=starts[0])
+        baseline = subset * DURATION / (time.perf_counter() - start)
+        print(f"  baseline, simulate() one at a time ({subset} of them): "
+              f"{baseline:7.0f} trajectory-s per wall s")
+        results = {}
+        for substeps in (None, 1):
+            for n_threads in sorted({1, threads}):
+                numba.set_num_threads(n_threads)
+                result = simulate_ensemble(shared, DURATION, airspeeds=speeds,
+                                           initial_states=starts, substeps=substeps)
+                results[(result.substeps, n_threads)] = result
+                rate = result.trajectory_seconds_per_second
+                print(f"  simulate_ensemble, {result.substeps} substeps, {n_threads} thread(s): "
+                      f"{rate:7.0f} trajectory-s per wall s = {rate / baseline:5.1f}x baseline "
+                      f"({result.status.count('diverged')} diverged, "
+                      f"{int(result.freeplay_crossings.sum())} freeplay events)")
+        numba.set_num_threads(threads)
+        tight = simulate_ensemble(shared, DURATION, airspeeds=speeds, initial_states=starts,
+                                  substeps=16)
+        fast = results[(1, threads)]
+        worst_f = worst_a = 0.0
+        in_lco = 0
+        for m in range(TRAJECTORIES):
+            x_ref = tight.channel("tip_twist")[m, -2000:]
+            if tight.status[m] != "completed" or np.ptp(x_ref) < 0.5 * DEG:
+                continue
+            in_lco += 1
+            f_ref, a_ref = lco_frequency_and_amplitude(x_ref, 1000.0)
+            f, a = lco_frequency_and_amplitude(fast.channel("tip_twist")[m, -2000:], 1000.0)
+            worst_f = max(worst_f, abs(f - f_ref) / f_ref)
+            worst_a = max(worst_a, abs(a - a_ref) / a_ref)
+        print(f"  accuracy of 1 substep against 16, over the {in_lco} trajectories in LCO "
+              f"(> 0.5 deg peak-to-peak): worst LCO frequency {worst_f * 100:.4f} %, worst "
+              f"amplitude {worst_a * 100:.4f} %")
+
+    sweep_speeds = np.linspace(9.0, 16.0, 32)
+    for label, overrides in (("freeplay 1.5 deg", {"root.freeplay_half_width": 1.5 * DEG}),
+                             ("no freeplay", {})):
+        model = load_blade("model_II", overrides)
+        timings = {}
+        print(f"\nlco_sweep, {label}, theta0 = 5 deg, 32 airspeeds x {DURATION:g} s:")
+        for backend in ("numba", "ensemble"):
+            start = time.perf_counter()
+            points = lco_sweep(model, sweep_speeds, setting_angle=5 * DEG,
+                               initial_root_pitch=2 * DEG, duration=DURATION, settle=2.0,
+                               backend=backend)
+            timings[backend] = time.perf_counter() - start
+            print(f"  backend {backend!r:10s}: {timings[backend]:.2f} s wall "
+                  f"({sum(p.status == 'lco' for p in points)} LCO points)")
+        print(f"  ensemble against one simulate() per point over {os.cpu_count()} processes: "
+              f"{timings['numba'] / timings['ensemble']:.1f}x faster")
+
+
+if __name__ == "__main__":
+    main()
