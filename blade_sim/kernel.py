@@ -542,36 +542,39 @@ def _sub_excitation(exc: FloatArray, start: float, end: float, out: FloatArray) 
 def _substep_with_events(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArray,
                          out: FloatArray, trial: FloatArray, stages: FloatArray,
                          work: FloatArray, part: FloatArray, g0: FloatArray,
-                         g1: FloatArray) -> int:
+                         g1: FloatArray, end_known: bool) -> int:
     """One RK4 substep into ``out``, cut at every freeplay band-edge crossing (the compiled
-    twin of ``Integrator._substep``): returns the crossings located, or -1 if more than 16."""
+    twin of ``Integrator._substep``): returns the crossings located, or -1 if more than 16.
+
+    With ``end_known``, ``trial`` already holds the uncut step from ``y`` (the caller took it to
+    detect the crossing), and it is not taken again.
+    """
     for i in range(y.size):
         out[i] = y[i]
     offset = 0.0
     remaining = h
     crossings = 0
     _band_offsets(km, out, exc[0, 0], g0)
-    for _ in range(16):
+    for attempt in range(16):
         _sub_excitation(exc, offset / h, (offset + remaining) / h, part)
-        _rk4_into(km, U, out, remaining, part, trial, stages, work)
+        if not (end_known and attempt == 0):
+            _rk4_into(km, U, out, remaining, part, trial, stages, work)
         _band_offsets(km, trial, part[2, 0], g1)
-        tau = remaining
-        found = False
-        for edge in range(2):
-            if abs(g0[edge]) > 1e-13 and (g0[edge] > 0.0) != (g1[edge] > 0.0):
-                # the root finder reuses trial and g1: the full step is redone after it
-                t_edge = _edge_time(km, U, out, h, exc, remaining, offset, edge, g0[edge],
-                                    g1[edge], trial, stages, work, part, g1)
-                _sub_excitation(exc, offset / h, (offset + remaining) / h, part)
-                _rk4_into(km, U, out, remaining, part, trial, stages, work)
-                _band_offsets(km, trial, part[2, 0], g1)
-                if not found or t_edge < tau:
-                    tau = t_edge
-                found = True
-        if not found:
+        crossed_lo = abs(g0[0]) > 1e-13 and (g0[0] > 0.0) != (g1[0] > 0.0)
+        crossed_hi = abs(g0[1]) > 1e-13 and (g0[1] > 0.0) != (g1[1] > 0.0)
+        if not (crossed_lo or crossed_hi):
             for i in range(y.size):
                 out[i] = trial[i]
             return crossings
+        end_lo, end_hi = g1[0], g1[1]
+        tau = remaining
+        # the root finder reuses trial and g1 (the end values are kept above)
+        if crossed_lo:
+            tau = min(tau, _edge_time(km, U, out, h, exc, remaining, offset, 0, g0[0], end_lo,
+                                      trial, stages, work, part, g1))
+        if crossed_hi:
+            tau = min(tau, _edge_time(km, U, out, h, exc, remaining, offset, 1, g0[1], end_hi,
+                                      trial, stages, work, part, g1))
         _sub_excitation(exc, offset / h, (offset + tau) / h, part)
         _rk4_into(km, U, out, tau, part, trial, stages, work)
         for i in range(y.size):
@@ -583,6 +586,21 @@ def _substep_with_events(km: KernelModel, U: float, y: FloatArray, h: float, exc
         if remaining <= 1e-12 * h:
             return crossings
     return -1
+
+
+@njit(**_JIT)
+def _crosses_edge(km: KernelModel, y: FloatArray, y_new: FloatArray, exc: FloatArray) -> bool:
+    """Whether the step y → y_new crosses a band edge (the test of Integrator._substep)."""
+    t0 = -exc[0, 0]
+    t1 = -exc[2, 0]
+    for i in range(3 * km.n):
+        t0 += km.root[i] * y[i]
+        t1 += km.root[i] * y_new[i]
+    for edge in (km.band_lo, km.band_hi):
+        g_start, g_end = t0 - edge, t1 - edge
+        if abs(g_start) > 1e-13 and (g_start > 0.0) != (g_end > 0.0):
+            return True
+    return False
 
 
 @njit(**_JIT)
@@ -613,14 +631,15 @@ def integrate_block(km: KernelModel, U: float, y0: FloatArray, h: float, substep
     for s in range(samples):
         for k in range(substeps):
             e = exc[s * substeps + k]
-            if check_events:
+            _rk4_into(km, U, y, h, e, y_new, stages, work)
+            if check_events and _crosses_edge(km, y, y_new, e):
+                for i in range(size):
+                    trial[i] = y_new[i]
                 located = _substep_with_events(km, U, y, h, e, y_new, trial, stages, work,
-                                               part, g0, g1)
+                                               part, g0, g1, True)
                 if located < 0:
                     return s, STATUS_EVENT, crossings
                 crossings += located
-            else:
-                _rk4_into(km, U, y, h, e, y_new, stages, work)
             for i in range(size):
                 y[i] = y_new[i]
         for i in range(size):

@@ -422,8 +422,9 @@ def _run_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, h: float, s
                         continue
                     for i in range(size):
                         y1[i] = y[i, b]
+                        trial[i] = y_new[i, b]
                     located = _substep_with_events(km, airspeed[b], y1, h, e, out1, trial,
-                                                   stages1, work1, part, g0, g1)
+                                                   stages1, work1, part, g0, g1, True)
                     if located < 0:
                         status[b] = STATUS_EVENT
                         continue

@@ -4,7 +4,8 @@ The first run of a fresh install otherwise spends about a minute compiling
 (:mod:`blade_sim.kernel`, :mod:`blade_sim.kernel_ensemble`); ``tools/bootstrap.sh`` runs this
 after installing, so tests, nodes and benchmarks start with compiled kernels.
 
-Run:  python -m blade_sim.warmup
+Run:  python -P -m blade_sim.warmup   (-P: import the installed package, not a checkout in the
+      current directory, whose cache would not serve the installed one)
 """
 
 from __future__ import annotations

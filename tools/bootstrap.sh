@@ -39,4 +39,4 @@ target="."
 .venv/bin/python -m pip install --quiet --upgrade --upgrade-strategy only-if-needed "$target"
 # Compile the numba kernels into their on-disk cache now (about a minute on a fresh install,
 # under a second afterwards), not in the first test or simulation.
-.venv/bin/python -m blade_sim.warmup
+.venv/bin/python -P -m blade_sim.warmup   # -P: the installed package, not ./blade_sim
