@@ -1,16 +1,16 @@
 """Ensembles: trajectory-seconds per wall second for 64 trajectories, against one-at-a-time runs
 of the single-trajectory kernel in the same process.
 
-Case: model II, stall on, θ₀ = 5°, pluck φ_r(0) = 2°, 64 airspeeds from 9 to 16 m/s, 4 s each,
-1 kHz, with freeplay φ_a = 1.5° (LCOs with band-edge events) and without (decays and stall
-LCOs). Paths:
+Case: model II, stall on, θ₀ = 5°, pluck φ_r(0) = 2°, 64 airspeeds, 6 s each, 1 kHz: with
+freeplay φ_a = 1.5° over 9-16 m/s (freeplay LCOs with band-edge events), and without freeplay
+over 19-26 m/s (decays, then stall LCOs past the onset). Paths:
 
 * baseline: :func:`blade_sim.simulate` per trajectory, one after another (one core);
 * ``simulate_ensemble``: the vectorised ensemble kernel on 1 and on all threads, at the default
   substeps (4 per sample) and at 1 substep (h = 1 ms).
 
-Accuracy of the 1-substep ensemble: LCO frequency and amplitude of the tip twist over the last
-2 s, against the same ensemble at 16 substeps (largest error over the trajectories in LCO).
+Accuracy: LCO frequency and amplitude of the tip twist over the last 3 s, against the same
+ensemble at 16 substeps: the largest error over the trajectories in LCO, and the median.
 
 Then what a user waits for: :func:`blade_sim.sweeps.lco_sweep` over 32 airspeeds (statics at
 each, then the runs), the ensemble (default) against one process per core running one trajectory
@@ -39,22 +39,23 @@ from machine import cpu_name  # noqa: E402
 
 DEG = math.pi / 180.0
 TRAJECTORIES = 64
-DURATION = 4.0
+DURATION = 6.0
 
 
 def main() -> None:
     threads = numba.get_num_threads()
     print(f"machine: {cpu_name()}, {os.cpu_count()} cores ({threads} numba threads), "
           f"Python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}")
-    speeds = np.linspace(9.0, 16.0, TRAJECTORIES)
-    for label, overrides in (("freeplay 1.5 deg", {"root.freeplay_half_width": 1.5 * DEG}),
-                             ("no freeplay", {})):
+    for label, overrides, lowest, highest in (
+            ("freeplay 1.5 deg", {"root.freeplay_half_width": 1.5 * DEG}, 9.0, 16.0),
+            ("no freeplay", {}, 19.0, 26.0)):
+        speeds = np.linspace(lowest, highest, TRAJECTORIES)
         model = load_blade("model_II", overrides)
         shared = BladeSystem(model, OperatingPoint(airspeed=12.0, setting_angle=5 * DEG))
         starts = np.tile(shared.pluck_state(2 * DEG), (TRAJECTORIES, 1))
         simulate_ensemble(shared, 0.01, airspeeds=speeds[:2], initial_states=starts[:2])
         print(f"\ncase: model II, stall, {label}, theta0 = 5 deg, {TRAJECTORIES} airspeeds "
-              f"9-16 m/s, {DURATION:g} s each, 1 kHz")
+              f"{lowest:g}-{highest:g} m/s, {DURATION:g} s each, 1 kHz")
 
         subset = 8
         start = time.perf_counter()
@@ -79,21 +80,23 @@ def main() -> None:
         numba.set_num_threads(threads)
         tight = simulate_ensemble(shared, DURATION, airspeeds=speeds, initial_states=starts,
                                   substeps=16)
-        fast = results[(1, threads)]
-        worst_f = worst_a = 0.0
-        in_lco = 0
-        for m in range(TRAJECTORIES):
-            x_ref = tight.channel("tip_twist")[m, -2000:]
-            if tight.status[m] != "completed" or np.ptp(x_ref) < 0.5 * DEG:
-                continue
-            in_lco += 1
-            f_ref, a_ref = lco_frequency_and_amplitude(x_ref, 1000.0)
-            f, a = lco_frequency_and_amplitude(fast.channel("tip_twist")[m, -2000:], 1000.0)
-            worst_f = max(worst_f, abs(f - f_ref) / f_ref)
-            worst_a = max(worst_a, abs(a - a_ref) / a_ref)
-        print(f"  accuracy of 1 substep against 16, over the {in_lco} trajectories in LCO "
-              f"(> 0.5 deg peak-to-peak): worst LCO frequency {worst_f * 100:.4f} %, worst "
-              f"amplitude {worst_a * 100:.4f} %")
+        window = int(3.0 * 1000)
+        for substeps in (4, 1):
+            fast = results[(substeps, threads)]
+            errors_f, errors_a = [], []
+            for m in range(TRAJECTORIES):
+                x_ref = tight.channel("tip_twist")[m, -window:]
+                if tight.status[m] != "completed" or np.ptp(x_ref) < 0.5 * DEG:
+                    continue
+                f_ref, a_ref = lco_frequency_and_amplitude(x_ref, 1000.0)
+                f, a = lco_frequency_and_amplitude(fast.channel("tip_twist")[m, -window:], 1000.0)
+                errors_f.append(abs(f - f_ref) / f_ref * 100)
+                errors_a.append(abs(a - a_ref) / a_ref * 100)
+            if errors_f:
+                print(f"  accuracy of {substeps} substeps against 16, {len(errors_f)} trajectories "
+                      f"in LCO (> 0.5 deg peak-to-peak): LCO frequency worst "
+                      f"{max(errors_f):.4f} % (median {np.median(errors_f):.4f} %), amplitude "
+                      f"worst {max(errors_a):.4f} % (median {np.median(errors_a):.4f} %)")
 
     sweep_speeds = np.linspace(9.0, 16.0, 32)
     for label, overrides in (("freeplay 1.5 deg", {"root.freeplay_half_width": 1.5 * DEG}),

@@ -1,9 +1,11 @@
 """Soak: simulator + analyzer + recorder at 1 kHz in real time (default 10 minutes).
 
 Reports samples published vs recorded (and gaps in the bag's grid), the analyzer's missing
-count, the exactness of the stamp grid, and the process RSS at start and end.
+count, the exactness of the stamp grid, the process RSS at start and end, and the latency from
+simulator to a probe subscriber over the whole run (as bench_latency.py: arrival minus the wall
+time the sample was due), at the given tick rate (default 200 Hz, what real-time campaigns use).
 
-Run:  ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_soak.py [minutes]
+Run:  ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_soak.py [minutes [tick_rate]]
 """
 
 from __future__ import annotations
@@ -18,16 +20,16 @@ from pathlib import Path
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", "92")
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "integration"))
 
 import numpy as np  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
-from ros_harness import RosHarness  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
 
 from blade_analysis.bagio import read_measurements  # noqa: E402
 from blade_analysis.ros.analyzer import AnalyzerNode  # noqa: E402
 from blade_analysis.ros.recorder import RecorderNode  # noqa: E402
 from blade_sim.ros import interfaces as itf  # noqa: E402
+from blade_sim.ros.harness import RosHarness  # noqa: E402
 from blade_sim.ros.simulator import SimulatorNode  # noqa: E402
 
 
@@ -41,18 +43,26 @@ def rss_mb() -> float:
 
 def main() -> None:
     minutes = float(sys.argv[1]) if len(sys.argv) > 1 else 10.0
+    tick_rate = float(sys.argv[2]) if len(sys.argv) > 2 else 200.0
     bag = Path(tempfile.mkdtemp(prefix="blade_soak_")) / "bag"
     h = RosHarness()
+    arrivals: list[tuple[float, float]] = []
     try:
+        probe = h.probe()
+        probe.create_subscription(
+            JointState, itf.MEASUREMENTS,
+            lambda m: arrivals.append((time.monotonic(), itf.stamp_to_seconds(m.header.stamp))),
+            itf.MEASUREMENT_QOS)
         recorder = h.add(RecorderNode, use_sim_time=True, output=str(bag),
                          topics=[itf.MEASUREMENTS], discovery_period=0.1)
         analyzer = h.add(AnalyzerNode, use_sim_time=True)
-        sim = h.add(SimulatorNode, airspeed=14.0, rate_factor=1.0, wait_for_subscribers=2,
-                    noise_angle=1e-5, noise_seed=1)
+        sim = h.add(SimulatorNode, airspeed=14.0, rate_factor=1.0, wait_for_subscribers=3,
+                    tick_rate=tick_rate, noise_angle=1e-5, noise_seed=1)
         h.spin_until(lambda: sim.samples_published > 0, 30.0)
         rss0, wall0 = rss_mb(), time.monotonic()
         h.spin_until(lambda: sim.integrator.time >= minutes * 60.0, minutes * 60.0 + 120.0)
         wall = time.monotonic() - wall0
+        origin_wall, origin_sim = sim._wall_start, sim._sim_start  # noqa: SLF001 (pacing origin)
         sim.set_parameters([Parameter("rate_factor", value=1e-6)])
         h.spin_for(1.0)
         rss1 = rss_mb()
@@ -71,6 +81,12 @@ def main() -> None:
               f"{int(np.sum(diffs != 1))}, duplicates {int(np.sum(diffs == 0))}, "
               f"analyzer missing {analyzer.analyzer.gaps}")
         print(f"RSS start {rss0:.1f} MB, end {rss1:.1f} MB")
+        arrived = np.array(arrivals)
+        arrived = arrived[arrived[:, 1] > origin_sim]
+        latency = (arrived[:, 0] - (origin_wall + (arrived[:, 1] - origin_sim))) * 1e3
+        print(f"tick rate {tick_rate:g} Hz; latency simulator -> probe over {latency.size} "
+              f"samples: p50 {np.percentile(latency, 50):.2f} ms, p99 "
+              f"{np.percentile(latency, 99):.2f} ms, max {latency.max():.2f} ms")
     finally:
         h.close()
 

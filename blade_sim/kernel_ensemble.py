@@ -468,6 +468,12 @@ def _run_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, h: float, s
                 # batch computes with finite numbers only
                 for i in range(size):
                     y[i, b] = last[i, b]
+        running = 0
+        for b in range(width):
+            if status[b] == STATUS_DONE:
+                running += 1
+        if running == 0:
+            break
 
 
 @njit(parallel=True, **_JIT)
