@@ -46,13 +46,29 @@ def main() -> None:
     tick_rate = float(sys.argv[2]) if len(sys.argv) > 2 else 200.0
     bag = Path(tempfile.mkdtemp(prefix="blade_soak_")) / "bag"
     h = RosHarness()
-    arrivals: list[tuple[float, float]] = []
+    # arrival (monotonic) and stamp of every sample, preallocated so that the probe's own data
+    # does not show in the RSS figures
+    arrivals = np.full((int(minutes * 60_000) + 10_000, 2), np.nan)
+    count = [0]
+
+    def arrived(msg: JointState) -> None:
+        if count[0] < arrivals.shape[0]:
+            arrivals[count[0]] = time.monotonic(), itf.stamp_to_seconds(msg.header.stamp)
+            count[0] += 1
+
+    # pacing origins (wall, simulated) over the run: the simulator re-bases its origin when a
+    # tick hits its duty cap (it does not try to catch up), and a sample is due by the origin in
+    # effect when it was integrated
+    origins: list[tuple[float, float]] = []
+
+    def note_origin() -> None:
+        origin = (sim._wall_start, sim._sim_start)  # noqa: SLF001 (pacing origin)
+        if not origins or origins[-1] != origin:
+            origins.append(origin)
+
     try:
         probe = h.probe()
-        probe.create_subscription(
-            JointState, itf.MEASUREMENTS,
-            lambda m: arrivals.append((time.monotonic(), itf.stamp_to_seconds(m.header.stamp))),
-            itf.MEASUREMENT_QOS)
+        probe.create_subscription(JointState, itf.MEASUREMENTS, arrived, itf.MEASUREMENT_QOS)
         recorder = h.add(RecorderNode, use_sim_time=True, output=str(bag),
                          topics=[itf.MEASUREMENTS], discovery_period=0.1)
         analyzer = h.add(AnalyzerNode, use_sim_time=True)
@@ -60,9 +76,13 @@ def main() -> None:
                     tick_rate=tick_rate, noise_angle=1e-5, noise_seed=1)
         h.spin_until(lambda: sim.samples_published > 0, 30.0)
         rss0, wall0 = rss_mb(), time.monotonic()
-        h.spin_until(lambda: sim.integrator.time >= minutes * 60.0, minutes * 60.0 + 120.0)
+
+        def finished() -> bool:
+            note_origin()
+            return sim.integrator.time >= minutes * 60.0
+
+        h.spin_until(finished, minutes * 60.0 + 120.0)
         wall = time.monotonic() - wall0
-        origin_wall, origin_sim = sim._wall_start, sim._sim_start  # noqa: SLF001 (pacing origin)
         sim.set_parameters([Parameter("rate_factor", value=1e-6)])
         h.spin_for(1.0)
         rss1 = rss_mb()
@@ -81,12 +101,21 @@ def main() -> None:
               f"{int(np.sum(diffs != 1))}, duplicates {int(np.sum(diffs == 0))}, "
               f"analyzer missing {analyzer.analyzer.gaps}")
         print(f"RSS start {rss0:.1f} MB, end {rss1:.1f} MB")
-        arrived = np.array(arrivals)
-        arrived = arrived[arrived[:, 1] > origin_sim]
-        latency = (arrived[:, 0] - (origin_wall + (arrived[:, 1] - origin_sim))) * 1e3
-        print(f"tick rate {tick_rate:g} Hz; latency simulator -> probe over {latency.size} "
+        got = arrivals[:count[0]]
+        walls, sims = np.array(origins).T
+        which = np.searchsorted(sims, got[:, 1], side="left") - 1   # origin_sim < stamp
+        paced = which >= 0
+        due = walls[which[paced]] + (got[paced, 1] - sims[which[paced]])
+        latency = (got[paced, 0] - due) * 1e3
+        print(f"tick rate {tick_rate:g} Hz; probe received {count[0]}; pacing origin re-based "
+              f"{len(origins) - 1} times; latency simulator -> probe over {latency.size} "
               f"samples: p50 {np.percentile(latency, 50):.2f} ms, p99 "
               f"{np.percentile(latency, 99):.2f} ms, max {latency.max():.2f} ms")
+        worst = np.argsort(latency)[-5:][::-1]
+        print("  worst latencies: " + ", ".join(
+            f"{latency[i]:.1f} ms at t = {got[paced][i, 1]:.3f} s" for i in worst))
+        print("  re-based at t = " + ", ".join(f"{s:.2f}" for s in sims[1:20]) +
+              (" ..." if sims.size > 20 else "") + " s")
     finally:
         h.close()
 

@@ -161,10 +161,8 @@ class PointSegmenter:
         self.channels = list(dict.fromkeys([*channels, *COMMAND_CHANNELS]))
         self.sample_rate = sample_rate
         self.settings = settings
-        self._capacity = int(settings.max_point_duration * sample_rate)
-        self._times: list[float] = []
-        self._rows: list[list[float]] = []
-        self._speeds: list[float] = []
+        self._capacity = max(1, int(settings.max_point_duration * sample_rate))
+        self._buffer = _SampleBuffer(len(self.channels), self._capacity)
         self._marks: list[tuple[float, int | None]] = []    # future marks, sorted
         self._segment: tuple[float, int | None] | None = None  # (start, programme index)
         self.count = 0
@@ -176,21 +174,18 @@ class PointSegmenter:
         while self._marks and self._marks[0][0] <= stamp:
             out += self._split(*self._marks.pop(0))
         u = values.get(self.settings.airspeed_channel, math.nan)
-        if self._segment is None and self._speeds and \
-                not abs(u - self._speeds[0]) <= self.settings.airspeed_tolerance:
+        buffer = self._buffer
+        if self._segment is None and len(buffer) and \
+                not abs(u - buffer.speeds[0]) <= self.settings.airspeed_tolerance:
             out += self._flush()
-        self._times.append(stamp)
-        self._rows.append([values.get(c, math.nan) for c in self.channels])
-        self._speeds.append(u)
-        if len(self._times) > self._capacity:
-            del self._times[0], self._rows[0], self._speeds[0]
+        buffer.append(stamp, [values.get(c, math.nan) for c in self.channels], u)
         return out
 
     def mark(self, time: float, index: int | None = None) -> list[TestPoint]:
         """A programme point starts at ``time`` (sim s); ``index`` labels it."""
         if self._segment is not None and time <= self._segment[0]:
             return []                                   # old or repeated mark
-        if self._times and self._times[-1] >= time:
+        if len(self._buffer) and self._buffer.times[-1] >= time:
             return self._split(time, index)             # late: split what is buffered
         self._marks.append((time, index))
         self._marks.sort(key=lambda m: m[0])
@@ -202,9 +197,10 @@ class PointSegmenter:
 
     # ---------------------------------------------------------------- internals
     def _split(self, time: float, index: int | None) -> list[TestPoint]:
-        k = int(np.searchsorted(np.asarray(self._times), time, side="left"))
-        head = (self._times[:k], self._rows[:k], self._speeds[:k])
-        self._times, self._rows, self._speeds = self._times[k:], self._rows[k:], self._speeds[k:]
+        buffer = self._buffer
+        k = int(np.searchsorted(buffer.times, time, side="left"))
+        head = (buffer.times[:k].copy(), buffer.rows[:k].copy(), buffer.speeds[:k].copy())
+        buffer.drop(k)
         label = self._segment[1] if self._segment is not None else None
         self._segment = (time, index)
         point = self._make(*head, label)
@@ -212,17 +208,16 @@ class PointSegmenter:
 
     def _flush(self) -> list[TestPoint]:
         label = self._segment[1] if self._segment is not None else None
-        point = self._make(self._times, self._rows, self._speeds, label)
-        self._times, self._rows, self._speeds = [], [], []
+        buffer = self._buffer
+        point = self._make(buffer.times.copy(), buffer.rows.copy(), buffer.speeds.copy(), label)
+        buffer.drop(len(buffer))
         return [point] if point is not None else []
 
-    def _make(self, times: list[float], rows: list[list[float]], speeds: list[float],
+    def _make(self, t: np.ndarray, rows: np.ndarray, u: np.ndarray,
               label: int | None) -> TestPoint | None:
         """The last plateau with U > 0 lasting ``min_dwell`` among the samples, as a point."""
-        if not times:
+        if not t.size:
             return None
-        u = np.asarray(speeds)
-        t = np.asarray(times)
         tol = self.settings.airspeed_tolerance
         end = u.size
         while end > 0:
@@ -233,7 +228,7 @@ class PointSegmenter:
             off = np.flatnonzero(~(np.abs(u[:end] - last) <= tol))
             begin = int(off[-1]) + 1 if off.size else 0
             if last > 0 and t[end - 1] - t[begin] >= self.settings.min_dwell:
-                block = np.asarray(rows[begin:end])
+                block = rows[begin:end]
                 data = {c: block[:, i] for i, c in enumerate(self.channels)}
                 data[self.settings.airspeed_channel] = u[begin:end]
                 point = TestPoint(self.count, float(last), self.sample_rate, t[begin:end], data,
@@ -242,6 +237,65 @@ class PointSegmenter:
                 return point
             end = begin
         return None
+
+
+class _SampleBuffer:
+    """The samples of the point in progress: stamps, rows of channel values and airspeeds in
+    numpy arrays, at most ``capacity`` (the oldest are dropped), appended in amortised O(1)
+    (a list of rows per sample cost ~0.7 kB each and O(n) to drop the oldest)."""
+
+    def __init__(self, channels: int, capacity: int) -> None:
+        self.capacity = capacity
+        size = min(capacity, 4096)
+        self._t = np.empty(size)
+        self._rows = np.empty((size, channels))
+        self._u = np.empty(size)
+        self._start = self._end = 0
+
+    def __len__(self) -> int:
+        return self._end - self._start
+
+    @property
+    def times(self) -> np.ndarray:
+        return self._t[self._start:self._end]
+
+    @property
+    def rows(self) -> np.ndarray:
+        return self._rows[self._start:self._end]
+
+    @property
+    def speeds(self) -> np.ndarray:
+        return self._u[self._start:self._end]
+
+    def append(self, stamp: float, row: Sequence[float], speed: float) -> None:
+        if len(self) == self.capacity:
+            self._start += 1                                    # drop the oldest
+        if self._end == self._t.size:
+            self._make_room()
+        self._t[self._end] = stamp
+        self._rows[self._end] = row
+        self._u[self._end] = speed
+        self._end += 1
+
+    def drop(self, count: int) -> None:
+        """Forget the oldest ``count`` samples."""
+        self._start = min(self._end, self._start + count)
+        if self._start == self._end:
+            self._start = self._end = 0
+
+    def _make_room(self) -> None:
+        n = len(self)
+        limit = self.capacity + self.capacity // 8 + 1
+        if n * 2 > self._t.size and self._t.size < limit:      # grow, to 9/8 × capacity
+            size = min(max(2 * self._t.size, 2 * n), limit)
+            t, rows, u = np.empty(size), np.empty((size, self._rows.shape[1])), np.empty(size)
+        else:                                                   # compact in place
+            t, rows, u = self._t, self._rows, self._u
+        t[:n] = self._t[self._start:self._end]
+        rows[:n] = self._rows[self._start:self._end]
+        u[:n] = self._u[self._start:self._end]
+        self._t, self._rows, self._u = t, rows, u
+        self._start, self._end = 0, n
 
 
 def _command_frequency(point: TestPoint, settings: PointSettings) -> tuple[str, float] | None:

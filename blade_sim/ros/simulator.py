@@ -148,6 +148,7 @@ class SimulatorNode(Node):
                    if has_spring and p("initial_root_pitch") else None)
         self.integrator = Integrator(self.system, sample_rate=self.sample_rate,
                                      initial_state=initial, limits=self.limits)
+        self._prime_kernel()
         self._plucks: list[tuple[float, float]] = []
         self._rng = np.random.default_rng(int(p("noise_seed")))
         self.channels = [*self.system.output_channels, "cam_pitch", "table_acceleration", "airspeed"]
@@ -249,6 +250,19 @@ class SimulatorNode(Node):
                 (self.cam if joint == itf.CAM_JOINT else self.table).add(times, pos, vel, acc)
         except (BladeSimError, IndexError) as exc:
             self.get_logger().error(f"rejected command segment: {exc}")
+
+    def _prime_kernel(self) -> None:
+        """Load the compiled kernel now, on a throw-away integrator, not in the first tick.
+
+        The first call of a numba kernel in a process loads it from the on-disk cache (~0.2 s);
+        in the first tick that delayed the first samples by 0.2 s and, through the learned
+        cost per sample, capped the next ~30 ticks (measured in benchmarks/bench_soak.py)."""
+        try:
+            Integrator(self.system, sample_rate=self.sample_rate,
+                       initial_state=self.integrator.y.copy(),
+                       limits=self.limits).advance(1)
+        except Exception as exc:  # noqa: BLE001  (a failure here shows again in the first tick)
+            self.get_logger().debug(f"kernel priming failed: {exc}")
 
     # ------------------------------------------------------------------ the tick
     def _tick(self) -> None:
