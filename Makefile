@@ -11,11 +11,13 @@ test:
 bench:
 	tools/bootstrap.sh test
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_core.py
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_ensemble.py
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_analysis.py
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_nodes.py
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_latency.py 20
 
-# Ten minutes of real time at 1 kHz with recorder and analyzer (not part of CI).
+# Ten minutes of real time at 1 kHz with recorder, analyzer and a latency probe, 200 Hz ticks
+# (not part of CI).
 soak:
 	tools/bootstrap.sh test
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_soak.py

@@ -168,6 +168,24 @@ def test_a_marked_point_is_analysed_over_its_last_plateau():
     assert point.times[0] == pytest.approx(0.400) and point.times[-1] == pytest.approx(5.0)
 
 
+def test_a_long_plateau_keeps_only_the_latest_max_point_duration():
+    """A plateau longer than max_point_duration: the point is its latest part, exactly, and the
+    buffer stays bounded (it is compacted and reused, not grown, while the samples stream)."""
+    times, data = _stream(n=20000)
+    settings = PointSettings(min_dwell=1.0, max_point_duration=3.0)
+    seg = PointSegmenter(CHANNELS, 1000.0, settings)
+    sizes = set()
+    for k, t in enumerate(times):
+        seg.add(float(t), {c: float(v[k]) for c, v in data.items()})
+        sizes.add(seg._buffer._t.size)  # noqa: SLF001  (the storage, for the bound)
+    (point,) = seg.close()
+    assert point.times.size == 3000
+    np.testing.assert_array_equal(point.times, times[-3000:])
+    for c in CHANNELS:
+        np.testing.assert_array_equal(point.data[c], data[c][-3000:])
+    assert max(sizes) <= 3000 + 3000 // 8 + 1
+
+
 def test_settings_are_validated():
     with pytest.raises(ValueError, match="reference"):
         PointSettings(reference="strain")
