@@ -22,6 +22,7 @@ run stops and reports when it happened; no NaN or inf sample is ever returned.
 from __future__ import annotations
 
 import math
+import threading
 import time as _time
 from dataclasses import dataclass
 
@@ -423,6 +424,11 @@ def simulate(system: BladeSystem, duration: float, *, sample_rate: float = 1000.
 
 
 
+#: numba's default threading layer (workqueue) aborts the process if two Python threads launch
+#: parallel kernels at once: ensembles from several threads take turns.
+_ENSEMBLE_LOCK = threading.Lock()
+
+
 @dataclass
 class EnsembleResult:
     """Samples of M trajectories of one model (:func:`simulate_ensemble`).
@@ -534,9 +540,10 @@ def simulate_ensemble(system: BladeSystem, duration: float, *, airspeeds: FloatA
         exc = _stage_excitation(system, 0.0, position * substeps, block * substeps, h)
         block_out = np.empty((count, block, len(channels)))
         done = np.zeros(count, dtype=np.int64)
-        kernel_ensemble.integrate_ensemble_block(
-            km, speeds, states, h, substeps, block, exc, check_events, limits.tip_deflection,
-            limits.twist, block_out, status, done, crossings, batch)
+        with _ENSEMBLE_LOCK:
+            kernel_ensemble.integrate_ensemble_block(
+                km, speeds, states, h, substeps, block, exc, check_events,
+                limits.tip_deflection, limits.twist, block_out, status, done, crossings, batch)
         for m in range(count):
             if done[m]:
                 outputs[m, valid[m]:valid[m] + done[m]] = block_out[m, :done[m]]

@@ -103,3 +103,20 @@ def test_bad_ensemble_input_is_refused_with_the_reason():
                                                           (1000, 2, 64), (1, 2, 1)])
 def test_batches_give_every_thread_work(trajectories, threads, width):
     assert kernel_ensemble.batch_width(trajectories, threads) == width
+
+
+def test_ensembles_from_several_threads_take_turns():
+    """numba's workqueue layer aborts on concurrent parallel launches; the ensemble serialises
+    them, so threads (e.g. of a multi-threaded executor) can each run one."""
+    import threading
+
+    system = BladeSystem(load_blade("model_II"), OperatingPoint(airspeed=12.0))
+    speeds = np.linspace(9.0, 16.0, 8)
+    results: list[list[str]] = []
+    threads = [threading.Thread(target=lambda: results.append(
+        simulate_ensemble(system, 0.2, airspeeds=speeds).status)) for _ in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert results == [["completed"] * 8] * 3
