@@ -117,7 +117,7 @@ def main() -> None:
 
     km = kernel.pack(ref_sys)
     ydot = np.empty(y0.size)
-    work = np.empty(kernel.workspace_shape(km))
+    work = kernel.new_workspace(km)
     _rhs_loop(km, 12.0, y0, 10, ydot, work)
     calls = 200_000
     start = time.perf_counter()

@@ -28,7 +28,7 @@ from .aero import AERO_STATES_PER_STRIP
 from .system import BladeSystem
 
 __all__ = ["KernelModel", "pack", "rhs", "rhs_into", "rhs_jacobian", "rk4_step", "integrate_block",
-           "workspace_shape",
+           "new_workspace",
            "STATUS_DONE", "STATUS_EVENT", "STATUS_NONFINITE", "STATUS_LIMIT"]
 
 FloatArray = NDArray[np.float64]
@@ -187,14 +187,15 @@ def rhs_jacobian(km: KernelModel, airspeed: float, y: FloatArray, steps: FloatAr
     return jac
 
 
-def workspace_shape(km: KernelModel) -> tuple[int, int]:
-    """Shape of the scratch array :func:`rhs_into` needs (so the sample loop allocates nothing).
+@njit(**_JIT)
+def new_workspace(km: KernelModel) -> FloatArray:
+    """The scratch array :func:`rhs_into` needs (so the sample loop allocates nothing).
 
     Rows: the added-mass matrix (3N), ∂α/∂q̈ per strip (NN), then six vectors. A 2-D array and
     not a reshaped 1-D one: in numba a reshape per call costs more than the mass matrix solve.
     """
     n3, nn = 3 * km.n, km.nn
-    return n3 + nn + 6, max(n3, nn, 3)
+    return np.empty((n3 + nn + 6, max(n3, nn, 3)))
 
 
 @njit(**_JIT)
@@ -202,9 +203,8 @@ def rhs(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
         table_velocity: float, table_acceleration: float) -> FloatArray:
     """ẏ for state ``y`` with the excitation values (θ, v̇_b, v̈_b) at that instant."""
     ydot = np.empty(y.size)
-    n3, nn = 3 * km.n, km.nn
-    work = np.empty((n3 + nn + 6, max(n3, nn, 3)))
-    rhs_into(km, airspeed, y, cam_pitch, table_velocity, table_acceleration, ydot, work)
+    rhs_into(km, airspeed, y, cam_pitch, table_velocity, table_acceleration, ydot,
+             new_workspace(km))
     return ydot
 
 
@@ -246,7 +246,7 @@ def _solve_in_place(m: FloatArray, x: FloatArray) -> None:
 def rhs_into(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
              table_velocity: float, table_acceleration: float, ydot: FloatArray,
              work: FloatArray) -> None:
-    """:func:`rhs` written into ``ydot``, with ``work`` (:func:`workspace_shape`) as scratch."""
+    """:func:`rhs` written into ``ydot``, with ``work`` (:func:`new_workspace`) as scratch."""
     n = km.n
     n3 = 3 * n
     nn = km.nn
@@ -445,8 +445,7 @@ def _rk4_into(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArra
 @njit(**_JIT)
 def rk4_step(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArray) -> FloatArray:
     """One RK4 step; ``exc`` is (3 stages: t, t+h/2, t+h) × (θ, v̇_b, v̈_b)."""
-    n3, nn = 3 * km.n, km.nn
-    work = np.empty((n3 + nn + 6, max(n3, nn, 3)))
+    work = new_workspace(km)
     stages = np.empty((5, y.size))
     out = np.empty(y.size)
     _rk4_into(km, U, y, h, exc, out, stages, work)
@@ -621,8 +620,7 @@ def integrate_block(km: KernelModel, U: float, y0: FloatArray, h: float, substep
     y_new = np.empty(size)
     trial = np.empty(size)
     stages = np.empty((5, size))
-    n3, nn = 3 * km.n, km.nn
-    work = np.empty((n3 + nn + 6, max(n3, nn, 3)))
+    work = new_workspace(km)
     part = np.empty((3, 3))
     g0 = np.empty(2)
     g1 = np.empty(2)

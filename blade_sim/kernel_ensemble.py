@@ -28,9 +28,9 @@ from numpy.typing import NDArray
 
 from .aero import AERO_STATES_PER_STRIP
 from .kernel import (STATUS_DONE, STATUS_EVENT, STATUS_LIMIT, STATUS_NONFINITE, KernelModel,
-                     _substep_with_events)
+                     _substep_with_events, new_workspace)
 
-__all__ = ["MAX_BATCH", "batch_width", "rhs_batch", "rows_shape", "integrate_ensemble_block"]
+__all__ = ["MAX_BATCH", "batch_width", "rhs_batch", "new_rows", "integrate_ensemble_block"]
 
 FloatArray = NDArray[np.float64]
 
@@ -81,9 +81,10 @@ def _deficits_batch(km: KernelModel, alpha: FloatArray, value: FloatArray, slope
 _TEMPORARIES = 25
 
 
-def rows_shape(km: KernelModel, width: int) -> tuple[int, int]:
-    """Shape of the ``rows`` scratch of :func:`rhs_batch`."""
-    return _TEMPORARIES + 3 * km.n + 3 * km.nn + 6, width
+@njit(**_JIT)
+def new_rows(km: KernelModel, width: int) -> FloatArray:
+    """The ``rows`` scratch of :func:`rhs_batch` for a batch of ``width`` trajectories."""
+    return np.empty((_TEMPORARIES + 3 * km.n + 3 * km.nn + 6, width))
 
 
 @njit(**_JIT)
@@ -94,7 +95,7 @@ def rhs_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, cam_pitch: f
 
     The statements of kernel.rhs_into in the same order, each a loop over the batch (innermost,
     branch-free, so it vectorises). Scratch: ``mass`` (3N, 3N, B), ``j_alpha`` (NN, 3N, B),
-    ``rows`` (:func:`rows_shape`). Airspeeds must be > 0 when aerodynamics is on.
+    ``rows`` (:func:`new_rows`). Airspeeds must be > 0 when aerodynamics is on.
     """
     n = km.n
     n3 = 3 * n
@@ -385,13 +386,13 @@ def _run_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, h: float, s
     stages = np.empty((5, size, width))
     mass = np.empty((n3, n3, width))
     j_alpha = np.empty((nn, n3, width))
-    rows = np.empty((_TEMPORARIES + n3 + 3 * nn + 6, width))
+    rows = new_rows(km, width)
     # single-trajectory scratch for the substeps cut at band edges
     y1 = np.empty(size)
     out1 = np.empty(size)
     trial = np.empty(size)
     stages1 = np.empty((5, size))
-    work1 = np.empty((n3 + nn + 6, max(n3, nn, 3)))
+    work1 = new_workspace(km)
     part = np.empty((3, 3))
     g0 = np.empty(2)
     g1 = np.empty(2)

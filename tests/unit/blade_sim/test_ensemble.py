@@ -46,7 +46,7 @@ def test_batched_rhs_matches_the_single_trajectory_kernel_on_random_states(name,
     ydot = np.empty_like(y)
     mass = np.empty((n3, n3, width))
     j_alpha = np.empty((system.layout.strips, n3, width))
-    rows = np.empty(kernel_ensemble.rows_shape(km, width))
+    rows = kernel_ensemble.new_rows(km, width)
     kernel_ensemble.rhs_batch(km, speeds, y, 0.01, 0.02, -0.3, ydot, mass, j_alpha, rows)
     for b in range(width):
         single = kernel.rhs(km, speeds[b], np.ascontiguousarray(y[:, b]), 0.01, 0.02, -0.3)
