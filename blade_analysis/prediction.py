@@ -84,6 +84,14 @@ def _first_root_above(coeffs: FloatArray, lower: float) -> float | None:
     return float(np.min(ahead)) if ahead.size else None
 
 
+def _speed_where_fit_crosses_zero(q: FloatArray, values: FloatArray, degree: int,
+                                  density: float) -> float | None:
+    """Airspeed [m/s] at the first zero, beyond the largest q tested, of the degree-``degree``
+    polynomial fitted to ``values`` against dynamic pressure ``q``; None if there is none."""
+    root = _first_root_above(np.polyfit(q, values, degree), float(np.max(q)) * (1 - 1e-9))
+    return None if root is None else math.sqrt(2 * root / density)
+
+
 def _confidence(spread: float | None, speed: float, disagree: bool = False) -> str:
     if disagree:
         return "low"
@@ -119,11 +127,9 @@ def damping_extrapolation(speeds: Sequence[float], damping: Sequence[float],
     if refusal is not None:
         return refusal
     q = _dynamic_pressure(u, density)
-    q_now = float(np.max(q))
 
     def solve(zz: FloatArray, degree: int = 1) -> float | None:
-        root = _first_root_above(np.polyfit(q, zz, degree), q_now * (1 - 1e-9))
-        return None if root is None else math.sqrt(2 * root / density)
+        return _speed_where_fit_crosses_zero(q, zz, degree, density)
 
     linear = solve(z, 1)
     quadratic = solve(z, 2) if n >= 4 else None
@@ -174,14 +180,12 @@ def zimmerman_weissenburger(speeds: Sequence[float], modes: Sequence[tuple[float
     if refusal is not None:
         return refusal
     q = _dynamic_pressure(u, density)
-    q_now = float(np.max(q))
 
     def solve(mm: FloatArray) -> float | None:
         F = np.array([flutter_margin(*row) for row in mm])
         if not np.all(np.isfinite(F)) or F[0] == 0:
             return None
-        root = _first_root_above(np.polyfit(q, F / abs(F[0]), 2), q_now * (1 - 1e-9))
-        return None if root is None else math.sqrt(2 * root / density)
+        return _speed_where_fit_crosses_zero(q, F / abs(F[0]), 2, density)
 
     speed = solve(m)
     F_now = flutter_margin(*m[int(np.argmax(q))])

@@ -28,7 +28,7 @@ from .aero import AERO_STATES_PER_STRIP
 from .system import BladeSystem
 
 __all__ = ["KernelModel", "pack", "rhs", "rhs_into", "rhs_jacobian", "rk4_step", "integrate_block",
-           "new_workspace",
+           "new_workspace", "new_step_scratch",
            "STATUS_DONE", "STATUS_EVENT", "STATUS_NONFINITE", "STATUS_LIMIT"]
 
 FloatArray = NDArray[np.float64]
@@ -588,6 +588,17 @@ def _substep_with_events(km: KernelModel, U: float, y: FloatArray, h: float, exc
 
 
 @njit(**_JIT)
+def new_step_scratch(km: KernelModel, size: int
+                     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
+                                FloatArray]:
+    """Scratch of :func:`_rk4_into` and :func:`_substep_with_events` for one trajectory:
+    (trial state, RK4 stages, right-hand-side workspace, partial-step excitation, band offsets
+    at the start, band offsets at the end)."""
+    return (np.empty(size), np.empty((5, size)), new_workspace(km), np.empty((3, 3)),
+            np.empty(2), np.empty(2))
+
+
+@njit(**_JIT)
 def _crosses_edge(km: KernelModel, y: FloatArray, y_new: FloatArray, exc: FloatArray) -> bool:
     """Whether the step y → y_new crosses a band edge (the test of Integrator._substep)."""
     t0 = -exc[0, 0]
@@ -618,12 +629,7 @@ def integrate_block(km: KernelModel, U: float, y0: FloatArray, h: float, substep
     size = y0.size
     y = y0.copy()
     y_new = np.empty(size)
-    trial = np.empty(size)
-    stages = np.empty((5, size))
-    work = new_workspace(km)
-    part = np.empty((3, 3))
-    g0 = np.empty(2)
-    g1 = np.empty(2)
+    trial, stages, work, part, g0, g1 = new_step_scratch(km, size)
     out = np.empty(km.output_matrix.shape[0])
     crossings = 0
     for s in range(samples):

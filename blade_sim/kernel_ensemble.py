@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from .aero import AERO_STATES_PER_STRIP
 from .kernel import (STATUS_DONE, STATUS_EVENT, STATUS_LIMIT, STATUS_NONFINITE, KernelModel,
-                     _substep_with_events, new_workspace)
+                     _substep_with_events, new_step_scratch)
 
 __all__ = ["MAX_BATCH", "batch_width", "rhs_batch", "new_rows", "integrate_ensemble_block"]
 
@@ -390,12 +390,7 @@ def _run_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, h: float, s
     # single-trajectory scratch for the substeps cut at band edges
     y1 = np.empty(size)
     out1 = np.empty(size)
-    trial = np.empty(size)
-    stages1 = np.empty((5, size))
-    work1 = new_workspace(km)
-    part = np.empty((3, 3))
-    g0 = np.empty(2)
-    g1 = np.empty(2)
+    trial, stages1, work1, part, g0, g1 = new_step_scratch(km, size)
     channels = km.output_matrix.shape[0]
     twist0 = np.empty(width)
     twist1 = np.empty(width)
