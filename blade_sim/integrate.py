@@ -288,34 +288,59 @@ class Integrator:
                     f"{math.degrees(self.limits.twist):.3g} deg at t = {t:.4f} s")
         return None
 
-    def advance(self, samples: int, *, record_states: bool = False
+    def advance(self, samples: int, *, record_states: bool = False,
+                airspeeds: FloatArray | None = None
                 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
         """Integrate ``samples`` sample periods; returns (time, outputs, excitation, states).
 
-        Stops early, with :attr:`diverged` set, at a divergence; the arrays then hold the valid
-        samples only. The initial state is not repeated: sample k of a call is at the time
-        reached after k + 1 periods.
+        ``airspeeds`` (one per sample period) ramps the airspeed sample by sample; default: the
+        system's airspeed throughout. Stops early, with :attr:`diverged` set, at a divergence;
+        the arrays then hold the valid samples only. The initial state is not repeated: sample
+        k of a call is at the time reached after k + 1 periods.
+
+        The samples do not depend on how a run is cut into calls: every sample is computed by
+        the same operations in the same order whatever the block length (the outputs in the
+        kernel's loops, or one row at a time here; no matrix product whose BLAS blocking
+        depends on the number of rows), so ``advance(40); advance(60)`` equals ``advance(100)``
+        bit for bit.
         """
         system = self.system
+        if airspeeds is None:
+            airspeeds = np.full(samples, float(system.airspeed))
+        else:
+            airspeeds = np.ascontiguousarray(airspeeds, dtype=float)
+            if airspeeds.shape != (samples,):
+                raise SimulationError(f"airspeeds has shape {airspeeds.shape}, expected "
+                                      f"({samples},)")
         start_index = self.sample_index
         new_states: list[FloatArray] = []
+        new_outputs: list[FloatArray] = []
         remaining = samples
         while remaining > 0 and not self.diverged:
+            done = samples - remaining
             if self.backend == "numba":
-                block = self._compiled_block(min(remaining, _BLOCK_SAMPLES))
-                new_states.extend(block)
-                remaining -= len(block)
+                block_states, block_outputs = self._compiled_block(
+                    min(remaining, _BLOCK_SAMPLES), airspeeds[done:])
+                new_states.append(block_states)
+                new_outputs.append(block_outputs)
+                remaining -= len(block_states)
                 if remaining == 0 or self.diverged:
                     break
+                done = samples - remaining
+            system.airspeed = float(airspeeds[done])
             y = self._python_sample()
             if y is None:
                 break
-            new_states.append(y)
+            new_states.append(y[None, :])
+            new_outputs.append((system._output_matrix @ y)[None, :])  # noqa: SLF001
             remaining -= 1
         count = self.sample_index - start_index
+        if count:
+            system.airspeed = float(airspeeds[count - 1])
         times = self.start_time + (np.arange(start_index, self.sample_index) + 1) / self.sample_rate
-        states = np.asarray(new_states, dtype=float).reshape(count, system.layout.size)
-        outputs = states @ system._output_matrix.T  # noqa: SLF001
+        size, width = system.layout.size, len(system.output_channels)
+        states = np.concatenate(new_states) if new_states else np.zeros((0, size))
+        outputs = np.concatenate(new_outputs) if new_outputs else np.zeros((0, width))
         exc = np.zeros((count, 3))
         if count:
             exc[:, 0] = _evaluate(system.excitation.pitch, times)[0]
@@ -344,8 +369,10 @@ class Integrator:
         self.sample_index += 1
         return y
 
-    def _compiled_block(self, samples: int) -> list[FloatArray]:
-        """Up to ``samples`` samples in the kernel; stops before an event or a failing sample."""
+    def _compiled_block(self, samples: int, airspeeds: FloatArray
+                        ) -> tuple[FloatArray, FloatArray]:
+        """Up to ``samples`` samples in the kernel, (states, outputs); stops before an event or
+        a failing sample."""
         from . import kernel
 
         km = self._kernel_model()
@@ -358,13 +385,24 @@ class Integrator:
         outputs = np.empty((samples, len(self.system.output_channels)))
         check_events = self.system.switching_functions(self.time, self.y).size > 0
         done, _status, crossings = kernel.integrate_block(
-            km, float(self.system.airspeed), self.y, h, m, samples, exc, check_events,
-            self.limits.tip_deflection, self.limits.twist, states, outputs)
+            km, np.ascontiguousarray(airspeeds[:samples]), self.y, h, m, samples, exc,
+            check_events, self.limits.tip_deflection, self.limits.twist, states, outputs)
         self._crossings += crossings
         if done:
             self.y = states[done - 1].copy()
             self.sample_index += done
-        return list(states[:done])
+        return states[:done], outputs[:done]
+
+    def restart(self, state: FloatArray | None = None) -> None:
+        """Go on from ``state`` (default: the undeformed blade at rest) at the current sample,
+        clearing a divergence (the rig's safety restart); the sample grid is unchanged."""
+        y = self.system.zero_state() if state is None else np.array(state, dtype=float)
+        if y.shape != (self.system.layout.size,) or not np.all(np.isfinite(y)):
+            raise SimulationError("restart state must be finite, of the state's size")
+        self.y = y
+        self.diverged = False
+        self.divergence_time = None
+        self.message = "restarted"
 
     def _stop(self, t: float, reason: str) -> None:
         self.diverged = True

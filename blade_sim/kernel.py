@@ -614,12 +614,13 @@ def _crosses_edge(km: KernelModel, y: FloatArray, y_new: FloatArray, exc: FloatA
 
 
 @njit(**_JIT)
-def integrate_block(km: KernelModel, U: float, y0: FloatArray, h: float, substeps: int,
-                    samples: int, exc: FloatArray, check_events: bool, limit_deflection: float,
-                    limit_twist: float, states: FloatArray, outputs: FloatArray
-                    ) -> tuple[int, int, int]:
+def integrate_block(km: KernelModel, airspeeds: FloatArray, y0: FloatArray, h: float,
+                    substeps: int, samples: int, exc: FloatArray, check_events: bool,
+                    limit_deflection: float, limit_twist: float, states: FloatArray,
+                    outputs: FloatArray) -> tuple[int, int, int]:
     """Integrate up to ``samples`` samples; returns (samples done, status, crossings located).
 
+    ``airspeeds[s]`` is the airspeed of sample period s (the tunnel ramps sample by sample).
     ``exc[k, stage, channel]`` holds the excitation for substep k of the block. ``states`` and
     ``outputs`` receive one row per completed sample. Freeplay band-edge crossings are located
     inside the kernel (:func:`_substep_with_events`). Status: DONE; EVENT (sample ``done`` has
@@ -633,6 +634,7 @@ def integrate_block(km: KernelModel, U: float, y0: FloatArray, h: float, substep
     out = np.empty(km.output_matrix.shape[0])
     crossings = 0
     for s in range(samples):
+        U = airspeeds[s]
         for k in range(substeps):
             e = exc[s * substeps + k]
             _rk4_into(km, U, y, h, e, y_new, stages, work)
