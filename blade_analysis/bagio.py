@@ -30,7 +30,7 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from blade_sim.blocks import block_rows
+from blade_sim.interface import block_rows
 
 from .points import (FlutterMonitor, PointSegmenter, PointSettings, TestPoint, analyze_point,
                      point_keys, prediction_keys)

@@ -46,6 +46,10 @@ POINT_KEYS = {"airspeed", "airspeeds", "dwell", "excitation", "setting_angle_deg
 THEORY = ("none", "flutter", "statics")
 
 
+#: Samples per measurement block in fast mode (0.1 s at 1 kHz; benchmarks/bench_nodes.py).
+FAST_BLOCK_SAMPLES = 100
+
+
 class CampaignError(ValueError):
     """A malformed campaign file; the message names the file, line and field."""
 
@@ -85,10 +89,14 @@ class Campaign:
     safety: SafetyLimits = field(default_factory=SafetyLimits)
     analysis: dict[str, Any] = field(default_factory=dict)
     programme: TestProgramme = field(default_factory=lambda: TestProgramme(()))
-    setting_angles: tuple[float | None, ...] = ()
     labels: tuple[str, ...] = ()
     paper: dict[str, Any] = field(default_factory=dict)
     theory: str = "none"
+
+    @property
+    def setting_angles(self) -> tuple[float | None, ...]:
+        """θ₀ [rad] set at each point's start (None: the campaign's ``setting_angle_deg``)."""
+        return tuple(p.setting_angle for p in self.programme.points)
 
     @property
     def pace(self) -> float:
@@ -114,7 +122,10 @@ class Campaign:
                 spec["frequencies"] = list(e.frequencies)
             if math.isfinite(e.stop):
                 spec["stop"] = e.stop
-            points.append({"airspeed": p.airspeed, "dwell": p.dwell, "excitation": spec})
+            point = {"airspeed": p.airspeed, "dwell": p.dwell, "excitation": spec}
+            if p.setting_angle is not None:
+                point["setting_angle"] = p.setting_angle
+            points.append(point)
         return {"points": points}
 
     def simulator_parameters(self) -> dict[str, Any]:
@@ -128,8 +139,11 @@ class Campaign:
             "limit_tip_deflection": self.safety.tip_deflection, "modes": self.modes,
             "strips": self.strips, "root_condition": self.root_condition,
             "publish_samples": self.stream == "samples", "publish_blocks": True,
-            # real time: short ticks for latency (p99 6 ms); fast: long ticks for throughput
-            "tick_rate": 200.0 if self.mode == "real_time" else 50.0}
+            "on_trip": self.safety.on_abort,
+            # real time: short ticks and blocks for latency (p99 6 ms); fast: long ones for
+            # throughput. A block size that depends on the mode only, never on the pace.
+            "tick_rate": 200.0 if self.mode == "real_time" else 50.0,
+            "block_samples": 5 if self.mode == "real_time" else FAST_BLOCK_SAMPLES}
         if self.freeplay_half_width is not None:
             params["freeplay_half_width"] = self.freeplay_half_width
         params.update({f"noise_{k}": v for k, v in self.noise.items()})
@@ -348,7 +362,7 @@ def parse_campaign(text: str, path: str | Path = "<campaign>") -> Campaign:
     raw_points = top["points"]
     if not isinstance(raw_points, list) or not raw_points:
         raise ctx.error("points", "must be a non-empty list of test points")
-    expanded, rows, angles, labels = [], [], [], []
+    expanded, rows, labels = [], [], []
     for i, entry in enumerate(raw_points):
         where = f"points[{i}]"
         point = _mapping(ctx, entry, where, POINT_KEYS)
@@ -360,12 +374,14 @@ def parse_campaign(text: str, path: str | Path = "<campaign>") -> Campaign:
         for j, u in enumerate(speeds):
             field_name = f"{where}.airspeeds[{j}]" if "airspeeds" in point else f"{where}.airspeed"
             _number(ctx, u, field_name, low=0.0, high=MAX_AIRSPEED)
-            expanded.append({"airspeed": u, "dwell": point.get("dwell"),
-                             "excitation": _excitation_si(point.get("excitation"))})
-            rows.append(i)
+            entry_si = {"airspeed": u, "dwell": point.get("dwell"),
+                        "excitation": _excitation_si(point.get("excitation"))}
             angle = point.get("setting_angle_deg")
-            angles.append(None if angle is None else math.radians(
-                _number(ctx, angle, f"{where}.setting_angle_deg", low=-28.0, high=28.0)))
+            if angle is not None:
+                entry_si["setting_angle"] = math.radians(
+                    _number(ctx, angle, f"{where}.setting_angle_deg", low=-28.0, high=28.0))
+            expanded.append(entry_si)
+            rows.append(i)
             labels.append(str(point.get("label", "")))
     ctx.point_rows = rows
     try:
@@ -390,7 +406,7 @@ def parse_campaign(text: str, path: str | Path = "<campaign>") -> Campaign:
                     ramp_rate=ramp,
                     initial_airspeed=initial_airspeed,
                     noise=noise, safety=safety, analysis=analysis, programme=programme,
-                    setting_angles=tuple(angles), labels=tuple(labels), paper=dict(paper),
+                    labels=tuple(labels), paper=dict(paper),
                     theory=theory)
 
 
@@ -435,7 +451,7 @@ def point_settings(campaign: Campaign) -> Any:
     """The analyzer's :class:`~blade_analysis.points.PointSettings` for this campaign (the live
     node gets the same values as ROS parameters, the offline re-analysis gets these)."""
     from blade_analysis.points import PointSettings
-    from blade_analysis.ros.analyzer import DEFAULT_CHANNELS
+    from blade_sim.interface import DEFAULT_ANALYSIS_CHANNELS
 
     a = campaign.analysis
     names = {"reference_channel": "reference", "modal_method": "modal_method",
@@ -443,7 +459,7 @@ def point_settings(campaign: Campaign) -> Any:
              "max_frequency": "max_frequency", "lco_window": "lco_window",
              "flutter_margin": "flutter_margin", "min_damping": "min_damping"}
     kwargs = {names[k]: v for k, v in a.items() if k in names}
-    kwargs["channels"] = tuple(a.get("channels", DEFAULT_CHANNELS))
+    kwargs["channels"] = tuple(a.get("channels", DEFAULT_ANALYSIS_CHANNELS))
     try:
         return PointSettings(**kwargs)
     except ValueError as exc:

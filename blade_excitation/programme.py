@@ -24,6 +24,8 @@ from typing import Any
 
 import yaml
 
+from blade_sim.rig import MAX_SETTING_ANGLE
+
 from .waveforms import Burst, LinearSweep, LogSweep, Sine, Sum
 
 __all__ = ["ExcitationSpec", "ProgrammeError", "TestPoint", "TestProgramme", "load_programme",
@@ -161,11 +163,15 @@ def parse_excitation(spec: Mapping[str, Any] | None, where: str = "excitation", 
 
 @dataclass(frozen=True)
 class TestPoint:
-    """One programme point: airspeed [m/s], dwell [s], excitation."""
+    """One programme point: airspeed [m/s], dwell [s], excitation, and the root setting θ₀
+    [rad] set at its start (None: leave it as it is)."""
+
+    __test__ = False   # not a pytest class
 
     airspeed: float
     dwell: float
     excitation: ExcitationSpec = field(default_factory=ExcitationSpec)
+    setting_angle: float | None = None
 
 
 @dataclass(frozen=True)
@@ -200,7 +206,7 @@ def parse_programme(data: Any, *, max_airspeed: float = 293 * 0.3048,
         where = f"points[{i}]"
         if not isinstance(entry, Mapping):
             raise ProgrammeError(f"{where}: must be a mapping with airspeed, dwell, excitation")
-        unknown = set(entry) - {"airspeed", "dwell", "excitation"}
+        unknown = set(entry) - {"airspeed", "dwell", "excitation", "setting_angle"}
         if unknown:
             raise ProgrammeError(f"{where}.{sorted(unknown)[0]}: unknown field")
         for key in ("airspeed", "dwell"):
@@ -211,9 +217,15 @@ def parse_programme(data: Any, *, max_airspeed: float = 293 * 0.3048,
             raise ProgrammeError(f"{where}.airspeed: {speed:g} m/s exceeds the tunnel maximum "
                                  f"{max_airspeed:.1f} m/s")
         dwell = _num(where, "dwell", entry["dwell"], positive=True)
+        angle = entry.get("setting_angle")
+        if angle is not None:
+            angle = _num(where, "setting_angle", angle)
+            if abs(angle) > MAX_SETTING_ANGLE:
+                raise ProgrammeError(f"{where}.setting_angle: {angle:g} rad is beyond the root "
+                                     f"support's ±{MAX_SETTING_ANGLE:g} rad")
         points.append(TestPoint(speed, dwell, parse_excitation(entry.get("excitation"),
                                                                f"{where}.excitation",
-                                                               nyquist=nyquist)))
+                                                               nyquist=nyquist), angle))
     return TestProgramme(tuple(points))
 
 

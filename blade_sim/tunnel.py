@@ -1,20 +1,27 @@
-"""The wind tunnel: an airspeed that follows its setpoint at a finite rate.
+"""The wind tunnel: an airspeed that follows its setpoint at a finite rate, sample by sample.
 
 The Duke tunnel is closed-circuit with a 2.3 × 1.75 ft test section and a maximum speed of
 293 ft/s ≈ 89.3 m/s (the paper, "Experiments"). The fan does not jump: the airspeed approaches
 the setpoint at ``ramp_rate`` [m/s²].
+
+The ramp lives on the sample grid: a setpoint applied at sample k₀ with the airspeed U₀ there
+gives, for every later sample k, U(k) = U₀ ± min(|U_set − U₀|, rate·(k − k₀)/f_s). Each sample's
+airspeed is computed from (k₀, U₀) in closed form, never by accumulating steps, so it does not
+depend on how the run is cut into blocks.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
 
 from .errors import SimulationError
 
-__all__ = ["MAX_AIRSPEED", "Tunnel"]
+__all__ = ["MAX_AIRSPEED", "Tunnel", "check_airspeed", "check_ramp_rate"]
 
-#: 293 ft/s, the tunnel's maximum airspeed [m/s].
+#: 293 ft/s, the tunnel's maximum airspeed [m/s] (89.3064 m/s).
 MAX_AIRSPEED = 293.0 * 0.3048
 
 
@@ -28,27 +35,66 @@ def check_airspeed(value: float) -> float:
     return float(value)
 
 
-@dataclass
+def check_ramp_rate(value: float) -> float:
+    """A valid ramp rate [m/s²] (finite, > 0) or a :class:`SimulationError`."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not (math.isfinite(value) and value > 0):
+        raise SimulationError(f"ramp_rate {value!r} m/s^2 must be finite and > 0")
+    return float(value)
+
+
 class Tunnel:
-    """Airspeed state [m/s] with a ramp-rate-limited approach to the setpoint."""
+    """Airspeed [m/s] on the sample grid of ``sample_rate``, ramping to its setpoint.
 
-    airspeed: float = 0.0
-    setpoint: float = 0.0
-    ramp_rate: float = 2.0
+    Parameters
+    ----------
+    airspeed : the airspeed (and setpoint) at sample 0 [m/s].
+    ramp_rate : [m/s²].
+    sample_rate : [Hz].
+    """
 
-    def __post_init__(self) -> None:
-        self.airspeed = check_airspeed(self.airspeed)
-        self.setpoint = check_airspeed(self.setpoint)
-        if not (math.isfinite(self.ramp_rate) and self.ramp_rate > 0):
-            raise SimulationError(f"ramp_rate {self.ramp_rate!r} m/s^2 must be > 0")
+    def __init__(self, airspeed: float = 0.0, ramp_rate: float = 2.0, *,
+                 sample_rate: float = 1000.0) -> None:
+        self.sample_rate = float(sample_rate)
+        self._start_index = 0
+        self._start_speed = check_airspeed(airspeed)
+        self.setpoint = self._start_speed
+        self.ramp_rate = check_ramp_rate(ramp_rate)
 
-    def set(self, setpoint: float) -> None:
-        """New setpoint (validated)."""
-        self.setpoint = check_airspeed(setpoint)
+    def speed(self, index: int) -> float:
+        """Airspeed at sample ``index`` (≥ the index of the last change)."""
+        return float(self.speeds(index, 1)[0])
 
-    def advance(self, dt: float) -> float:
-        """Move toward the setpoint for ``dt`` seconds; returns the new airspeed."""
-        step = self.ramp_rate * dt
-        delta = self.setpoint - self.airspeed
-        self.airspeed = self.setpoint if abs(delta) <= step else self.airspeed + math.copysign(step, delta)
-        return self.airspeed
+    def speeds(self, index: int, count: int) -> NDArray[np.float64]:
+        """Airspeeds at samples ``index`` … ``index + count − 1``."""
+        elapsed = (np.arange(index, index + count) - self._start_index) / self.sample_rate
+        travel = abs(self.setpoint - self._start_speed)
+        step = self.ramp_rate * elapsed
+        sign = math.copysign(1.0, self.setpoint - self._start_speed)
+        return np.where(step >= travel, self.setpoint, self._start_speed + sign * step)
+
+    def at_rest_from(self, index: int) -> int:
+        """First sample ≥ ``index`` with the airspeed at its setpoint."""
+        travel = abs(self.setpoint - self._start_speed)
+        k = self._start_index + max(0, math.ceil(travel / self.ramp_rate * self.sample_rate))
+        while k > self._start_index and self.speed(k - 1) == self.setpoint:
+            k -= 1
+        while self.speed(k) != self.setpoint:
+            k += 1
+        return max(k, index)
+
+    def set(self, setpoint: float, index: int) -> None:
+        """New setpoint (validated) from sample ``index`` on: the ramp restarts there."""
+        setpoint = check_airspeed(setpoint)
+        self._rebase(index)
+        self.setpoint = setpoint
+
+    def set_ramp_rate(self, rate: float, index: int) -> None:
+        """New ramp rate (validated) from sample ``index`` on."""
+        rate = check_ramp_rate(rate)
+        self._rebase(index)
+        self.ramp_rate = rate
+
+    def _rebase(self, index: int) -> None:
+        self._start_speed = self.speed(index)
+        self._start_index = index

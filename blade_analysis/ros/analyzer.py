@@ -13,6 +13,11 @@ same numbers live and offline (:func:`blade_analysis.bagio.analyze_bag`):
   shared with the analysis), and published on ``/analysis/points``; the mode tracks and the
   three flutter-speed predictions follow on ``/analysis/flutter``.
 
+The stream ends at the rig's "finished" event on ``/blade/events``: the point in progress is
+closed at that event's sample, as the offline analysis closes it at the end of the bag. When
+the stamps jump backwards (a bag replayed again, a rig restarted) the analyzer starts afresh:
+windows, points, tracks and predictions are reset, not mixed with the old run's.
+
 Keys: msg_docs/topics/analysis_metrics.md, analysis_points.md, analysis_flutter.md.
 """
 
@@ -39,7 +44,7 @@ from ..rolling import RollingAnalyzer, format_metrics
 
 __all__ = ["AnalyzerNode", "main"]
 
-DEFAULT_CHANNELS = ["root_pitch", "tip_twist", "tip_flap", "tip_lag"]
+DEFAULT_CHANNELS = list(itf.DEFAULT_ANALYSIS_CHANNELS)
 _BLAS_THREADS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
@@ -103,10 +108,17 @@ class AnalyzerNode(Node):
             min_damping=p("min_damping"), air_density=p("air_density"),
             noise_floor=p("noise_floor"))
         self.update_period = p("update_period")
-        self.analyzer = RollingAnalyzer(self.channels, p("sample_rate"), p("window"),
-                                        noise_floor={c: p("noise_floor") for c in self.channels},
-                                        growth_threshold=p("growth_threshold"))
+        self._rolling_settings = (self.channels, p("sample_rate"), p("window"),
+                                  {c: p("noise_floor") for c in self.channels},
+                                  p("growth_threshold"))
+        self.analyzer = self._new_rolling()
         self._index: dict[str, int] | None = None
+        self._last_stamp = -float("inf")
+        self._close_at: float | None = None
+        self.stream_closed = False
+        self.received = 0
+        self.points_published = 0
+        self.resets = 0
         self.latest: dict[str, dict[str, str]] = {}
         self.pub_metrics = self.create_publisher(DiagnosticArray, itf.METRICS, itf.STATUS_QOS)
         self.pub_psd = self.create_publisher(Float64MultiArray, itf.PSD, itf.STATUS_QOS)
@@ -149,6 +161,51 @@ class AnalyzerNode(Node):
         if self.point_analysis:
             self.create_subscription(DiagnosticArray, itf.PROGRAMME_STATUS, self._on_programme,
                                      itf.STATUS_QOS)
+        self.create_subscription(DiagnosticArray, itf.EVENTS, self._on_event, itf.EVENT_QOS)
+
+    def _new_rolling(self) -> RollingAnalyzer:
+        channels, rate, window, floor, growth = self._rolling_settings
+        return RollingAnalyzer(channels, rate, window, noise_floor=floor,
+                               growth_threshold=growth)
+
+    def _reset(self, stamp: float) -> None:
+        """Simulated time went backwards: start afresh (the old run's windows, points and
+        predictions are dropped, never mixed with the new run's)."""
+        self.resets += 1
+        self.get_logger().warning(f"simulated time jumped back from {self._last_stamp:.6f} s to "
+                                  f"{stamp:.6f} s: the analysis starts afresh")
+        with self._lock:
+            self._queue.clear()
+            self.segmenter = PointSegmenter(self.channels, self._rolling_settings[1],
+                                            self.point_settings)
+            self.point_results = []
+            self.flutter_summary = None
+        self.analyzer = self._new_rolling()
+        self._index = None
+        self._close_at = None
+        self.stream_closed = False
+        self.received = 0
+        self.latest = {}
+
+    def _on_event(self, msg: DiagnosticArray) -> None:
+        """The rig's "finished" event ends the stream at its sample."""
+        for status in msg.status:
+            if status.name == itf.EVENT_NAMES["finished"]:
+                self.close_at(itf.ns_to_seconds(itf.stamp_to_ns(msg.header.stamp)))
+
+    def close_at(self, stamp: float) -> None:
+        """Close the point in progress once the sample stamped ``stamp`` [s] is in (now, if it
+        is already)."""
+        if self.stream_closed:
+            return
+        self._close_at = stamp
+        if self._last_stamp >= stamp:
+            self._close_stream()
+
+    def _close_stream(self) -> None:
+        self.stream_closed = True
+        self._close_at = None
+        self.close_point()
 
     def _on_sample(self, msg: JointState) -> None:
         self._add(itf.stamp_to_seconds(msg.header.stamp), msg.name, msg.position)
@@ -164,6 +221,10 @@ class AnalyzerNode(Node):
 
     def _add(self, stamp: float, names: list[str], position: list[float]) -> None:
         """One sample, from either input (the same code path, so the same numbers)."""
+        if stamp < self._last_stamp:
+            self._reset(stamp)
+        self._last_stamp = stamp
+        self.received += 1
         if self._index is None or len(self._index) != len(names):
             self._index = {name: i for i, name in enumerate(names)}
             missing = [c for c in self.channels if c not in self._index]
@@ -179,6 +240,8 @@ class AnalyzerNode(Node):
                                                     for c, i in self._index.items()})
             for point in closed:
                 self._submit(point)
+        if self._close_at is not None and stamp >= self._close_at:
+            self._close_stream()
 
     def _on_programme(self, msg: DiagnosticArray) -> None:
         """A programme point starts: its mark splits the stream (see PointSegmenter)."""
@@ -230,15 +293,17 @@ class AnalyzerNode(Node):
             self._idle.set()
             return
         self._running = future
-        future.add_done_callback(lambda f, pt=point: self._done(pt, f))
+        future.add_done_callback(lambda f, pt=point, g=self.resets: self._done(pt, f, g))
 
-    def _done(self, point: TestPoint, future: Future) -> None:
+    def _done(self, point: TestPoint, future: Future, generation: int) -> None:
         try:
             result, summary = future.result()
         except Exception as exc:  # noqa: BLE001 - a bad point must not take the node down
             result = None
             self.get_logger().error(f"point {point.index} at U = {point.airspeed:g} m/s: "
                                     f"analysis failed: {exc}")
+        if generation != self.resets:
+            result = None                     # a point of the run before a reset
         if result is not None:
             with self._lock:
                 self.point_results.append(result)
@@ -276,6 +341,7 @@ class AnalyzerNode(Node):
         array.header.frame_id = itf.FRAME_ID
         array.status.append(flutter)
         self.pub_flutter.publish(array)
+        self.points_published += 1
         if summary["alarm"]:
             self.get_logger().warning(f"flutter alarm at U = {result.airspeed:g} m/s: "
                                       f"{keys['alarm']}")

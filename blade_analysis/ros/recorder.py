@@ -92,6 +92,7 @@ class RecorderNode(Node):
         self._bag_start_ns: int | None = None
         self._subscribed: dict[str, tuple[str, list]] = {}
         self.received = 0
+        self._counts: dict[str, int] = {}
         self.run_parameters: dict[str, dict[str, object]] = {}
         self._parameter_clients = {
             name: AsyncParameterClient(self, name)
@@ -210,6 +211,11 @@ class RecorderNode(Node):
             self._bag_start_ns = now
         self._writer.write(topic, now, raw)
         self.received += 1
+        self._counts[topic] = self._counts.get(topic, 0) + 1
+
+    def count(self, topic: str) -> int:
+        """Messages of ``topic`` written so far."""
+        return self._counts.get(topic, 0)
 
     def close(self) -> None:
         """Store the run parameters and close the current bag (writes metadata.yaml)."""

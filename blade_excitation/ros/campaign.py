@@ -7,10 +7,16 @@ simulated time, real-time factor, the latest analysis and flutter prediction), a
 run folder: ``bag/``, ``report.md``, ``summary.json``, ``*.png`` (see
 :mod:`blade_analysis.report`).
 
-The safety interlock is the simulator's: a twist or tip-deflection limit (the campaign's
-``safety``) or a divergence stops the excitation and ramps the tunnel down; this runner marks the
-point "aborted" and either goes on with the next point (the next setpoint releases the latch) or
-stops the campaign (``on_abort: stop``).
+The run is one deterministic experiment: the excitation node sends the whole programme as
+stamped commands ahead of time (ending with ``rig_stop``), the simulator in fast mode never
+integrates past the schedule horizon, and the run ends at the rig's own "finished" event. The
+same campaign file and seed give the same measurement data, bit for bit, at any pace and in one
+process or several (tests/e2e/test_determinism.py).
+
+The safety interlock is the rig's: a twist or tip-deflection limit (the campaign's ``safety``)
+or a divergence stops the excitation and ramps the tunnel down; this runner marks the point
+"aborted", and the rig either goes on with the next point (its setpoint releases the latch) or
+ends the run once the tunnel is at rest (``on_abort: stop``).
 """
 
 from __future__ import annotations
@@ -30,8 +36,6 @@ from typing import Any
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.parameter_client import AsyncParameterClient
 from std_msgs.msg import Float64
 
 from blade_sim.ros import interfaces as itf
@@ -49,29 +53,29 @@ def _keys(status: Any) -> dict[str, str]:
 
 
 class CampaignMonitor(Node):
-    """Follows the run: progress lines, safety events, per-point θ₀, the analysis results."""
+    """Follows the run: progress lines, the rig's events, the analysis results."""
 
     def __init__(self, campaign: Campaign, echo: Callable[[str], None], **kwargs: Any) -> None:
         super().__init__("campaign", **kwargs)
         self.campaign = campaign
         self.echo = echo
         self.total = len(campaign.programme.points)
+        self.starts = campaign.programme.starts(0.0)
         self.current: int | None = None
-        self.finished = False
-        self.stop_requested = False
+        self.finished = False           # the rig's run has finished
+        self.final: dict[str, str] = {}
         self.aborts: dict[int, str] = {}
         self.events: list[dict[str, str]] = []
+        self.late_commands = 0
         self.points: list[dict[str, str]] = []
         self.flutter: dict[str, str] = {}
         self.airspeed = 0.0
         self.sim_time = 0.0
         self._wall0 = time.monotonic()
         self._sim0: float | None = None
-        self._params = AsyncParameterClient(self, "simulator")
-        self.pub_setpoint = self.create_publisher(Float64, itf.AIRSPEED_SETPOINT, itf.COMMAND_QOS)
         self.create_subscription(DiagnosticArray, itf.PROGRAMME_STATUS, self._on_programme,
                                  itf.STATUS_QOS)
-        self.create_subscription(DiagnosticArray, itf.EVENTS, self._on_event, itf.STATUS_QOS)
+        self.create_subscription(DiagnosticArray, itf.EVENTS, self._on_event, itf.EVENT_QOS)
         self.create_subscription(DiagnosticArray, itf.POINTS, self._on_point, itf.STATUS_QOS)
         self.create_subscription(DiagnosticArray, itf.FLUTTER, self._on_flutter, itf.STATUS_QOS)
         self.create_subscription(Float64, itf.AIRSPEED, self._on_airspeed, itf.STATUS_QOS)
@@ -80,6 +84,14 @@ class CampaignMonitor(Node):
     def _wall_clock(self) -> Any:
         from rclpy.clock import Clock, ClockType
         return Clock(clock_type=ClockType.STEADY_TIME)
+
+    def point_at(self, t: float) -> int | None:
+        """The programme point in progress at sim time ``t``."""
+        index = None
+        for i, start in enumerate(self.starts):
+            if start <= t + 1e-9:
+                index = i
+        return index
 
     # ------------------------------------------------------------------ callbacks
     def _now(self) -> float:
@@ -93,21 +105,20 @@ class CampaignMonitor(Node):
         self.sim_time = t
 
     def _on_programme(self, msg: DiagnosticArray) -> None:
+        """Point starts arrive ahead of time (the schedule is sent ahead): print them with
+        their own time."""
         for status in msg.status:
             keys = _keys(status)
-            index = int(keys.get("point", "-1"))
-            if index >= self.total:
-                self.finished = True
-                self.echo(f"[{self._when()}] programme finished; tunnel ramping down")
+            try:
+                index, when = int(keys.get("point", "-1")), float(keys.get("time", "nan"))
+            except ValueError:
                 continue
-            self.current = index
+            if not 0 <= index < self.total:
+                continue
             point = self.campaign.programme.points[index]
-            angle = self.campaign.setting_angles[index] if index < len(
-                self.campaign.setting_angles) else None
-            if angle is not None:
-                self._params.set_parameters([Parameter("setting_angle", value=angle)])
+            angle = point.setting_angle
             extra = f", θ₀ = {math.degrees(angle):g}°" if angle is not None else ""
-            self.echo(f"[{self._when()}] point {index + 1}/{self.total}: "
+            self.echo(f"[t = {when:7.2f} s] point {index + 1}/{self.total}: "
                       f"U = {point.airspeed:g} m/s, {point.dwell:g} s, "
                       f"{point.excitation.type}{extra}")
 
@@ -115,30 +126,47 @@ class CampaignMonitor(Node):
         for status in msg.status:
             keys = _keys(status)
             keys["message"] = status.message
-            keys["point"] = "" if self.current is None else str(self.current)
+            if status.name == itf.EVENT_NAMES["finished"]:
+                self.finished = True
+                self.final = keys
+                try:
+                    self.late_commands = int(keys.get("late_commands", "0"))
+                except ValueError:
+                    pass
+                self.echo(f"[{self._when()}] {status.message}")
+                continue
+            if status.name != itf.EVENT_NAMES["safety"]:
+                continue
+            try:
+                when = float(keys.get("time", "nan"))
+            except ValueError:
+                when = math.nan
+            point = self.point_at(when) if math.isfinite(when) else self.current
+            keys["point"] = "" if point is None else str(point)
             self.events.append(keys)
-            if self.current is not None and self.current not in self.aborts:
-                self.aborts[self.current] = status.message
-            what = "stopping the campaign" if self.campaign.safety.on_abort == "stop" \
-                else "going on with the next point"
-            self.echo(f"[{self._when()}] SAFETY ABORT at point "
-                      f"{'?' if self.current is None else self.current + 1}: {status.message}; "
-                      f"{what}")
-            if self.campaign.safety.on_abort == "stop":
-                self.stop_requested = True
+            if point is not None and point not in self.aborts:
+                self.aborts[point] = status.message
+            what = "the run ends when the tunnel is at rest" \
+                if self.campaign.safety.on_abort == "stop" else "going on with the next point"
+            self.echo(f"[t = {when:7.2f} s] SAFETY ABORT at point "
+                      f"{'?' if point is None else point + 1}: {status.message}; {what}")
 
     def _on_point(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
             keys = _keys(status)
             self.points.append(keys)
-            modes = int(keys.get("modes", "0") or 0)
-            detail = ""
-            if modes:
-                detail = ", modes (Hz/ζ) " + "  ".join(
-                    f"{float(keys[f'mode{i}_frequency_hz']):.2f}/"
-                    f"{float(keys[f'mode{i}_damping_ratio']):.3f}" for i in range(1, modes + 1))
-            elif keys.get("lco_frequency_hz"):
-                detail = f", {float(keys['lco_frequency_hz']):.2f} Hz"
+            try:
+                modes = int(keys.get("modes", "0") or 0)
+                detail = ""
+                if modes:
+                    detail = ", modes (Hz/ζ) " + "  ".join(
+                        f"{float(keys[f'mode{i}_frequency_hz']):.2f}/"
+                        f"{float(keys[f'mode{i}_damping_ratio']):.3f}"
+                        for i in range(1, modes + 1))
+                elif keys.get("lco_frequency_hz"):
+                    detail = f", {float(keys['lco_frequency_hz']):.2f} Hz"
+            except (KeyError, ValueError):
+                detail = ""
             self.echo(f"[{self._when()}]   analysed U = {keys.get('airspeed_m_s')} m/s: "
                       f"{keys.get('motion')}{detail}")
 
@@ -148,8 +176,11 @@ class CampaignMonitor(Node):
             zw = self.flutter.get("zw.speed_m_s")
             if zw:
                 alarm = f"  ALARM: {self.flutter['alarm']}" if self.flutter.get("alarm") else ""
-                self.echo(f"[{self._when()}]   flutter prediction (Z-W): {float(zw):.2f} m/s "
-                          f"({self.flutter.get('zw.confidence')}){alarm}")
+                try:
+                    self.echo(f"[{self._when()}]   flutter prediction (Z-W): {float(zw):.2f} m/s "
+                              f"({self.flutter.get('zw.confidence')}){alarm}")
+                except ValueError:
+                    pass
 
     def _when(self) -> str:
         return f"t = {self.sim_time:7.2f} s"
@@ -159,7 +190,8 @@ class CampaignMonitor(Node):
             return
         wall = time.monotonic() - self._wall0
         rtf = (self.sim_time - self._sim0) / wall if wall > 0 else 0.0
-        where = "—" if self.current is None else f"{self.current + 1}/{self.total}"
+        point = self.point_at(self.sim_time)
+        where = "—" if point is None else f"{point + 1}/{self.total}"
         self.echo(f"[{self._when()}] point {where}  U = {self.airspeed:6.2f} m/s  "
                   f"real-time factor {rtf:4.2f}")
 
@@ -176,6 +208,7 @@ class RunOutcome:
     wall_time: float = 0.0
     simulated_time: float = 0.0
     samples_published: int | None = None
+    late_commands: int | None = None
     mode: str = "one process"
 
 
@@ -201,9 +234,12 @@ def run_campaign(campaign: Campaign, run_dir: Path, *, processes: bool = False,
                               encoding="utf-8")
     bag = run_dir / "bag"
     params = {
-        "simulator": {**campaign.simulator_parameters(), "wait_for_subscribers": 2},
+        "simulator": {**campaign.simulator_parameters(), "wait_for_subscribers": 2,
+                      "wait_for_horizon": True},
+        # the simulator and the recorder must hear every command (the bag can then be rerun)
         "excitation": {"use_sim_time": True, "programme_file": str(programme_file),
-                       "sample_rate": campaign.sample_rate},
+                       "sample_rate": campaign.sample_rate, "wait_for_subscribers": 2,
+                       "start_time": 0.0, "stop_at_end": True},
         "analyzer": {"use_sim_time": True, **campaign.analyzer_parameters()},
         "recorder": {"use_sim_time": True, "output": str(bag),
                      "topics": [itf.MEASUREMENT_BLOCKS if campaign.stream == "blocks"
@@ -249,25 +285,22 @@ def _run_in_process(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
         excitation = h.add(ExcitationNode, **params["excitation"])
         budget = _wall_budget(campaign)
 
-        def done() -> bool:
-            return monitor.stop_requested or (excitation.finished and sim.tunnel.airspeed == 0.0)
-
-        if not h.spin_until(done, budget):
+        if not h.spin_until(lambda: sim.rig.finished, budget):
             echo(f"campaign did not finish within {budget:.0f} s of wall time; stopping")
             outcome.stopped_early = True
-        if monitor.stop_requested:
-            outcome.stopped_early = True
-            h.remove(excitation)
-            monitor.pub_setpoint.publish(Float64(data=0.0))
-            h.spin_until(lambda: sim.tunnel.airspeed == 0.0, budget)
-        h.spin_for(0.3)
-        outcome.simulated_time = sim.integrator.time
-        h.pause(sim, 0.5)
-        analyzer.close_point()
-        if not analyzer.wait_for_points(120.0):
-            echo("the analyzer did not finish its last point within 120 s")
-        h.spin_for(1.0)   # the last /analysis/points and /analysis/flutter reach the recorder
+        outcome.simulated_time = sim.rig.time
         outcome.samples_published = sim.samples_published
+        outcome.late_commands = sim.rig.late_commands
+        outcome.stopped_early = outcome.stopped_early or sim.rig.trips > 0 and \
+            campaign.safety.on_abort == "stop"
+        # the run is over: everything published must reach the analyzer and the recorder
+        analyzer.close_at(sim.rig.time)
+        if not h.spin_until(lambda: analyzer.received >= sim.samples_published
+                            and analyzer.wait_for_points(0.0), 120.0):
+            echo("the analyzer did not finish its last point within 120 s")
+        h.spin_until(lambda: recorder.count(itf.MEASUREMENT_BLOCKS) >= sim.blocks_published
+                     and recorder.count(itf.POINTS) >= analyzer.points_published
+                     and recorder.count(itf.FLUTTER) >= analyzer.points_published, 30.0)
         h.remove(recorder)
         outcome.aborts = dict(monitor.aborts)
         outcome.events = list(monitor.events)
@@ -303,9 +336,7 @@ def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
         budget = _wall_budget(campaign) + 30.0
 
         def done() -> bool:
-            dead = [n for n, p in procs.items() if p.poll() is not None]
-            return bool(dead) or monitor.stop_requested or (
-                monitor.finished and monitor.airspeed == 0.0)
+            return monitor.finished or any(p.poll() is not None for p in procs.values())
 
         if not h.spin_until(done, budget):
             outcome.stopped_early = True
@@ -313,19 +344,22 @@ def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
         if dead:
             echo(f"node process(es) {dead} exited early; see {logs}")
             outcome.stopped_early = True
-        if monitor.stop_requested:
+        if monitor.aborts and campaign.safety.on_abort == "stop":
             outcome.stopped_early = True
-            procs["excitation"].send_signal(signal.SIGINT)
-            monitor.pub_setpoint.publish(Float64(data=0.0))
-            h.spin_until(lambda: monitor.airspeed == 0.0, budget)
-        # let the analyzer publish its last points (it closes them at the finish mark)
+        # the analyzer closes its last point at the rig's finished event: wait for it to go
+        # quiet, then for the recorder to write it
         quiet_since = time.monotonic()
         seen = len(monitor.points)
         while time.monotonic() - quiet_since < 3.0:
             h.spin_for(0.2)
             if len(monitor.points) != seen:
                 seen, quiet_since = len(monitor.points), time.monotonic()
-        outcome.simulated_time = monitor.sim_time
+        try:
+            outcome.simulated_time = float(monitor.final.get("time", "nan"))
+            outcome.samples_published = int(monitor.final.get("samples", ""))
+        except ValueError:
+            outcome.simulated_time = monitor.sim_time
+        outcome.late_commands = monitor.late_commands if monitor.finished else None
         for name in ("excitation", "simulator", "analyzer", "recorder"):
             proc = procs[name]
             if proc.poll() is None:

@@ -1,11 +1,14 @@
 """The ``excitation`` node: pitch-cam and shake-table command source and the test programme.
 
-On sim time (``use_sim_time`` defaults to true) it publishes, every ``segment_period``, a
-``trajectory_msgs/JointTrajectory`` segment that covers [now, now + ``lead_time``] with points
-(position, velocity, acceleration) every ``point_spacing``; the simulator interpolates them, so
-DDS jitter cannot distort the excitation. A pluck is a one-point message on joint ``root_pluck``.
-With ``programme_file`` it steps through a test programme (blade_excitation.programme), setting
-``/tunnel/airspeed_setpoint`` at each point. Interface: msg_docs/nodes/excitation.md.
+A thin adapter around :class:`blade_excitation.schedule.CommandSchedule`: on sim time
+(``use_sim_time`` defaults to true) it sends the rig, ahead of time, every command of the
+programme (or of the waveform its parameters describe) stamped with the simulated time at which
+it acts: tunnel setpoints, θ₀, plucks, the cam and table trajectories as segments, and at the
+end a stop. All of it goes on ``/excitation/command`` (``trajectory_msgs/JointTrajectory``),
+followed by the schedule horizon: every command stamped before it has been sent. The rig in
+fast mode waits for the horizon, so it never runs ahead of its commands. Each point's start is
+announced on ``/excitation/programme`` with its exact time. Interface:
+msg_docs/nodes/excitation.md.
 
 Run: ``ros2 run blade_excitation excitation --ros-args -p type:=sine -p amplitude:=0.0175
 -p frequency:=4.3``.
@@ -15,28 +18,33 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from blade_sim.rig import MAX_STAMP_NS, Command, Segment
 from blade_sim.ros import interfaces as itf
 
 from ..programme import (ExcitationSpec, ProgrammeError, TestProgramme, load_programme,
                          parse_excitation)
+from ..schedule import CommandSchedule, ProgrammeMark, ScheduledPoint
 
 __all__ = ["ExcitationNode", "main"]
 
 _SPEC_FLOATS = ("amplitude", "frequency", "f_start", "f_stop", "duration", "cycles",
                 "step_duration", "start", "stop", "ramp")
+#: Wall seconds between two top-ups of the schedule.
+TICK_PERIOD = 0.02
+#: Wall seconds between "subscribers matched" and the first command (wait_for_subscribers).
+MATCH_SETTLE_TIME = 0.5
 
 
 class ExcitationNode(Node):
-    """Publishes excitation segments ahead of time and runs the test programme."""
+    """Sends the programme's stamped commands ahead of time, then the schedule horizon."""
 
     def __init__(self, **kwargs: object) -> None:
         super().__init__("excitation", **kwargs)
@@ -52,20 +60,33 @@ class ExcitationNode(Node):
         self.declare_parameter("frequencies", [0.0], d(description="stepped sine frequencies [Hz]"))
         self.declare_parameter("programme_file", "", d(description="test programme YAML",
                                                        read_only=True))
+        self.declare_parameter("stop_at_end", False, d(
+            description="end the programme with rig_stop (the rig ramps the tunnel down and "
+                        "ends the run) instead of a setpoint of 0", read_only=True))
         for name, default, text, low, high in (
-                ("segment_period", 0.1, "seconds of sim time between segments", 0.005, 10.0),
-                ("lead_time", 0.6, "each segment covers [now, now + lead_time] [s]", 0.01, 30.0),
+                ("start_time", -1.0, "sim time at which the programme (or waveform) starts [s]; "
+                 "-1 = the node's first tick", -1.0, 1e6),
+                ("segment_period", 0.1, "sim seconds covered by one trajectory segment", 0.005,
+                 10.0),
+                ("lead_time", 2.0, "how far ahead of its clock the schedule is sent [s]", 0.01,
+                 60.0),
                 ("point_spacing", 0.002, "time between trajectory points [s]", 1e-4, 0.1),
                 ("sample_rate", 1000.0, "simulator sample rate, for the Nyquist check [Hz]",
                  10.0, 20000.0)):
-            self.declare_parameter(name, default, d(description=text, floating_point_range=[
-                FloatingPointRange(from_value=low, to_value=high, step=0.0)]))
+            self.declare_parameter(name, default, d(
+                description=text, read_only=name in ("start_time", "segment_period",
+                                                     "point_spacing"),
+                floating_point_range=[FloatingPointRange(from_value=low, to_value=high,
+                                                         step=0.0)]))
+        self.declare_parameter("wait_for_subscribers", 0, d(
+            description="send nothing until this many subscribers have matched "
+                        "/excitation/command (e.g. 2: the simulator and a recorder)",
+            read_only=True, integer_range=[IntegerRange(from_value=0, to_value=100, step=1)]))
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
         self.pub_command = self.create_publisher(JointTrajectory, itf.EXCITATION_COMMAND,
                                                  itf.COMMAND_QOS)
-        self.pub_setpoint = self.create_publisher(Float64, itf.AIRSPEED_SETPOINT, itf.COMMAND_QOS)
         self.pub_status = self.create_publisher(DiagnosticArray, itf.PROGRAMME_STATUS,
                                                 itf.STATUS_QOS)
         self.programme: TestProgramme | None = None
@@ -75,11 +96,12 @@ class ExcitationNode(Node):
             self.get_logger().info(f"programme {path}: {len(self.programme.points)} points, "
                                    f"{self.programme.duration:g} s")
         self.spec = self._spec_from_parameters()
-        self._origin: float | None = None
-        self._current_point = -1
-        self._plucks_sent: set[tuple[int, float]] = set()
-        self.finished = False
-        self.timer = self.create_timer(self._p("segment_period"), self._tick)
+        self.schedule: CommandSchedule | None = None
+        self.sent_until_ns = 0          # the horizon published so far
+        self.finished = False           # the whole programme has been sent
+        self._ready_at: float | None = None
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.timer = self.create_timer(TICK_PERIOD, self._tick, clock=self._steady)
 
     def _p(self, name: str):  # noqa: ANN202
         return self.get_parameter(name).value
@@ -116,90 +138,121 @@ class ExcitationNode(Node):
     def _apply(self, params: list[Parameter]) -> None:
         if any(p.name in (*_SPEC_FLOATS, "type", "channel", "frequencies") for p in params):
             self.spec = self._spec_from_parameters()
-            self._origin = self._now()
-            self._plucks_sent.clear()
-            self.get_logger().info(f"excitation {self.spec.type} from t = {self._origin:.3f} s")
+            if self.programme is None and self.schedule is not None:
+                # a live change: the new waveform from now on (rounded up to a trajectory
+                # point), replacing what was sent ahead for the old one
+                spacing = self.schedule.spacing_ns
+                origin = -(-self._now_ns() // spacing) * spacing
+                self.schedule = self._make_schedule(origin)
+                self.sent_until_ns = origin
+                self.get_logger().info(f"excitation {self.spec.type} from t = {origin * 1e-9:.3f} s")
 
-    # ------------------------------------------------------------------ publishing
-    def _now(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+    # ------------------------------------------------------------------ schedule
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
 
-    def _active(self, now: float) -> tuple[ExcitationSpec, float, int]:
-        """(spec, origin, point index) in force at ``now``."""
-        if self.programme is None:
-            return self.spec, self._origin or 0.0, -1
-        starts = self.programme.starts(self._origin or 0.0)
-        index = max(0, int(np.searchsorted(starts, now, side="right")) - 1)
-        return self.programme.points[index].excitation, starts[index], index
+    def _make_schedule(self, origin_ns: int) -> CommandSchedule:
+        spacing = itf.seconds_to_ns(self._p("point_spacing"))
+        segment = max(spacing, itf.seconds_to_ns(self._p("segment_period")))
+        if self.programme is not None:
+            return CommandSchedule.from_programme(self.programme, origin_ns, spacing_ns=spacing,
+                                                  segment_ns=segment,
+                                                  stop_at_end=self._p("stop_at_end"))
+        return CommandSchedule([ScheduledPoint(origin_ns, None, self.spec)], origin_ns,
+                               spacing_ns=spacing, segment_ns=segment)
+
+    def _ready(self) -> bool:
+        wanted = self._p("wait_for_subscribers")
+        if self._ready_at is None:
+            if self.pub_command.get_subscription_count() < wanted:
+                return False
+            self._ready_at = self._steady.now().nanoseconds * 1e-9 + (
+                MATCH_SETTLE_TIME if wanted else 0.0)
+        return self._steady.now().nanoseconds * 1e-9 >= self._ready_at
 
     def _tick(self) -> None:
-        now = self._now()
-        if self._origin is None:
-            self._origin = now
-        spec, origin, index = self._active(now)
-        if self.programme is not None:
-            end = self._origin + self.programme.duration
-            if now >= end:
-                if not self.finished:
-                    self.finished = True
-                    self.pub_setpoint.publish(Float64(data=0.0))
-                    self._status(len(self.programme.points), "programme finished", now)
-                    self.get_logger().info("programme finished; tunnel setpoint 0")
-                return
-            if index != self._current_point:
-                self._current_point = index
-                point = self.programme.points[index]
-                self.pub_setpoint.publish(Float64(data=point.airspeed))
-                self._status(index, f"point {index + 1}/{len(self.programme.points)}: "
-                                    f"U = {point.airspeed:g} m/s, {spec.type}", now)
-        horizon = now + self._p("lead_time")
-        if spec.pluck is not None:
-            t_pluck = origin + spec.start
-            key = (index, t_pluck)
-            if key not in self._plucks_sent and t_pluck <= horizon:
-                self._plucks_sent.add(key)
-                self._publish_points(itf.PLUCK_JOINT, np.array([max(t_pluck, now)]),
-                                     np.array([spec.pluck]), None, None)
+        if self.finished or not self._ready():
             return
-        wave = spec.waveform(origin)
-        if wave is None:
+        now = self._now_ns()
+        if self.schedule is None:
+            start = self._p("start_time")
+            origin = now if start < 0 else itf.seconds_to_ns(start)
+            self.schedule = self._make_schedule(origin)
+            self.sent_until_ns = origin
+            if self.programme is not None:
+                self.get_logger().info(f"programme starts at t = {origin * 1e-9:.3f} s")
+        target = self.schedule.horizon_after(now + itf.seconds_to_ns(self._p("lead_time")))
+        complete = self.schedule.complete_ns
+        if target <= self.sent_until_ns and (complete is None or target < complete):
             return
-        spacing = self._p("point_spacing")
-        start = math.floor(now / spacing) * spacing
-        times = start + spacing * np.arange(int(math.ceil((horizon - start) / spacing)) + 1)
-        if self.programme is not None:  # a point's excitation ends with its dwell
-            end = origin + self.programme.points[index].dwell
-            x, dx, ddx = wave.evaluate(np.minimum(times, end))
-            after = times > end
-            dx, ddx = np.where(after, 0.0, dx), np.where(after, 0.0, ddx)
-        else:
-            x, dx, ddx = wave.evaluate(times)
-        self._publish_points(spec.channel, times, x, dx, ddx)
+        self._send(self.sent_until_ns, target)
+        if complete is not None and target >= complete:
+            self.finished = True
+            target = MAX_STAMP_NS       # everything has been sent: the rig may run freely
+            self.get_logger().info("programme sent to its end")
+        self.sent_until_ns = target
+        self._publish_horizon(target)
 
-    def _publish_points(self, joint: str, times: np.ndarray, x: np.ndarray,
-                        dx: np.ndarray | None, ddx: np.ndarray | None) -> None:
+    def _send(self, start_ns: int, end_ns: int) -> None:
+        """Every item stamped in [start_ns, end_ns), in stamp order, then the programme marks."""
+        assert self.schedule is not None
+        items: list[tuple[int, int, object]] = []
+        items += [(c.stamp_ns, 1, c) for c in self.schedule.commands(start_ns, end_ns)]
+        items += [(s.start_ns, 0, s) for s in self.schedule.segments(start_ns, end_ns)]
+        for _stamp, _order, item in sorted(items, key=lambda i: (i[0], i[1])):
+            if isinstance(item, Segment):
+                self._publish_segment(item)
+            else:
+                self._publish_command(item)  # type: ignore[arg-type]
+        for mark in self.schedule.marks(start_ns, end_ns):
+            self._publish_mark(mark)
+
+    # ------------------------------------------------------------------ messages
+    @staticmethod
+    def _trajectory(joint: str, stamp_ns: int) -> JointTrajectory:
         msg = JointTrajectory()
-        itf.seconds_to_stamp(float(times[0]), msg.header.stamp)
+        itf.ns_to_stamp(stamp_ns, msg.header.stamp)
         msg.header.frame_id = itf.FRAME_ID
         msg.joint_names = [joint]
-        for i, t in enumerate(times):
-            point = JointTrajectoryPoint(positions=[float(x[i])])
-            if dx is not None:
-                point.velocities = [float(dx[i])]
-                point.accelerations = [float(ddx[i])]
-            offset = int(round((t - times[0]) * 1e9))
-            point.time_from_start = Duration(sec=offset // 1_000_000_000,
-                                             nanosec=offset % 1_000_000_000)
-            msg.points.append(point)
+        return msg
+
+    @staticmethod
+    def _point(offset_ns: int, position: float, velocity: float | None = None,
+               acceleration: float | None = None) -> JointTrajectoryPoint:
+        point = JointTrajectoryPoint(positions=[float(position)])
+        if velocity is not None:
+            point.velocities = [float(velocity)]
+            point.accelerations = [float(acceleration or 0.0)]
+        point.time_from_start = Duration(sec=offset_ns // 1_000_000_000,
+                                         nanosec=offset_ns % 1_000_000_000)
+        return point
+
+    def _publish_segment(self, segment: Segment) -> None:
+        msg = self._trajectory(segment.joint, segment.start_ns)
+        start = segment.start_ns
+        msg.points = [self._point(int(t) - start, x, v, a) for t, x, v, a in zip(
+            segment.times_ns.tolist(), segment.position.tolist(), segment.velocity.tolist(),
+            segment.acceleration.tolist())]
         self.pub_command.publish(msg)
 
-    def _status(self, index: int, text: str, now: float) -> None:
-        status = DiagnosticStatus(level=DiagnosticStatus.OK, name="blade_excitation: programme",
-                                  hardware_id="excitation", message=text)
-        status.values = [KeyValue(key="point", value=str(index)),
-                         KeyValue(key="time", value=f"{now:.6f}")]
+    def _publish_command(self, command: Command) -> None:
+        msg = self._trajectory(command.kind, int(command.stamp_ns))  # type: ignore[arg-type]
+        msg.points = [self._point(0, command.value)]
+        self.pub_command.publish(msg)
+
+    def _publish_horizon(self, horizon_ns: int) -> None:
+        msg = self._trajectory(itf.HORIZON_JOINT, horizon_ns)
+        msg.points = [self._point(0, 0.0)]
+        self.pub_command.publish(msg)
+
+    def _publish_mark(self, mark: ProgrammeMark) -> None:
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=itf.PROGRAMME_STATUS_NAME,
+                                  hardware_id="excitation", message=mark.text)
+        status.values = [KeyValue(key="point", value=str(mark.index)),
+                         KeyValue(key="time", value=repr(itf.ns_to_seconds(mark.stamp_ns))),
+                         KeyValue(key="stamp_ns", value=str(mark.stamp_ns))]
         array = DiagnosticArray(status=[status])
-        itf.seconds_to_stamp(now, array.header.stamp)
+        itf.ns_to_stamp(mark.stamp_ns, array.header.stamp)
         self.pub_status.publish(array)
 
 

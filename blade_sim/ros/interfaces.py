@@ -1,31 +1,16 @@
-"""Topic names, QoS profiles, frame and joint names shared by the three packages' nodes.
+"""The ROS side of the shared interface: QoS profiles, message builders and ``run_node``.
 
-Documented in msg_docs/ (one page per topic); change both together.
+The names themselves (topics, joints, channels, event names, block layout, stamps) are pure and
+live in :mod:`blade_sim.interface`; they are re-exported here for the nodes. Documented in
+msg_docs/ (one page per topic); change both together.
 """
 
 from __future__ import annotations
 
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 
-FRAME_ID = "blade_root"
-
-MEASUREMENTS = "/blade/measurements"          # sensor_msgs/JointState, one per sample
-MEASUREMENT_BLOCKS = "/blade/measurement_blocks"  # std_msgs/Float64MultiArray, one per tick
-EVENTS = "/blade/events"                      # diagnostic_msgs/DiagnosticArray (safety events)
-AIRSPEED = "/tunnel/airspeed"                 # std_msgs/Float64, per tick
-AIRSPEED_SETPOINT = "/tunnel/airspeed_setpoint"  # std_msgs/Float64
-EXCITATION_COMMAND = "/excitation/command"    # trajectory_msgs/JointTrajectory segments
-PROGRAMME_STATUS = "/excitation/programme"    # diagnostic_msgs/DiagnosticArray
-METRICS = "/analysis/metrics"                 # diagnostic_msgs/DiagnosticArray
-PSD = "/analysis/psd"                         # std_msgs/Float64MultiArray
-POINTS = "/analysis/points"                   # diagnostic_msgs/DiagnosticArray, per test point
-FLUTTER = "/analysis/flutter"                 # diagnostic_msgs/DiagnosticArray, predictions
-CLOCK = "/clock"                              # rosgraph_msgs/Clock
-
-CAM_JOINT = "cam_pitch"          # θ(t) of the spring support [rad]
-TABLE_JOINT = "table_lateral"    # v_b(t) of the shake table [m]
-PLUCK_JOINT = "root_pluck"       # a point = an initial root-pitch disturbance [rad] at its time
-COMMAND_JOINTS = (CAM_JOINT, TABLE_JOINT, PLUCK_JOINT)
+from ..interface import *  # noqa: F401,F403  (the shared names, pure: blade_sim/interface.py)
+from ..interface import BLOCK_TIME, seconds_to_ns
 
 #: Measurement streams: reliable so that recorders and tools receive them, and deep: a reliable
 #: KEEP_LAST *writer* drops its oldest samples once `depth` are unacknowledged, and then no reader
@@ -33,11 +18,18 @@ COMMAND_JOINTS = (CAM_JOINT, TABLE_JOINT, PLUCK_JOINT)
 MEASUREMENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.VOLATILE)
-#: Commands and setpoints: reliable, and the last ones are kept for late-joining subscribers.
-COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
+#: Commands and setpoints: reliable and deep (a schedule is sent ahead in bursts: a KEEP_LAST
+#: history that overflows would drop commands), volatile (a simulator that starts late must not
+#: receive old plucks; the command source waits for its subscribers instead).
+COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                          reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: Metrics and events.
+                         durability=DurabilityPolicy.VOLATILE)
+#: Rig events (/blade/events): kept for late joiners (the configuration event comes first, and a
+#: recorder or analyzer that matches a moment later still gets it).
+EVENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Metrics and statuses.
 STATUS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
@@ -46,13 +38,11 @@ CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                        reliability=ReliabilityPolicy.RELIABLE)
 
 
-#: Blocks of samples: one message per simulator tick; 200 blocks ≥ 4 s at 50 ticks per second.
-BLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+#: Blocks of samples (``block_samples`` each): a fast tick may publish many at once; 1000 blocks
+#: are 20 s of data at 20 samples per block.
+BLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
-#: The measurement-block format itself is pure (rosbags messages decode the same way):
-#: blade_sim/blocks.py. Re-exported here for the nodes.
-from ..blocks import BLOCK_TIME, block_rows, ns_seconds  # noqa: E402,F401
 
 
 def block_layout(channels: list[str], samples: int) -> list:
@@ -72,8 +62,17 @@ def stamp_to_seconds(stamp: object) -> float:
 
 def seconds_to_stamp(seconds: float, msg_time: object) -> object:
     """Fill a builtin_interfaces/Time from float seconds, rounding to the nearest nanosecond."""
-    total = int(round(seconds * 1e9))
-    msg_time.sec, msg_time.nanosec = divmod(total, 1_000_000_000)  # type: ignore[attr-defined]
+    return ns_to_stamp(seconds_to_ns(seconds), msg_time)
+
+
+def stamp_to_ns(stamp: object) -> int:
+    """builtin_interfaces/Time → integer nanoseconds."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)  # type: ignore[attr-defined]
+
+
+def ns_to_stamp(ns: int, msg_time: object) -> object:
+    """Fill a builtin_interfaces/Time from integer nanoseconds."""
+    msg_time.sec, msg_time.nanosec = divmod(int(ns), 1_000_000_000)  # type: ignore[attr-defined]
     return msg_time
 
 

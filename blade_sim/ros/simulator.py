@@ -1,9 +1,17 @@
 """The ``simulator`` node: the rig (blade, root, tunnel, instruments) as a ROS 2 node.
 
-It owns time. A wall-clock timer ticks at ``tick_rate``; each tick integrates the core model on
-the exact sample grid up to the paced target time (``rate_factor`` × wall time; 0 = unpaced) and
-publishes every new sample, stamped with its simulated time, plus ``/clock``. Interface:
-msg_docs/nodes/simulator.md and the topic pages.
+A thin adapter around :class:`blade_sim.rig.Rig`, which holds all of the physics (integrator,
+tunnel, instruments, noise, safety interlock, the schedule of stamped commands). This node only
+declares the parameters, converts messages to rig commands and samples to messages, and paces
+the rig: a wall-clock timer ticks at ``tick_rate``; each tick advances the rig on its exact
+sample grid up to the paced target time (``rate_factor`` × wall time; 0 = unpaced) and
+publishes every new sample stamped with its simulated time, plus ``/clock``.
+
+In fast and unpaced modes with ``wait_for_horizon`` it never integrates past the schedule
+horizon of its command source (it waits instead), so no command is ever late and a run is the
+same experiment at any pace. In real time (``rate_factor`` ≤ 1) it keeps pace, and a command
+that arrives after its stamp is applied at the next sample and reported as late on
+``/blade/events``. Interface: msg_docs/nodes/simulator.md and the topic pages.
 
 Run: ``ros2 run blade_sim simulator --ros-args -p airspeed:=15.0`` (or the ``blade-simulator``
 console script).
@@ -12,6 +20,7 @@ console script).
 from __future__ import annotations
 
 import array
+import json
 import math
 import time
 
@@ -26,17 +35,18 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from .. import BladeSystem, DivergenceLimits, Excitation, Integrator, OperatingPoint, load_blade
-from ..commands import CommandBuffer
 from ..errors import BladeSimError
-from ..tunnel import MAX_AIRSPEED, Tunnel, check_airspeed
+from ..params import shipped_blade_path
+from ..rig import (NOISE, RAMP_RATE, Command, NoiseLevels, Rig, RigEvent,
+                   commands_from_trajectory, rig_config_from_parameters)
+from ..tunnel import MAX_AIRSPEED, check_airspeed
 from . import interfaces as itf
 
 __all__ = ["SimulatorNode", "main"]
 
 #: Most samples published in one tick (kept below the measurement QoS depth).
 MAX_SAMPLES_PER_TICK = 100
-#: The same when only blocks are published (one message per tick, whatever its size).
+#: The same when only blocks are published.
 MAX_BLOCK_SAMPLES_PER_TICK = 2000
 #: Fraction of a tick period the simulator may spend integrating and publishing. The rest is
 #: left to the subscribers: in one process (one executor, one GIL) a simulator that is always
@@ -46,6 +56,11 @@ MAX_BLOCK_SAMPLES_PER_TICK = 2000
 TICK_DUTY = 0.5
 #: Wall seconds between "subscribers matched" and the first sample (wait_for_subscribers).
 MATCH_SETTLE_TIME = 0.5
+_LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,
+           "error": DiagnosticStatus.ERROR}
+#: Parameters that reach the rig as commands when changed live.
+_LIVE = ("airspeed", "airspeed_ramp_rate", "setting_angle", "noise_angle", "noise_deflection",
+         "noise_strain")
 
 
 def _float(name: str, default: float, description: str, low: float, high: float, *,
@@ -56,18 +71,71 @@ def _float(name: str, default: float, description: str, low: float, high: float,
                                                  step=0.0)])
 
 
+def _int(name: str, default: int, description: str, low: int, high: int
+         ) -> tuple[str, int, ParameterDescriptor]:
+    return name, int(default), ParameterDescriptor(
+        description=description, read_only=True,
+        integer_range=[IntegerRange(from_value=low, to_value=high, step=1)])
+
+
 class SimulatorNode(Node):
     """Simulated Tang-Dowell rig publishing measurements on an exact sample grid."""
 
     def __init__(self, **kwargs: object) -> None:
         super().__init__("simulator", **kwargs)
+        self._declare_parameters()
+        self._syncing = False
+        self.add_on_set_parameters_callback(self._validate)
+        self.add_post_set_parameters_callback(self._apply)
+        p = self._param
+        self.parameters = {name: self._param(name) for name in self._rig_parameters}
+        self.rig = Rig(rig_config_from_parameters(self.parameters))
+        self._prime_kernel()
+        self.model = self.rig.config.model
+        self.sample_rate = self.rig.fs
+        self.channels = list(self.rig.channels)
+        self.samples_published = 0
+        self.blocks_published = 0
+        self.horizon_ns: int | None = None
+        self.horizon_waits = 0
+        self._block_samples = int(p("block_samples"))
+        self._pending: list[tuple[np.ndarray, np.ndarray]] = []
+        self._pending_count = 0
+
+        self.pub_measurements = self.create_publisher(JointState, itf.MEASUREMENTS,
+                                                      itf.MEASUREMENT_QOS)
+        self.pub_blocks = self.create_publisher(Float64MultiArray, itf.MEASUREMENT_BLOCKS,
+                                                itf.BLOCK_QOS)
+        self._publish_samples = bool(p("publish_samples"))
+        self._publish_blocks = bool(p("publish_blocks"))
+        self.pub_clock = self.create_publisher(Clock, itf.CLOCK, itf.CLOCK_QOS)
+        self.pub_airspeed = self.create_publisher(Float64, itf.AIRSPEED, itf.STATUS_QOS)
+        self.pub_events = self.create_publisher(DiagnosticArray, itf.EVENTS, itf.EVENT_QOS)
+        self.create_subscription(Float64, itf.AIRSPEED_SETPOINT, self._on_setpoint, itf.COMMAND_QOS)
+        self.create_subscription(JointTrajectory, itf.EXCITATION_COMMAND, self._on_command,
+                                 itf.COMMAND_QOS)
+        self._started = False
+        self._wall_start = time.monotonic() + p("start_delay")
+        self._sim_start = self.rig.time
+        self._publish_clock(self.rig.stamp_ns)
+        self._tick_period = 1.0 / p("tick_rate")
+        self._cost_per_sample = 2e-5   # wall s per sample, learned (exponential average)
+        self.timer = self.create_timer(self._tick_period, self._tick)
+        self.get_logger().info(
+            f"{self.model.name}: N={self.model.discretisation.modes}, "
+            f"NN={self.model.discretisation.strips}, {self.sample_rate:g} Hz, rate factor "
+            f"{p('rate_factor'):g}, {len(self.channels)} channels on {itf.MEASUREMENTS}")
+
+    # ------------------------------------------------------------------ parameters
+    def _declare_parameters(self) -> None:
         desc = ParameterDescriptor
         self.declare_parameter("blade_file", "model_II", desc(
             description="blade YAML file or shipped model name", read_only=True))
         self.declare_parameter("root_condition", "", desc(
             description="clamped or spring; empty keeps the blade file's", read_only=True))
         for name, default, d in (
-                _float("airspeed", 0.0, "tunnel airspeed setpoint [m/s] (live)", 0.0, MAX_AIRSPEED),
+                _float("airspeed", 0.0, "tunnel airspeed setpoint [m/s] (live); the tunnel is at "
+                       "this speed at the first sample", 0.0, MAX_AIRSPEED),
                 _float("airspeed_ramp_rate", 2.0, "tunnel ramp rate [m/s^2] (live)", 0.01, 50.0),
                 _float("setting_angle", 0.0, "root setting theta_0 [rad] (live)", -0.5, 0.5),
                 _float("freeplay_half_width", -1.0,
@@ -99,88 +167,39 @@ class SimulatorNode(Node):
             description="publish one sensor_msgs/JointState per sample on /blade/measurements",
             read_only=True))
         self.declare_parameter("publish_blocks", True, desc(
-            description="publish each tick's samples as one Float64MultiArray on "
-                        "/blade/measurement_blocks (for high rates)", read_only=True))
+            description="publish the samples in blocks of block_samples, one Float64MultiArray "
+                        "each, on /blade/measurement_blocks (for high rates)", read_only=True))
         self.declare_parameter("geometric_nonlinearity", True, desc(
             description="type 1 (true) or type 0 (false)", read_only=True))
         self.declare_parameter("stall", True, desc(
             description="ONERA stall equations on (Case B) or attached flow only", read_only=True))
-        for name, text in (("modes", "N per direction; 0 keeps the blade file's"),
-                           ("strips", "NN aerodynamic strips; 0 keeps the blade file's")):
-            self.declare_parameter(name, 0, desc(description=text, read_only=True, integer_range=[
-                IntegerRange(from_value=0, to_value=64, step=1)]))
-        self.declare_parameter("noise_seed", 0, desc(description="sensor noise seed",
-                                                     read_only=True))
-        self.declare_parameter("wait_for_subscribers", 0, desc(
-            description="do not start until this many subscribers have matched "
-                        "/blade/measurements and /blade/measurement_blocks (e.g. 1 for a "
-                        "recorder)", read_only=True,
-            integer_range=[IntegerRange(from_value=0, to_value=100, step=1)]))
-        self._excitation_latched = False
-        self._started = False
-        self.add_on_set_parameters_callback(self._validate)
-        self.add_post_set_parameters_callback(self._apply)
+        self.declare_parameter("on_trip", "continue", desc(
+            description="after a safety trip: continue (latched until a new airspeed setpoint) "
+                        "or stop (the run ends once the tunnel is at rest)", read_only=True))
+        self.declare_parameter("wait_for_horizon", False, desc(
+            description="follow the command source's schedule horizon: start at its first "
+                        "horizon and, in fast and unpaced modes, never integrate past the latest "
+                        "(no command is then late; a run is the same at any pace)",
+            read_only=True))
+        for name, default, d in (
+                _int("modes", 0, "N per direction; 0 keeps the blade file's", 0, 64),
+                _int("strips", 0, "NN aerodynamic strips; 0 keeps the blade file's", 0, 64),
+                _int("noise_seed", 0, "sensor noise seed (the noise of sample k depends only on "
+                     "the seed and k)", 0, 2**31 - 1),
+                _int("block_samples", 20, "samples per measurement block; blocks hold the samples "
+                     "k·n+1 … (k+1)·n, whatever the pace", 1, MAX_BLOCK_SAMPLES_PER_TICK),
+                _int("wait_for_subscribers", 0, "do not start until this many subscribers have "
+                     "matched /blade/measurements and /blade/measurement_blocks (e.g. 1 for a "
+                     "recorder)", 0, 100)):
+            self.declare_parameter(name, default, d)
 
-        p = self._param
-        overrides = {}
-        if p("root_condition"):
-            overrides["root.condition"] = p("root_condition")
-        if p("freeplay_half_width") >= 0.0:
-            overrides["root.freeplay_half_width"] = p("freeplay_half_width")
-        if p("modes"):
-            overrides["discretisation.modes"] = p("modes")
-        if p("strips"):
-            overrides["discretisation.strips"] = p("strips")
-        self.model = load_blade(p("blade_file"), overrides)
-        self.cam = CommandBuffer("cam_pitch")
-        self.table = CommandBuffer("table_lateral")
-        has_spring = self.model.root.condition == "spring"
-        self.system = BladeSystem(
-            self.model,
-            OperatingPoint(airspeed=0.0, setting_angle=p("setting_angle"),
-                           geometric_nonlinearity=p("geometric_nonlinearity"), stall=p("stall")),
-            Excitation(pitch=self.cam if has_spring else None, lateral=self.table))
-        self.sample_rate = p("sample_rate")
-        # the tunnel starts at its initial setpoint and ramps only on later changes
-        self.tunnel = Tunnel(p("airspeed"), p("airspeed"), p("airspeed_ramp_rate"))
-        self.limits = DivergenceLimits(p("limit_tip_deflection"), p("limit_twist"))
-        initial = (self.system.pluck_state(p("initial_root_pitch"))
-                   if has_spring and p("initial_root_pitch") else None)
-        self.integrator = Integrator(self.system, sample_rate=self.sample_rate,
-                                     initial_state=initial, limits=self.limits)
-        self._prime_kernel()
-        self._plucks: list[tuple[float, float]] = []
-        self._rng = np.random.default_rng(int(p("noise_seed")))
-        self.channels = [*self.system.output_channels, "cam_pitch", "table_acceleration", "airspeed"]
-        self._noise_class = np.array([self._channel_class(c) for c in self.channels])
-        self.divergences = 0
-        self.samples_published = 0
-        self._excitation_latched = False
+    #: The parameters that make the rig (rig_config_from_parameters) and its first sample.
+    _rig_parameters = ("blade_file", "root_condition", "freeplay_half_width", "modes", "strips",
+                       "sample_rate", "setting_angle", "geometric_nonlinearity", "stall",
+                       "airspeed", "airspeed_ramp_rate", "noise_angle", "noise_deflection",
+                       "noise_strain", "noise_seed", "limit_twist", "limit_tip_deflection",
+                       "initial_root_pitch", "on_trip")
 
-        self.pub_measurements = self.create_publisher(JointState, itf.MEASUREMENTS,
-                                                      itf.MEASUREMENT_QOS)
-        self.pub_blocks = self.create_publisher(Float64MultiArray, itf.MEASUREMENT_BLOCKS,
-                                                itf.BLOCK_QOS)
-        self._publish_samples = bool(p("publish_samples"))
-        self._publish_blocks = bool(p("publish_blocks"))
-        self.pub_clock = self.create_publisher(Clock, itf.CLOCK, itf.CLOCK_QOS)
-        self.pub_airspeed = self.create_publisher(Float64, itf.AIRSPEED, itf.STATUS_QOS)
-        self.pub_events = self.create_publisher(DiagnosticArray, itf.EVENTS, itf.STATUS_QOS)
-        self.create_subscription(Float64, itf.AIRSPEED_SETPOINT, self._on_setpoint, itf.COMMAND_QOS)
-        self.create_subscription(JointTrajectory, itf.EXCITATION_COMMAND, self._on_command,
-                                 itf.COMMAND_QOS)
-        self._wall_start = time.monotonic() + p("start_delay")
-        self._sim_start = self.integrator.time
-        self._publish_clock(self.integrator.time)
-        self._tick_period = 1.0 / p("tick_rate")
-        self._cost_per_sample = 2e-5   # wall s per sample, learned (exponential average)
-        self.timer = self.create_timer(self._tick_period, self._tick)
-        self.get_logger().info(
-            f"{self.model.name}: N={self.model.discretisation.modes}, "
-            f"NN={self.model.discretisation.strips}, {self.sample_rate:g} Hz, rate factor "
-            f"{p('rate_factor'):g}, {len(self.channels)} channels on {itf.MEASUREMENTS}")
-
-    # ------------------------------------------------------------------ parameters
     def _param(self, name: str):  # noqa: ANN202
         return self.get_parameter(name).value
 
@@ -191,6 +210,9 @@ class SimulatorNode(Node):
                     check_airspeed(prm.value)
                 except BladeSimError as exc:
                     return SetParametersResult(successful=False, reason=str(exc))
+            if prm.name == "on_trip" and prm.value not in ("continue", "stop"):
+                return SetParametersResult(successful=False,
+                                           reason="on_trip must be continue or stop")
             if prm.name == "use_sim_time" and prm.value:
                 return SetParametersResult(
                     successful=False, reason="the simulator owns time (it publishes /clock); "
@@ -198,91 +220,95 @@ class SimulatorNode(Node):
         return SetParametersResult(successful=True)
 
     def _apply(self, params: list[Parameter]) -> None:
+        if self._syncing or not hasattr(self, "rig"):
+            return
         for prm in params:
             if prm.name == "airspeed":
-                if prm.value > 0.0 and self._excitation_latched:
-                    self._excitation_latched = False
-                    self.get_logger().info("safety latch released by a new airspeed setpoint")
-                self.tunnel.set(prm.value)
-                self.get_logger().info(f"airspeed setpoint {prm.value:g} m/s")
+                self._schedule(Command(itf.AIRSPEED_JOINT, float(prm.value)))
             elif prm.name == "airspeed_ramp_rate":
-                self.tunnel.ramp_rate = prm.value
+                self._schedule(Command(RAMP_RATE, float(prm.value)))
             elif prm.name == "setting_angle":
-                self.system.setting_angle = prm.value
+                self._schedule(Command(itf.SETTING_ANGLE_JOINT, float(prm.value)))
+            elif prm.name.startswith("noise_") and prm.name != "noise_seed":
+                self._schedule(Command(NOISE, NoiseLevels(
+                    self._param("noise_angle"), self._param("noise_deflection"),
+                    self._param("noise_strain"))))
             elif prm.name == "rate_factor":
-                self._wall_start, self._sim_start = time.monotonic(), self.integrator.time
+                self._wall_start, self._sim_start = time.monotonic(), self.rig.time
 
     # ------------------------------------------------------------------ inputs
-    def _on_setpoint(self, msg: Float64) -> None:
-        if msg.data == self.tunnel.setpoint:
-            return
+    def _schedule(self, command: object) -> bool:
         try:
-            self.tunnel.set(msg.data)
+            self.rig.schedule(command)  # type: ignore[arg-type]
         except BladeSimError as exc:
-            self.get_logger().error(f"rejected airspeed setpoint: {exc}")
-            return
-        # keep the parameter in step with the setpoint (as `ros2 param get` shows it)
-        self.set_parameters([Parameter("airspeed", value=float(msg.data))])
+            self.get_logger().error(f"rejected command: {exc}")
+            return False
+        return True
+
+    def _on_setpoint(self, msg: Float64) -> None:
+        """An unstamped setpoint: applied at the next sample (an operator's command)."""
+        self._schedule(Command(itf.AIRSPEED_JOINT, msg.data))
 
     def _on_command(self, msg: JointTrajectory) -> None:
-        if self._excitation_latched:
-            self.get_logger().warn("excitation command ignored: safety stop latched until a new "
-                                   "airspeed setpoint", throttle_duration_sec=5.0)
-            return
-        unknown = [j for j in msg.joint_names if j not in itf.COMMAND_JOINTS]
-        if unknown:
-            self.get_logger().error(f"rejected command: unknown joint names {unknown}; "
-                                    f"expected a subset of {list(itf.COMMAND_JOINTS)}")
-            return
-        t0 = itf.stamp_to_seconds(msg.header.stamp)
-        times = np.array([t0 + p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
-                          for p in msg.points])
         try:
-            for j, joint in enumerate(msg.joint_names):
-                pos = [p.positions[j] for p in msg.points]
-                if joint == itf.PLUCK_JOINT:
-                    if not np.all(np.isfinite(pos)):
-                        raise BladeSimError("root_pluck: a position is NaN or infinite")
-                    self._plucks.extend(zip(times.tolist(), pos))
-                    continue
-                vel = [p.velocities[j] if len(p.velocities) > j else 0.0 for p in msg.points]
-                acc = [p.accelerations[j] if len(p.accelerations) > j else 0.0 for p in msg.points]
-                (self.cam if joint == itf.CAM_JOINT else self.table).add(times, pos, vel, acc)
-        except (BladeSimError, IndexError) as exc:
-            self.get_logger().error(f"rejected command segment: {exc}")
+            commands, horizon = commands_from_trajectory(msg)
+        except BladeSimError as exc:
+            self.get_logger().error(f"rejected command message: {exc}")
+            return
+        for command in commands:
+            if not self._schedule(command):
+                return
+        if horizon is not None and (self.horizon_ns is None or horizon > self.horizon_ns):
+            self.horizon_ns = horizon
 
     def _prime_kernel(self) -> None:
-        """Load the compiled kernel now, on a throw-away integrator, not in the first tick.
+        """Load the compiled kernel now, on a throw-away rig, not in the first tick.
 
         The first call of a numba kernel in a process loads it from the on-disk cache (~0.2 s);
         in the first tick that delayed the first samples by 0.2 s and, through the learned
         cost per sample, capped the next ~30 ticks (measured in benchmarks/bench_soak.py)."""
         try:
-            Integrator(self.system, sample_rate=self.sample_rate,
-                       initial_state=self.integrator.y.copy(),
-                       limits=self.limits).advance(1)
+            Rig(self.rig.config).advance(1)
         except Exception as exc:  # noqa: BLE001  (a failure here shows again in the first tick)
             self.get_logger().debug(f"kernel priming failed: {exc}")
 
     # ------------------------------------------------------------------ the tick
-    def _tick(self) -> None:
+    @property
+    def fast(self) -> bool:
+        """Fast or unpaced (rate factor 0 or > 1): the horizon is followed."""
+        rate = self._param("rate_factor")
+        return rate == 0.0 or rate > 1.0
+
+    def _ready(self) -> bool:
+        """Start conditions: the start delay, the subscribers, the first horizon."""
         if time.monotonic() < self._wall_start:
+            return False
+        wanted = self._param("wait_for_subscribers")
+        if (self.pub_measurements.get_subscription_count()
+                + self.pub_blocks.get_subscription_count()) < wanted:
+            return False
+        if self._param("wait_for_horizon") and self.horizon_ns is None:
+            return False
+        self._started = True
+        # The writer sees a reader before that reader has matched the writer, and a volatile
+        # reader drops samples from writers it does not know yet: let matching settle.
+        settle = MATCH_SETTLE_TIME if wanted else 0.0
+        self._wall_start = time.monotonic() + settle  # pacing starts with the first sample
+        if wanted:
+            self.get_logger().info(f"{wanted} subscriber(s) matched; starting in {settle:g} s")
+        self._publish_configuration()
+        return False
+
+    def _tick(self) -> None:
+        if self.rig.finished:
             return
         if not self._started:
-            wanted = self._param("wait_for_subscribers")
-            if (self.pub_measurements.get_subscription_count()
-                    + self.pub_blocks.get_subscription_count()) < wanted:
-                return
-            self._started = True
-            # The writer sees a reader before that reader has matched the writer, and a volatile
-            # reader drops samples from writers it does not know yet: let matching settle.
-            settle = MATCH_SETTLE_TIME if wanted else 0.0
-            self._wall_start = time.monotonic() + settle  # pacing starts with the first sample
-            if wanted:
-                self.get_logger().info(f"{wanted} subscriber(s) matched; starting in {settle:g} s")
+            self._ready()
+            return
+        if time.monotonic() < self._wall_start:
             return
         rate = self._param("rate_factor")
-        now = self.integrator.time
+        now = self.rig.time
         most = MAX_SAMPLES_PER_TICK if self._publish_samples else MAX_BLOCK_SAMPLES_PER_TICK
         cap = max(1, min(most, int(TICK_DUTY * self._tick_period / self._cost_per_sample)))
         if rate == 0.0:
@@ -294,109 +320,122 @@ class SimulatorNode(Node):
                 return
             if samples == cap:  # falling behind: do not try to catch up later
                 self._wall_start, self._sim_start = time.monotonic(), now + samples / self.sample_rate
+        horizon = self.horizon_ns if self._param("wait_for_horizon") and self.fast else None
+        if horizon is not None and self.rig.samples_before(horizon) < samples:
+            self.horizon_waits += 1
         work_start = time.monotonic()
-        speed = self.tunnel.advance(samples / self.sample_rate)
-        self.system.airspeed = speed
-        times, outputs, excitation = self._advance(samples)
-        self._publish(times, outputs, excitation, speed)
-        cost = (time.monotonic() - work_start) / samples
-        self._cost_per_sample = 0.8 * self._cost_per_sample + 0.2 * cost
-        self.cam.prune(self.integrator.time - 1.0)
-        self.table.prune(self.integrator.time - 1.0)
-
-    def _advance(self, samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Integrate ``samples`` grid points, applying plucks and handling divergence."""
-        parts_t, parts_o, parts_e = [], [], []
-        remaining = samples
-        while remaining > 0:
-            chunk = remaining
-            due = [p for p in self._plucks if p[0] <= self.integrator.time + 1e-12]
-            for pluck in due:
-                self._plucks.remove(pluck)
-                if self.system.structure.spring is not None:
-                    self.integrator.y = self.integrator.y + self.system.pluck_state(pluck[1])
-            future = [p[0] for p in self._plucks]
-            if future:
-                steps = int(math.ceil((min(future) - self.integrator.time) * self.sample_rate - 1e-9))
-                chunk = max(1, min(chunk, steps))
-            t, out, exc, _ = self.integrator.advance(chunk)
-            parts_t.append(t)
-            parts_o.append(out)
-            parts_e.append(exc)
-            remaining -= t.size
-            if self.integrator.diverged:
-                self._on_divergence()
-        return np.concatenate(parts_t), np.vstack(parts_o), np.vstack(parts_e)
-
-    def _on_divergence(self) -> None:
-        """Safety interlock: report, stop the excitation, ramp the tunnel down, restart at rest."""
-        self.divergences += 1
-        reason = self.integrator.message
-        t = self.integrator.time
-        self.get_logger().error(f"safety stop at t = {t:.3f} s: {reason}")
-        self.tunnel.set(0.0)
-        self.set_parameters([Parameter("airspeed", value=0.0)])
-        for buffer in (self.cam, self.table):  # stop the cam and the table where they are
-            buffer.add([t + 1e-9], [buffer(t)[0]])
-        self._plucks.clear()
-        self._excitation_latched = True
-        event = DiagnosticStatus(level=DiagnosticStatus.ERROR, name="blade_sim: safety",
-                                 hardware_id="simulator", message=f"divergence: {reason}")
-        event.values = [KeyValue(key="time", value=f"{t:.6f}"),
-                        KeyValue(key="airspeed", value=f"{self.system.airspeed:.6g}"),
-                        KeyValue(key="action", value="excitation stopped, tunnel ramping to 0, "
-                                 "blade restarted at rest")]
-        array = DiagnosticArray(status=[event])
-        itf.seconds_to_stamp(t, array.header.stamp)
-        self.pub_events.publish(array)
-        self.integrator = Integrator(self.system, sample_rate=self.sample_rate,
-                                     start_time=t, limits=self.limits)
+        out = self.rig.advance(samples, horizon_ns=horizon)
+        self._publish(out.stamps_ns, out.values)
+        self._publish_events(self.rig.pop_events())
+        if len(out):
+            cost = (time.monotonic() - work_start) / len(out)
+            self._cost_per_sample = 0.8 * self._cost_per_sample + 0.2 * cost
 
     # ------------------------------------------------------------------ outputs
-    @staticmethod
-    def _channel_class(name: str) -> int:
-        if name.startswith("strain"):
-            return 2
-        if name in ("tip_lag", "tip_flap"):
-            return 1
-        if name.endswith("twist") or name in ("root_pitch", "cam_pitch"):
-            return 0
-        return -1
+    def _publish(self, stamps_ns: np.ndarray, values: np.ndarray) -> None:
+        if stamps_ns.size:
+            if self._publish_samples:
+                for stamp, row in zip(stamps_ns.tolist(), values.tolist()):
+                    msg = JointState()
+                    itf.ns_to_stamp(stamp, msg.header.stamp)
+                    msg.header.frame_id = itf.FRAME_ID
+                    msg.name = self.channels
+                    msg.position = row
+                    self.pub_measurements.publish(msg)
+            if self._publish_blocks:
+                self._pending.append((stamps_ns, values))
+                self._pending_count += stamps_ns.size
+                self._publish_blocks_due()
+            self.samples_published += stamps_ns.size
+            self._publish_clock(int(stamps_ns[-1]))
+        if self.rig.finished and self._pending_count:
+            self._publish_blocks_due(flush=True)
+        if stamps_ns.size:
+            self.pub_airspeed.publish(Float64(data=float(values[-1, -1])))
 
-    def _publish(self, times: np.ndarray, outputs: np.ndarray, excitation: np.ndarray,
-                 speed: float) -> None:
-        if times.size == 0:
-            return
-        values = np.column_stack([outputs, excitation[:, 0], excitation[:, 2],
-                                  np.full(times.size, speed)])
-        noise = np.array([self._param("noise_angle"), self._param("noise_deflection"),
-                          self._param("noise_strain")])
-        if np.any(noise > 0):
-            std = np.where(self._noise_class >= 0, noise[np.maximum(self._noise_class, 0)], 0.0)
-            values = values + self._rng.normal(size=values.shape) * std
-        if self._publish_samples:
-            for t, row in zip(times, values):
-                msg = JointState()
-                itf.seconds_to_stamp(float(t), msg.header.stamp)
-                msg.header.frame_id = itf.FRAME_ID
-                msg.name = self.channels
-                msg.position = row.tolist()
-                self.pub_measurements.publish(msg)
-        if self._publish_blocks:
-            block = Float64MultiArray()
-            block.layout.dim = itf.block_layout(self.channels, times.size)
-            packed = array.array("d")
-            packed.frombytes(np.ascontiguousarray(
-                np.column_stack([itf.ns_seconds(times), values]), dtype=np.float64).tobytes())
-            block.data = packed
-            self.pub_blocks.publish(block)
-        self.samples_published += times.size
-        self._publish_clock(float(times[-1]))
-        self.pub_airspeed.publish(Float64(data=float(speed)))
+    def _publish_blocks_due(self, *, flush: bool = False) -> None:
+        """Every complete block of ``block_samples`` (aligned on the sample index), and the
+        last partial one when the run has finished."""
+        stamps = np.concatenate([s for s, _ in self._pending])
+        values = np.concatenate([v for _, v in self._pending])
+        n = self._block_samples
+        # sample indices of the pending rows: the last pending row is the rig's current sample
+        last_index = self.rig.index
+        indices = np.arange(last_index - stamps.size + 1, last_index + 1)
+        ends = np.flatnonzero(indices % n == 0)
+        start = 0
+        for end in ends:
+            self._publish_block(stamps[start:end + 1], values[start:end + 1])
+            start = end + 1
+        if flush and start < stamps.size:
+            self._publish_block(stamps[start:], values[start:])
+            start = stamps.size
+        self._pending = [(stamps[start:], values[start:])] if start < stamps.size else []
+        self._pending_count = stamps.size - start
 
-    def _publish_clock(self, t: float) -> None:
+    def _publish_block(self, stamps_ns: np.ndarray, values: np.ndarray) -> None:
+        block = Float64MultiArray()
+        block.layout.dim = itf.block_layout(self.channels, stamps_ns.size)
+        packed = array.array("d")
+        packed.frombytes(np.ascontiguousarray(
+            np.column_stack([itf.stamps_to_seconds(stamps_ns), values]),
+            dtype=np.float64).tobytes())
+        block.data = packed
+        self.pub_blocks.publish(block)
+        self.blocks_published += 1
+
+    def _publish_events(self, events: list[RigEvent]) -> None:
+        for event in events:
+            status = DiagnosticStatus(level=_LEVELS[event.level], name=itf.EVENT_NAMES[event.kind],
+                                      hardware_id="simulator", message=event.message)
+            status.values = [KeyValue(key=k, value=v) for k, v in event.values.items()]
+            array_msg = DiagnosticArray(status=[status])
+            itf.ns_to_stamp(event.stamp_ns, array_msg.header.stamp)
+            array_msg.header.frame_id = itf.FRAME_ID
+            self.pub_events.publish(array_msg)
+            if event.level == "error":
+                self.get_logger().error(f"{event.message} (t = {event.stamp_ns * 1e-9:.4f} s)")
+            elif event.level == "warn":
+                self.get_logger().warning(event.message, throttle_duration_sec=2.0)
+            if event.kind == "command" and event.values.get("command") == itf.AIRSPEED_JOINT:
+                self._sync_airspeed_parameter(float(event.values["value"]))
+
+    def _sync_airspeed_parameter(self, value: float) -> None:
+        """Keep ``airspeed`` (as ``ros2 param get`` shows it) at the setpoint in force."""
+        self._syncing = True
+        try:
+            self.set_parameters([Parameter("airspeed", value=value)])
+        finally:
+            self._syncing = False
+
+    def _publish_configuration(self) -> None:
+        """The rig's parameters at its first sample, and the blade file's text: with the
+        commands, all that ``blade-tunnel bag rerun`` needs to re-simulate the run."""
+        blade = str(self.parameters["blade_file"])
+        try:
+            from pathlib import Path
+
+            path = Path(blade) if Path(blade).exists() else shipped_blade_path(blade)
+            blade_text, blade_dir = path.read_text(encoding="utf-8"), str(path.resolve().parent)
+        except (OSError, ValueError):
+            blade_text, blade_dir = "", ""
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=itf.EVENT_NAMES["configuration"],
+                                  hardware_id="simulator",
+                                  message=f"{self.model.name} at {self.sample_rate:g} Hz")
+        status.values = [KeyValue(key="parameters", value=json.dumps(self.parameters,
+                                                                     sort_keys=True)),
+                         KeyValue(key="blade_text", value=blade_text),
+                         KeyValue(key="blade_dir", value=blade_dir),
+                         KeyValue(key="channels", value="|".join(self.channels)),
+                         KeyValue(key="block_samples", value=str(self._block_samples))]
+        msg = DiagnosticArray(status=[status])
+        itf.ns_to_stamp(self.rig.stamp_ns, msg.header.stamp)
+        msg.header.frame_id = itf.FRAME_ID
+        self.pub_events.publish(msg)
+
+    def _publish_clock(self, stamp_ns: int) -> None:
         msg = Clock()
-        itf.seconds_to_stamp(t, msg.clock)
+        itf.ns_to_stamp(stamp_ns, msg.clock)
         self.pub_clock.publish(msg)
 
 

@@ -55,13 +55,49 @@ def test_bad_points_are_rejected_and_nothing_is_stored(times, values, match):
     assert buf.size == 0
 
 
-def test_tunnel_ramps_at_its_rate_and_rejects_bad_setpoints():
-    tunnel = Tunnel(10.0, 10.0, ramp_rate=2.0)
-    tunnel.set(15.0)
-    assert tunnel.advance(1.0) == pytest.approx(12.0)
-    assert tunnel.advance(10.0) == 15.0
+def test_segments_replace_their_span_only_whatever_the_arrival_order(rng):
+    """Chunks that share their end points give one command in any order of arrival."""
+    sine = Sine(0.02, 4.3, ramp=0.1)
+    chunks = []
+    for j in range(8):
+        t = 0.1 * j + 0.002 * np.arange(51)
+        chunks.append((t, *sine.evaluate(t)))
+    x = np.linspace(0.0, 0.8, 4001)
+    reference = CommandBuffer()
+    for chunk in chunks:
+        reference.add(*chunk)
+    expected = reference.evaluate(x)
+    np.testing.assert_allclose(expected[0], sine.evaluate(x)[0], atol=1e-11)
+    for _ in range(5):
+        shuffled = CommandBuffer()
+        for i in rng.permutation(len(chunks)):
+            shuffled.add(*chunks[i])
+        for got, want in zip(shuffled.evaluate(x), expected):
+            assert np.array_equal(got, want)
+
+
+def test_a_gap_between_segments_holds_the_last_value():
+    buf = CommandBuffer()
+    buf.add([0.0, 1.0], [0.0, 0.2], [0.2, 0.2])
+    buf.add([4.0, 5.0], [-1.0, 3.0], [4.0, 4.0])
+    v, dv, _ = buf.evaluate(np.array([1.0, 2.0, 3.999, 4.0, 4.5]))
+    np.testing.assert_array_equal(v[:3], 0.2)          # held across the gap, not interpolated
+    np.testing.assert_array_equal(dv[1:3], 0.0)
+    assert v[3] == -1.0 and -1.0 < v[4] < 3.0
+    assert buf(0.0) == (0.0, 0.2, 0.0)                 # on a point: its values exactly
+
+
+def test_tunnel_ramps_sample_by_sample_however_the_run_is_cut():
+    tunnel = Tunnel(10.0, ramp_rate=2.0, sample_rate=1000.0)
+    tunnel.set(15.0, 0)
+    assert tunnel.speed(1000) == pytest.approx(12.0)
+    assert tunnel.speed(2500) == 15.0 and tunnel.at_rest_from(0) == 2500
+    pieces = np.concatenate([tunnel.speeds(0, 700), tunnel.speeds(700, 2300)])
+    np.testing.assert_array_equal(pieces, tunnel.speeds(0, 3000))
+    tunnel.set(0.0, 1200)                               # from 12.4 m/s, down at 2 m/s²
+    assert tunnel.speed(1200) == pytest.approx(12.4) and tunnel.speed(7400) == 0.0
     for bad in (-1.0, MAX_AIRSPEED + 0.1, float("nan"), float("inf")):
         with pytest.raises(SimulationError, match="airspeed"):
-            tunnel.set(bad)
-    assert tunnel.setpoint == 15.0
+            tunnel.set(bad, 1300)
+    assert tunnel.setpoint == 0.0
     assert MAX_AIRSPEED == pytest.approx(89.3, abs=0.05)
