@@ -2,6 +2,8 @@
 
 * ``info BAG`` — topics, types, counts, duration and the run metadata.
 * ``recover BAG [--output DIR]`` — rebuild a bag whose recorder was killed.
+* ``rerun BAG`` — re-simulate the run from the bag alone and compare with the recorded samples:
+  "identical", or the first sample that differs (exit status 0, or 1).
 * ``analyze BAG [--report FILE.json] [--plot FILE.png] [--window S] [--update-period S]`` —
   the analyzer's pipeline over the bag (same windows, same numbers as live); report schema in
   msg_docs/offline_report.md.
@@ -69,9 +71,17 @@ def _analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def _rerun(args: argparse.Namespace) -> int:
+    from .rerun import rerun_bag
+
+    result = rerun_bag(args.bag)
+    print(f"{args.bag}: {result.summary()}")
+    return 0 if result.identical else 1
+
+
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Register ``bag`` on the ``blade-tunnel`` parser."""
-    bag = sub.add_parser("bag", help="rosbag2 bags offline: info, recover, analyze")
+    bag = sub.add_parser("bag", help="rosbag2 bags offline: info, recover, rerun, analyze")
     verbs = bag.add_subparsers(dest="verb", required=True)
     info = verbs.add_parser("info", help="topics, counts, duration, run metadata")
     info.add_argument("bag")
@@ -81,6 +91,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     rec.add_argument("bag")
     rec.add_argument("--output")
     rec.set_defaults(func=_guard(_recover))
+    rer = verbs.add_parser("rerun", help="re-simulate the run from the bag and compare with "
+                                         "the recorded samples, bit for bit")
+    rer.add_argument("bag")
+    rer.set_defaults(func=_guard(_rerun))
     ana = verbs.add_parser("analyze", help="the analyzer's pipeline over a bag")
     ana.add_argument("bag")
     ana.add_argument("--report", help="write the JSON report here")

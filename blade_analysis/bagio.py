@@ -36,8 +36,8 @@ from .points import (FlutterMonitor, PointSegmenter, PointSettings, TestPoint, a
                      point_keys, prediction_keys)
 from .rolling import RollingAnalyzer, format_metrics
 
-__all__ = ["BagError", "BagWriter", "analyze_bag", "bag_info", "read_measurements", "recover",
-           "MEASUREMENTS_TOPIC"]
+__all__ = ["BagError", "BagWriter", "StatusRecord", "analyze_bag", "bag_info", "iter_messages",
+           "read_measurements", "read_status_records", "recover", "MEASUREMENTS_TOPIC"]
 
 MEASUREMENTS_TOPIC = "/blade/measurements"
 PROGRAMME_TOPIC = "/excitation/programme"
@@ -222,10 +222,21 @@ def read_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC) -> Meas
     return Measurements(np.asarray(stamps), names, np.vstack(rows) if rows else np.zeros((0, 0)))
 
 
-def read_statuses(path: str | Path, topic: str) -> list[tuple[str, dict[str, str]]]:
-    """(message, key/value dictionary) of every DiagnosticStatus recorded on ``topic`` (a
-    DiagnosticArray topic), in bag order; empty if the bag has no such topic."""
-    out: list[tuple[str, dict[str, str]]] = []
+@dataclass(frozen=True)
+class StatusRecord:
+    """One DiagnosticStatus of a recorded DiagnosticArray: the array's header stamp [ns], the
+    status's name and message, and its keys."""
+
+    stamp_ns: int
+    name: str
+    message: str
+    keys: dict[str, str]
+
+
+def read_status_records(path: str | Path, topic: str) -> list[StatusRecord]:
+    """Every DiagnosticStatus recorded on ``topic`` (a DiagnosticArray topic), in bag order;
+    empty if the bag has no such topic."""
+    out: list[StatusRecord] = []
     try:
         with Reader(Path(path)) as reader:
             conns = [c for c in reader.connections if c.topic == topic]
@@ -233,10 +244,31 @@ def read_statuses(path: str | Path, topic: str) -> list[tuple[str, dict[str, str
                 return out
             for conn, _t, raw in reader.messages(connections=conns):
                 msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
-                out += [(st.message, {kv.key: kv.value for kv in st.values}) for st in msg.status]
+                stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+                out += [StatusRecord(stamp, st.name, st.message,
+                                     {kv.key: kv.value for kv in st.values}) for st in msg.status]
     except Exception as exc:
         raise BagError(f"cannot read {topic} from {path}: {exc}") from exc
     return out
+
+
+def read_statuses(path: str | Path, topic: str) -> list[tuple[str, dict[str, str]]]:
+    """(message, key/value dictionary) of every DiagnosticStatus recorded on ``topic`` (a
+    DiagnosticArray topic), in bag order; empty if the bag has no such topic."""
+    return [(r.message, r.keys) for r in read_status_records(path, topic)]
+
+
+def iter_messages(path: str | Path, topic: str) -> Iterator[tuple[int, Any]]:
+    """(bag time [ns], deserialized message) of every message on ``topic``, in bag order."""
+    try:
+        with Reader(Path(path)) as reader:
+            conns = [c for c in reader.connections if c.topic == topic]
+            if not conns:
+                return
+            for conn, t, raw in reader.messages(connections=conns):
+                yield t, TYPESTORE.deserialize_cdr(raw, conn.msgtype)
+    except Exception as exc:
+        raise BagError(f"cannot read {topic} from {path}: {exc}") from exc
 
 
 def read_programme_marks(path: str | Path, topic: str = PROGRAMME_TOPIC

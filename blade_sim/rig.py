@@ -274,6 +274,15 @@ class Rig:
         """Tunnel airspeed at the current sample [m/s]."""
         return self.tunnel.speed(self.index)
 
+    @property
+    def pending_commands(self) -> int:
+        """Commands queued for a later sample."""
+        return len(self._heap)
+
+    def trajectory(self, joint: str) -> CommandBuffer:
+        """The stored points of the cam (``cam_pitch``) or table (``table_lateral``)."""
+        return (self._cam if joint == CAM_JOINT else self._table).signal
+
     def samples_before(self, horizon_ns: int) -> int:
         """How many samples can be computed with stamps strictly before a schedule horizon.
 

@@ -160,7 +160,7 @@ class AnalyzerNode(Node):
                                      itf.MEASUREMENT_QOS)
         if self.point_analysis:
             self.create_subscription(DiagnosticArray, itf.PROGRAMME_STATUS, self._on_programme,
-                                     itf.STATUS_QOS)
+                                     itf.PROGRAMME_QOS)
         self.create_subscription(DiagnosticArray, itf.EVENTS, self._on_event, itf.EVENT_QOS)
 
     def _new_rolling(self) -> RollingAnalyzer:

@@ -74,7 +74,7 @@ class CampaignMonitor(Node):
         self._wall0 = time.monotonic()
         self._sim0: float | None = None
         self.create_subscription(DiagnosticArray, itf.PROGRAMME_STATUS, self._on_programme,
-                                 itf.STATUS_QOS)
+                                 itf.PROGRAMME_QOS)
         self.create_subscription(DiagnosticArray, itf.EVENTS, self._on_event, itf.EVENT_QOS)
         self.create_subscription(DiagnosticArray, itf.POINTS, self._on_point, itf.STATUS_QOS)
         self.create_subscription(DiagnosticArray, itf.FLUTTER, self._on_flutter, itf.STATUS_QOS)

@@ -88,7 +88,7 @@ class ExcitationNode(Node):
         self.pub_command = self.create_publisher(JointTrajectory, itf.EXCITATION_COMMAND,
                                                  itf.COMMAND_QOS)
         self.pub_status = self.create_publisher(DiagnosticArray, itf.PROGRAMME_STATUS,
-                                                itf.STATUS_QOS)
+                                                itf.PROGRAMME_QOS)
         self.programme: TestProgramme | None = None
         path = self.get_parameter("programme_file").value
         if path:

@@ -18,12 +18,24 @@ from ..interface import BLOCK_TIME, seconds_to_ns
 MEASUREMENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.VOLATILE)
-#: Commands and setpoints: reliable and deep (a schedule is sent ahead in bursts: a KEEP_LAST
-#: history that overflows would drop commands), volatile (a simulator that starts late must not
-#: receive old plucks; the command source waits for its subscribers instead).
+#: The stamped commands (/excitation/command): reliable, deep (a schedule is sent ahead in
+#: bursts: a KEEP_LAST history that overflows would drop commands) and transient local, so that
+#: a simulator or recorder whose subscription matches a moment after the first commands went
+#: out still receives them (a late joiner gets at most the last 1000 messages; stamped in the
+#: past, they count as late).
 COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                          reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: The operator's unstamped setpoint (/tunnel/airspeed_setpoint): reliable and volatile, what
+#: ``ros2 topic pub`` offers by default.
+SETPOINT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+#: Programme marks (/excitation/programme): sent ahead of time; kept for subscribers that match
+#: late (the analyzer cuts the stream at them).
+PROGRAMME_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                           reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Rig events (/blade/events): kept for late joiners (the configuration event comes first, and a
 #: recorder or analyzer that matches a moment later still gets it).
 EVENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,

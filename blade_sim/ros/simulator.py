@@ -94,8 +94,9 @@ class SimulatorNode(Node):
         self.model = self.rig.config.model
         self.sample_rate = self.rig.fs
         self.channels = list(self.rig.channels)
-        self.samples_published = 0
+        self.samples_published = 0          # on /blade/measurements, else in blocks
         self.blocks_published = 0
+        self.block_samples_published = 0    # rows of the published blocks
         self.horizon_ns: int | None = None
         self.horizon_waits = 0
         self._block_samples = int(p("block_samples"))
@@ -111,7 +112,8 @@ class SimulatorNode(Node):
         self.pub_clock = self.create_publisher(Clock, itf.CLOCK, itf.CLOCK_QOS)
         self.pub_airspeed = self.create_publisher(Float64, itf.AIRSPEED, itf.STATUS_QOS)
         self.pub_events = self.create_publisher(DiagnosticArray, itf.EVENTS, itf.EVENT_QOS)
-        self.create_subscription(Float64, itf.AIRSPEED_SETPOINT, self._on_setpoint, itf.COMMAND_QOS)
+        self.create_subscription(Float64, itf.AIRSPEED_SETPOINT, self._on_setpoint,
+                                 itf.SETPOINT_QOS)
         self.create_subscription(JointTrajectory, itf.EXCITATION_COMMAND, self._on_command,
                                  itf.COMMAND_QOS)
         self._started = False
@@ -342,11 +344,11 @@ class SimulatorNode(Node):
                     msg.name = self.channels
                     msg.position = row
                     self.pub_measurements.publish(msg)
+                self.samples_published += stamps_ns.size
             if self._publish_blocks:
                 self._pending.append((stamps_ns, values))
                 self._pending_count += stamps_ns.size
                 self._publish_blocks_due()
-            self.samples_published += stamps_ns.size
             self._publish_clock(int(stamps_ns[-1]))
         if self.rig.finished and self._pending_count:
             self._publish_blocks_due(flush=True)
@@ -383,6 +385,9 @@ class SimulatorNode(Node):
         block.data = packed
         self.pub_blocks.publish(block)
         self.blocks_published += 1
+        self.block_samples_published += stamps_ns.size
+        if not self._publish_samples:
+            self.samples_published += stamps_ns.size
 
     def _publish_events(self, events: list[RigEvent]) -> None:
         for event in events:

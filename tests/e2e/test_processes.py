@@ -236,7 +236,7 @@ def test_independent_readers_read_the_recorder_bag(tmp_path, rosless_venv, stora
         sim = h.add(SimulatorNode, airspeed=12.0, rate_factor=2.0, wait_for_subscribers=1)
         rec = h.add(RecorderNode, use_sim_time=True, output=str(bag), storage=storage,
                     topics=[itf.MEASUREMENTS], discovery_period=0.1)
-        assert h.spin_until(lambda: sim.integrator.time >= 2.0, 20.0)
+        assert h.spin_until(lambda: sim.rig.time >= 2.0, 20.0)
         h.pause(sim, 0.3)
         h.remove(rec)
     finally:

@@ -27,12 +27,16 @@ def test_blocks_carry_the_same_samples_as_the_per_sample_topic(ros):
     probe.create_subscription(JointState, itf.MEASUREMENTS, samples.append, itf.MEASUREMENT_QOS)
     probe.create_subscription(Float64MultiArray, itf.MEASUREMENT_BLOCKS, blocks.append,
                               itf.BLOCK_QOS)
-    assert ros.spin_until(lambda: sim.integrator.time >= 2.0, 30.0)
+    assert ros.spin_until(lambda: sim.rig.time >= 2.0, 30.0)
     ros.pause(sim, 0.5)
     per_sample = {itf.stamp_to_seconds(m.header.stamp): list(m.position) for m in samples}
     rows = np.vstack([itf.block_rows(b)[1] for b in blocks])
     assert itf.block_rows(blocks[0])[0] == list(samples[0].name)
-    assert rows.shape[0] == len(per_sample) == sim.samples_published
+    assert len(per_sample) == sim.samples_published
+    # blocks hold the samples 20k+1 … 20(k+1): all but the partial block in progress
+    assert rows.shape[0] == sim.block_samples_published == 20 * len(blocks)
+    assert 0 <= len(per_sample) - rows.shape[0] < 20
+    assert [itf.block_rows(b)[1].shape[0] for b in blocks] == [20] * len(blocks)
     for row in rows:
         assert per_sample[row[0]] == row[1:].tolist()     # same stamp, same values, exactly
 
@@ -46,7 +50,7 @@ def test_a_fast_run_on_blocks_is_lossless_and_offline_equals_live(ros, tmp_path,
                        update_period=0.5, point_analysis=False)
     sim = ros.add(SimulatorNode, airspeed=15.0, initial_root_pitch=math.radians(1.0),
                   wait_for_subscribers=2, rate_factor=rate, publish_samples=False)
-    assert ros.spin_until(lambda: sim.integrator.time >= 20.0, 60.0)
+    assert ros.spin_until(lambda: sim.rig.time >= 20.0, 60.0)
     ros.pause(sim, 1.0)
     assert analyzer.analyzer.gaps == 0 and analyzer.analyzer.received == sim.samples_published
     ros.remove(recorder)

@@ -57,15 +57,19 @@ def test_above_flutter_growing_then_safety_event_without_nan(ros, root):
     probe = ros.probe()
     samples, events, metrics = [], [], []
     _collect(probe, itf.MEASUREMENTS, JointState, itf.MEASUREMENT_QOS, samples)
-    _collect(probe, itf.EVENTS, DiagnosticArray, itf.STATUS_QOS, events)
+    _collect(probe, itf.EVENTS, DiagnosticArray, itf.EVENT_QOS, events)
     _collect(probe, itf.METRICS, DiagnosticArray, itf.STATUS_QOS, metrics)
-    assert ros.spin_until(lambda: events, 20.0), "no safety event"
+
+    def safety() -> list:
+        return [s for m in events for s in m.status if s.name == itf.EVENT_NAMES["safety"]]
+
+    assert ros.spin_until(safety, 20.0), "no safety event"
     ros.spin_for(0.3)
     states = [s.message for m in metrics for s in m.status if s.name == "blade_analysis: root_pitch"]
     assert "growing" in states
-    event = events[0].status[0]
+    event = safety()[0]
     assert event.level == event.ERROR and "divergence" in event.message
-    assert sim.divergences == 1 and sim.tunnel.setpoint == 0.0
+    assert sim.rig.trips == 1 and sim.rig.tunnel.setpoint == 0.0 and sim.rig.latched
     values = np.array([m.position for m in samples])
     assert np.all(np.isfinite(values))
     stamps = np.array([_stamp_ns(m) for m in samples])
@@ -105,7 +109,7 @@ def test_live_airspeed_parameter_and_rejection(ros):
     assert not result.successful and "undeclared" in result.reason   # (rclpy does not name it)
     count = len(speeds)
     ros.spin_for(0.3)
-    assert len(speeds) > count and sim.tunnel.setpoint == 12.0  # still running, state kept
+    assert len(speeds) > count and sim.rig.tunnel.setpoint == 12.0  # still running, state kept
 
 
 def test_other_nodes_follow_the_clock_in_fast_mode(ros):
@@ -113,7 +117,7 @@ def test_other_nodes_follow_the_clock_in_fast_mode(ros):
     excitation = ros.add(ExcitationNode, use_sim_time=True)
     analyzer = ros.add(AnalyzerNode, use_sim_time=True)
     ros.spin_for(1.5)
-    t_sim = sim.integrator.time
+    t_sim = sim.rig.time
     assert t_sim > 3.0  # ≈ 3× faster than the wall clock
     for node in (excitation, analyzer):
         t_node = node.get_clock().now().nanoseconds * 1e-9
@@ -148,8 +152,8 @@ def test_programme_drives_the_tunnel(ros, tmp_path):
                          "  - {airspeed: 9.0, dwell: 0.5, excitation: {type: pluck, amplitude: 0.01}}\n")
     sim = ros.add(SimulatorNode, airspeed=0.0, airspeed_ramp_rate=40.0, rate_factor=2.0)
     excitation = ros.add(ExcitationNode, use_sim_time=True, programme_file=str(programme))
-    assert ros.spin_until(lambda: sim.tunnel.setpoint == 9.0, 10.0)
-    assert ros.spin_until(lambda: excitation.finished and sim.tunnel.setpoint == 0.0, 10.0)
+    assert ros.spin_until(lambda: sim.rig.tunnel.setpoint == 9.0, 10.0)
+    assert ros.spin_until(lambda: excitation.finished and sim.rig.tunnel.setpoint == 0.0, 10.0)
 
 
 def test_malformed_commands_are_rejected_and_the_node_keeps_running(ros):
@@ -172,7 +176,8 @@ def test_malformed_commands_are_rejected_and_the_node_keeps_running(ros):
     pub.publish(JointTrajectory(joint_names=["cam_pitch"], points=same_time))
     before = sim.samples_published
     ros.spin_for(0.5)
-    assert sim.cam.size == 0 and not sim._plucks and sim.samples_published > before  # noqa: SLF001
+    assert sim.rig.trajectory(itf.CAM_JOINT).size == 0 and sim.rig.pending_commands == 0
+    assert sim.samples_published > before
 
 
 def test_excitation_rejects_out_of_limit_parameters_and_keeps_its_spec(ros):
@@ -202,7 +207,7 @@ def test_params_file_configures_the_nodes(tmp_path):
     try:
         sim = harness.add(SimulatorNode)
         analyzer = harness.add(AnalyzerNode)
-        assert sim.tunnel.airspeed == 17.5 and sim.model.discretisation.modes == 3
+        assert sim.rig.airspeed == 17.5 and sim.model.discretisation.modes == 3
         assert sim.get_parameter("noise_seed").value == 7
         assert analyzer.analyzer.capacity == 1500
     finally:

@@ -53,8 +53,8 @@ def test_live_point_analysis_equals_offline(ros, tmp_path):
                        topics=[itf.MEASUREMENT_BLOCKS, itf.POINTS, itf.FLUTTER,
                                itf.PROGRAMME_STATUS],
                        discovery_period=0.1)
-    excitation = ros.add(ExcitationNode, use_sim_time=True, programme_file=str(programme))
-    assert ros.spin_until(lambda: excitation.finished and sim.tunnel.airspeed == 0.0, 60.0)
+    ros.add(ExcitationNode, use_sim_time=True, programme_file=str(programme), stop_at_end=True)
+    assert ros.spin_until(lambda: sim.rig.finished, 60.0)
     assert ros.spin_until(lambda: len(analyzer.point_results) == 3, 30.0)
     analyzer.wait_for_points(30.0)
     ros.spin_for(0.5)

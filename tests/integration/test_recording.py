@@ -108,7 +108,7 @@ def test_nothing_lost_over_sixty_seconds(ros, tmp_path, rate, stream):
                        discovery_period=0.1)
     sim = ros.add(SimulatorNode, airspeed=14.0, rate_factor=rate, wait_for_subscribers=1,
                   initial_root_pitch=0.01, publish_samples=not blocks)
-    assert ros.spin_until(lambda: sim.integrator.time >= 60.0, 60.0 / rate + 30.0)
+    assert ros.spin_until(lambda: sim.rig.time >= 60.0, 60.0 / rate + 30.0)
     ros.pause(sim, 0.5)
     published = sim.samples_published
     if not blocks:
@@ -135,7 +135,7 @@ def test_replaying_a_bag_into_a_live_analyzer_reproduces_its_metrics(ros, tmp_pa
     live_metrics: list = []
     ros.probe().create_subscription(DiagnosticArray, itf.METRICS, live_metrics.append,
                                     itf.STATUS_QOS)
-    assert ros.spin_until(lambda: sim.integrator.time >= 4.0, 30.0)
+    assert ros.spin_until(lambda: sim.rig.time >= 4.0, 30.0)
     ros.pause(sim, 0.5)
     assert live.analyzer.gaps == 0  # a precondition: the live analyzer lost nothing
     ros.remove(recorder)
@@ -173,7 +173,7 @@ def test_split_by_duration_gives_complete_consecutive_bags(ros, tmp_path):
     recorder = ros.add(RecorderNode, use_sim_time=True, output=str(bag), split_duration=1.0,
                        topics=[itf.MEASUREMENTS], discovery_period=0.1)
     sim = ros.add(SimulatorNode, airspeed=12.0, rate_factor=3.0, wait_for_subscribers=1)
-    assert ros.spin_until(lambda: sim.integrator.time >= 3.5, 20.0)
+    assert ros.spin_until(lambda: sim.rig.time >= 3.5, 20.0)
     ros.pause(sim, 0.3)
     ros.remove(recorder)
     assert len(recorder.bags) >= 3
