@@ -87,6 +87,7 @@ def _run(args: argparse.Namespace) -> int:
            "real_time_factor": outcome.simulated_time / outcome.wall_time
            if outcome.wall_time else None,
            "sample_rate": campaign.sample_rate, "samples_published": outcome.samples_published,
+           "late_commands": outcome.late_commands,
            "stopped_early": outcome.stopped_early, "pace": campaign.pace}
     summary = build_report(run_dir, campaign=campaign_info(campaign), bag=outcome.bag,
                            settings=settings, aborts=outcome.aborts, events=outcome.events,

@@ -63,7 +63,7 @@ COMMAND_JOINTS = TRAJECTORY_JOINTS + EVENT_JOINTS + (HORIZON_JOINT,)
 # ---------------------------------------------------------------------- measured channels
 #: The rig's own channels, after the blade's (blade_sim.system.OUTPUT_CHANNELS and the strain
 #: gauges): the cam pitch (RVDT) [rad], the shake-table acceleration (accelerometer) [m/s²] and
-#: the tunnel airspeed of the sample period ending at the sample [m/s].
+#: the tunnel airspeed at the sample [m/s].
 RIG_CHANNELS = ("cam_pitch", "table_acceleration", "airspeed")
 #: The channels the analyzer analyses unless told otherwise.
 DEFAULT_ANALYSIS_CHANNELS = ("root_pitch", "tip_twist", "tip_flap", "tip_lag")

@@ -421,7 +421,8 @@ class Rig:
             if count:
                 indices = np.arange(start + 1, start + 1 + count)
                 stamps.append(np.rint(indices / self.fs * 1e9).astype(np.int64))
-                rows.append(self._measure(start + 1, outputs, exc, speeds[:count]))
+                rows.append(self._measure(start + 1, outputs, exc,
+                                          self.tunnel.speeds(start + 1, count)))
             remaining -= count
             if self.integrator.diverged:
                 self._trip()
@@ -434,7 +435,9 @@ class Rig:
     def _measure(self, first: int, outputs: FloatArray, excitation: FloatArray,
                  speeds: FloatArray) -> FloatArray:
         """The instrument channels of samples ``first`` …: the blade's outputs, the cam pitch,
-        the table acceleration and the airspeed of each sample period, plus sensor noise."""
+        the table acceleration and the airspeed at each sample, plus sensor noise. (The sample
+        period from k to k + 1 is integrated at the airspeed of sample k: the tunnel speed is
+        constant within a period and ramps from one period to the next.)"""
         values = np.column_stack([outputs, excitation[:, 0], excitation[:, 2], speeds])
         std = np.array([self.noise.angle, self.noise.deflection, self.noise.strain])
         level = np.where(self._noise_class >= 0, std[np.maximum(self._noise_class, 0)], 0.0)

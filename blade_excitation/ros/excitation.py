@@ -33,7 +33,7 @@ from ..programme import (ExcitationSpec, ProgrammeError, TestProgramme, load_pro
                          parse_excitation)
 from ..schedule import CommandSchedule, ProgrammeMark, ScheduledPoint
 
-__all__ = ["ExcitationNode", "main"]
+__all__ = ["ExcitationNode", "command_message", "horizon_message", "main", "segment_message"]
 
 _SPEC_FLOATS = ("amplitude", "frequency", "f_start", "f_stop", "duration", "cycles",
                 "step_duration", "start", "stop", "ramp")
@@ -208,42 +208,14 @@ class ExcitationNode(Node):
             self._publish_mark(mark)
 
     # ------------------------------------------------------------------ messages
-    @staticmethod
-    def _trajectory(joint: str, stamp_ns: int) -> JointTrajectory:
-        msg = JointTrajectory()
-        itf.ns_to_stamp(stamp_ns, msg.header.stamp)
-        msg.header.frame_id = itf.FRAME_ID
-        msg.joint_names = [joint]
-        return msg
-
-    @staticmethod
-    def _point(offset_ns: int, position: float, velocity: float | None = None,
-               acceleration: float | None = None) -> JointTrajectoryPoint:
-        point = JointTrajectoryPoint(positions=[float(position)])
-        if velocity is not None:
-            point.velocities = [float(velocity)]
-            point.accelerations = [float(acceleration or 0.0)]
-        point.time_from_start = Duration(sec=offset_ns // 1_000_000_000,
-                                         nanosec=offset_ns % 1_000_000_000)
-        return point
-
     def _publish_segment(self, segment: Segment) -> None:
-        msg = self._trajectory(segment.joint, segment.start_ns)
-        start = segment.start_ns
-        msg.points = [self._point(int(t) - start, x, v, a) for t, x, v, a in zip(
-            segment.times_ns.tolist(), segment.position.tolist(), segment.velocity.tolist(),
-            segment.acceleration.tolist())]
-        self.pub_command.publish(msg)
+        self.pub_command.publish(segment_message(segment))
 
     def _publish_command(self, command: Command) -> None:
-        msg = self._trajectory(command.kind, int(command.stamp_ns))  # type: ignore[arg-type]
-        msg.points = [self._point(0, command.value)]
-        self.pub_command.publish(msg)
+        self.pub_command.publish(command_message(command))
 
     def _publish_horizon(self, horizon_ns: int) -> None:
-        msg = self._trajectory(itf.HORIZON_JOINT, horizon_ns)
-        msg.points = [self._point(0, 0.0)]
-        self.pub_command.publish(msg)
+        self.pub_command.publish(horizon_message(horizon_ns))
 
     def _publish_mark(self, mark: ProgrammeMark) -> None:
         status = DiagnosticStatus(level=DiagnosticStatus.OK, name=itf.PROGRAMME_STATUS_NAME,
@@ -254,6 +226,51 @@ class ExcitationNode(Node):
         array = DiagnosticArray(status=[status])
         itf.ns_to_stamp(mark.stamp_ns, array.header.stamp)
         self.pub_status.publish(array)
+
+
+# ------------------------------------------------------- /excitation/command messages
+def _trajectory(joint: str, stamp_ns: int) -> JointTrajectory:
+    msg = JointTrajectory()
+    itf.ns_to_stamp(stamp_ns, msg.header.stamp)
+    msg.header.frame_id = itf.FRAME_ID
+    msg.joint_names = [joint]
+    return msg
+
+
+def _point(offset_ns: int, position: float, velocity: float | None = None,
+           acceleration: float | None = None) -> JointTrajectoryPoint:
+    point = JointTrajectoryPoint(positions=[float(position)])
+    if velocity is not None:
+        point.velocities = [float(velocity)]
+        point.accelerations = [float(acceleration or 0.0)]
+    point.time_from_start = Duration(sec=offset_ns // 1_000_000_000,
+                                     nanosec=offset_ns % 1_000_000_000)
+    return point
+
+
+def segment_message(segment: Segment) -> JointTrajectory:
+    """A cam or table trajectory segment as a ``JointTrajectory`` (header stamp = its first
+    point; each point's time from it)."""
+    msg = _trajectory(segment.joint, segment.start_ns)
+    start = segment.start_ns
+    msg.points = [_point(int(t) - start, x, v, a) for t, x, v, a in zip(
+        segment.times_ns.tolist(), segment.position.tolist(), segment.velocity.tolist(),
+        segment.acceleration.tolist())]
+    return msg
+
+
+def command_message(command: Command) -> JointTrajectory:
+    """A stamped event command (setpoint, θ₀, pluck, stop): one point at its stamp."""
+    msg = _trajectory(command.kind, int(command.stamp_ns))  # type: ignore[arg-type]
+    msg.points = [_point(0, command.value)]
+    return msg
+
+
+def horizon_message(horizon_ns: int) -> JointTrajectory:
+    """The schedule horizon: every command stamped before ``horizon_ns`` has been sent."""
+    msg = _trajectory(itf.HORIZON_JOINT, horizon_ns)
+    msg.points = [_point(0, 0.0)]
+    return msg
 
 
 def main(args: list[str] | None = None) -> int:
