@@ -1,17 +1,80 @@
-"""The numerical cores import no ROS (architecture: thin nodes around a pure core)."""
+"""The cores import no ROS (architecture: thin nodes around a pure core).
+
+Every module of the three packages outside their ``ros/`` subpackages imports without rclpy and
+without any package's ``ros/``; the numerical cores also without rosbags and matplotlib.
+"""
 
 from __future__ import annotations
 
+import pkgutil
 import subprocess
 import sys
 
-CORE_MODULES = ["blade_sim", "blade_sim.params", "blade_sim.modes", "blade_sim.structure",
-                "blade_sim.aero", "blade_sim.root", "blade_sim.system", "blade_sim.integrate", "blade_sim.kernel",
-                "blade_sim.excitation", "blade_sim.polar_fit", "blade_excitation.waveforms"]
+import blade_analysis
+import blade_excitation
+import blade_sim
+
+PACKAGES = (blade_sim, blade_excitation, blade_analysis)
+#: Modules that may read bags (rosbags) or draw (matplotlib), but still no rclpy.
+BAG_AND_PLOT_MODULES = {"blade_analysis.bagio", "blade_analysis.bag_cli", "blade_analysis.report",
+                        "blade_analysis.rerun", "blade_analysis.plots", "blade_sim.plots",
+                        "blade_sim.cli", "blade_sim.analyze_cli", "blade_excitation.campaign_cli"}
 
 
-def test_core_modules_do_not_import_rclpy():
-    code = ("import sys\n" + "".join(f"import {m}\n" for m in CORE_MODULES)
-            + "bad = [m for m in sys.modules if m.startswith(('rclpy', 'rosbags', 'matplotlib'))]\n"
+def _modules() -> list[str]:
+    out = []
+    for package in PACKAGES:
+        out.append(package.__name__)
+        for info in pkgutil.walk_packages(package.__path__, package.__name__ + "."):
+            if ".ros" not in info.name and not info.name.endswith((".data", ".warmup")):
+                out.append(info.name)
+    return out
+
+
+def _imports_only(modules: list[str], forbidden: tuple[str, ...]) -> None:
+    code = ("import sys\n" + "".join(f"import {m}\n" for m in modules)
+            + f"bad = [m for m in sys.modules if m.startswith({forbidden!r})"
+            + " or m.split('.')[1:2] == ['ros'] and m.split('.')[0].startswith('blade_')]\n"
             + "assert not bad, bad\n")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_no_core_module_imports_rclpy_or_a_ros_subpackage():
+    modules = _modules()
+    assert {"blade_sim.rig", "blade_sim.interface", "blade_excitation.schedule",
+            "blade_excitation.campaign", "blade_analysis.points"} <= set(modules)
+    _imports_only(modules, ("rclpy",))
+
+
+def test_the_numerical_cores_import_no_rosbags_or_matplotlib():
+    _imports_only([m for m in _modules() if m not in BAG_AND_PLOT_MODULES],
+                  ("rclpy", "rosbags", "matplotlib"))
+
+
+#: The command line sits on top of the three packages and may start the nodes.
+ORCHESTRATION = {"blade_sim.cli", "blade_excitation.campaign_cli", "blade_analysis.bag_cli"}
+
+
+def test_no_core_module_imports_ros_even_inside_a_function():
+    """Static check of every import statement (a lazy import inside a function counts too)."""
+    import ast
+    import importlib.util
+
+    offenders = []
+    for name in _modules():
+        if name in ORCHESTRATION:
+            continue
+        source = importlib.util.find_spec(name).origin
+        tree = ast.parse(open(source, encoding="utf-8").read())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                targets = ["." * node.level + (node.module or "")]
+            else:
+                continue
+            for target in targets:
+                parts = target.lstrip(".").split(".")
+                if parts[0] == "rclpy" or "ros" in parts or target.startswith(".ros"):
+                    offenders.append(f"{name}: {target}")
+    assert not offenders, offenders
