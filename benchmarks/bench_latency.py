@@ -40,7 +40,7 @@ def run(tick_rate: float, seconds: float) -> tuple[np.ndarray, int, int]:
         analyzer = h.add(AnalyzerNode, use_sim_time=True, point_analysis=False)
         sim = h.add(SimulatorNode, airspeed=15.0, rate_factor=1.0, tick_rate=tick_rate,
                     initial_root_pitch=0.0175, wait_for_subscribers=2)
-        h.spin_until(lambda: sim.integrator.time >= seconds, seconds + 30.0)
+        h.spin_until(lambda: sim.rig.time >= seconds, seconds + 30.0)
         h.spin_for(0.5)
         origin_wall, origin_sim = sim._wall_start, sim._sim_start  # noqa: SLF001 (pacing origin)
         data = np.array(arrivals)

@@ -4,9 +4,10 @@ simulator + excitation (4.3 Hz cam sine) + analyzer (+ a counting subscriber), o
 SingleThreadedExecutor, 1 kHz sampling, WALL_SECONDS of wall time per row:
 
 * ``samples``: one sensor_msgs/JointState per sample on /blade/measurements (the tools' topic);
-* ``blocks``: one std_msgs/Float64MultiArray per simulator tick on /blade/measurement_blocks
-  (``publish_samples:=false``, analyzer ``input:=blocks``), plus the recorder writing an mcap
-  bag of the blocks, as a fast campaign would.
+* ``blocks``: std_msgs/Float64MultiArray blocks of a fixed ``block_samples`` on
+  /blade/measurement_blocks (``publish_samples:=false``, analyzer ``input:=blocks``), plus the
+  recorder writing an mcap bag of the blocks: 20 samples per block (the simulator's default)
+  and 100 (a fast campaign's).
 
 For each rate factor: achieved simulated seconds per wall second and lost samples (the probe's
 stamp grid; the analyzer's own count). The baseline is rate factor 1 of the same stream in the
@@ -40,7 +41,7 @@ from blade_sim.ros.simulator import SimulatorNode  # noqa: E402
 WALL_SECONDS = 6.0
 
 
-def run(rate: float, stream: str) -> tuple[float, int, int, int]:
+def run(rate: float, stream: str, block_samples: int = 20) -> tuple[float, int, int, int]:
     h = RosHarness()
     stamps: list[int] = []
     try:
@@ -62,15 +63,18 @@ def run(rate: float, stream: str) -> tuple[float, int, int, int]:
                 itf.MEASUREMENT_QOS)
         analyzer = h.add(AnalyzerNode, use_sim_time=True, input=stream, point_analysis=False)
         sim = h.add(SimulatorNode, airspeed=15.0, rate_factor=rate, initial_root_pitch=0.0175,
-                    publish_samples=not blocks, wait_for_subscribers=3 if blocks else 2)
+                    publish_samples=not blocks, wait_for_subscribers=3 if blocks else 2,
+                    block_samples=block_samples)
         h.add(ExcitationNode, use_sim_time=True, type="sine", amplitude=0.005, frequency=4.3)
-        h.spin_until(lambda: sim.integrator.time > 0.2, 10.0)  # discovery and start-up
-        t_sim0, wall0 = sim.integrator.time, time.monotonic()
+        h.spin_until(lambda: sim.rig.time > 0.2, 10.0)  # discovery and start-up
+        t_sim0, wall0 = sim.rig.time, time.monotonic()
         h.spin_for(WALL_SECONDS)
-        rtf = (sim.integrator.time - t_sim0) / (time.monotonic() - wall0)
+        rtf = (sim.rig.time - t_sim0) / (time.monotonic() - wall0)
         h.pause(sim, 1.0)  # let the queues drain before counting
         published = sim.samples_published
         grid = sorted(set(stamps))
+        if blocks:   # the block in progress at the pause is not published yet
+            published = sim.block_samples_published
         lost = (grid[-1] - grid[0]) // 1_000_000 + 1 - len(grid) if grid else published
         return rtf, published, lost, analyzer.analyzer.gaps
     finally:
@@ -80,15 +84,18 @@ def run(rate: float, stream: str) -> tuple[float, int, int, int]:
 def main() -> None:
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"Python {platform.python_version()}")
-    print(f"{'stream':>8} {'rate factor':>11} {'achieved RTF':>12} {'published':>10} "
+    print(f"{'stream':>10} {'rate factor':>11} {'achieved RTF':>12} {'published':>10} "
           f"{'lost (probe)':>12} {'missing (analyzer)':>18} {'vs real time':>12}")
-    for stream, rates in (("samples", (1.0, 3.0, 5.0)), ("blocks", (1.0, 5.0, 10.0, 20.0, 0.0))):
+    for stream, size, rates in (("samples", 1, (1.0, 3.0, 5.0)),
+                                ("blocks", 20, (1.0, 5.0, 10.0, 20.0, 0.0)),
+                                ("blocks", 100, (1.0, 20.0, 0.0))):
         baseline = None
         for rate in rates:
-            rtf, published, lost, gaps = run(rate, stream)
+            rtf, published, lost, gaps = run(rate, stream, size)
             baseline = baseline or rtf
             label = "unpaced" if rate == 0 else f"{rate:g}"
-            print(f"{stream:>8} {label:>11} {rtf:12.2f} {published:10d} {lost:12d} {gaps:18d} "
+            name = stream if stream == "samples" else f"blocks/{size}"
+            print(f"{name:>10} {label:>11} {rtf:12.2f} {published:10d} {lost:12d} {gaps:18d} "
                   f"{rtf / baseline:11.2f}x", flush=True)
 
 

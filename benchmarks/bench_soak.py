@@ -79,7 +79,7 @@ def main() -> None:
 
         def finished() -> bool:
             note_origin()
-            return sim.integrator.time >= minutes * 60.0
+            return sim.rig.time >= minutes * 60.0
 
         h.spin_until(finished, minutes * 60.0 + 120.0)
         wall = time.monotonic() - wall0
@@ -95,8 +95,8 @@ def main() -> None:
         diffs = np.diff(grid)
         print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python "
               f"{platform.python_version()}")
-        print(f"simulated {sim.integrator.time:.1f} s in {wall:.1f} s wall "
-              f"(real-time factor {sim.integrator.time / wall:.4f})")
+        print(f"simulated {sim.rig.time:.1f} s in {wall:.1f} s wall "
+              f"(real-time factor {sim.rig.time / wall:.4f})")
         print(f"published {published}, recorded {data.stamps.size}, bag grid gaps "
               f"{int(np.sum(diffs != 1))}, duplicates {int(np.sum(diffs == 0))}, "
               f"analyzer missing {analyzer.analyzer.gaps}")

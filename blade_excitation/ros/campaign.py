@@ -225,8 +225,12 @@ def _wall_budget(campaign: Campaign) -> float:
 
 
 def run_campaign(campaign: Campaign, run_dir: Path, *, processes: bool = False,
-                 echo: Callable[[str], None] = print) -> RunOutcome:
-    """Run the campaign's programme through the nodes and record it into ``run_dir/bag``."""
+                 echo: Callable[[str], None] = print, horizon: bool = True) -> RunOutcome:
+    """Run the campaign's programme through the nodes and record it into ``run_dir/bag``.
+
+    ``horizon=False`` lets the simulator run ahead of the schedule horizon (commands may then
+    be late): only for measuring what following the horizon costs (benchmarks/bench_campaign.py).
+    """
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     run_dir.mkdir(parents=True, exist_ok=True)
     programme_file = run_dir / "programme.yaml"
@@ -235,7 +239,7 @@ def run_campaign(campaign: Campaign, run_dir: Path, *, processes: bool = False,
     bag = run_dir / "bag"
     params = {
         "simulator": {**campaign.simulator_parameters(), "wait_for_subscribers": 2,
-                      "wait_for_horizon": True},
+                      "wait_for_horizon": horizon},
         # the simulator and the recorder must hear every command (the bag can then be rerun)
         "excitation": {"use_sim_time": True, "programme_file": str(programme_file),
                        "sample_rate": campaign.sample_rate, "wait_for_subscribers": 2,

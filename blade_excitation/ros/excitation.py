@@ -39,8 +39,6 @@ _SPEC_FLOATS = ("amplitude", "frequency", "f_start", "f_stop", "duration", "cycl
                 "step_duration", "start", "stop", "ramp")
 #: Wall seconds between two top-ups of the schedule.
 TICK_PERIOD = 0.02
-#: Wall seconds between "subscribers matched" and the first command (wait_for_subscribers).
-MATCH_SETTLE_TIME = 0.5
 
 
 class ExcitationNode(Node):
@@ -99,7 +97,7 @@ class ExcitationNode(Node):
         self.schedule: CommandSchedule | None = None
         self.sent_until_ns = 0          # the horizon published so far
         self.finished = False           # the whole programme has been sent
-        self._ready_at: float | None = None
+        self._ready_at = False
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.timer = self.create_timer(TICK_PERIOD, self._tick, clock=self._steady)
 
@@ -162,13 +160,13 @@ class ExcitationNode(Node):
                                spacing_ns=spacing, segment_ns=segment)
 
     def _ready(self) -> bool:
-        wanted = self._p("wait_for_subscribers")
-        if self._ready_at is None:
-            if self.pub_command.get_subscription_count() < wanted:
+        """Subscribers matched (no settling needed: the command topic is transient local, so a
+        reader whose side of the match completes a moment later still gets every command)."""
+        if not self._ready_at:
+            if self.pub_command.get_subscription_count() < self._p("wait_for_subscribers"):
                 return False
-            self._ready_at = self._steady.now().nanoseconds * 1e-9 + (
-                MATCH_SETTLE_TIME if wanted else 0.0)
-        return self._steady.now().nanoseconds * 1e-9 >= self._ready_at
+            self._ready_at = True
+        return True
 
     def _tick(self) -> None:
         if self.finished or not self._ready():

@@ -117,6 +117,7 @@ class SimulatorNode(Node):
         self.create_subscription(JointTrajectory, itf.EXCITATION_COMMAND, self._on_command,
                                  itf.COMMAND_QOS)
         self._started = False
+        self._matched_at: float | None = None
         self._wall_start = time.monotonic() + p("start_delay")
         self._sim_start = self.rig.time
         self._publish_clock(self.rig.stamp_ns)
@@ -188,8 +189,9 @@ class SimulatorNode(Node):
                 _int("strips", 0, "NN aerodynamic strips; 0 keeps the blade file's", 0, 64),
                 _int("noise_seed", 0, "sensor noise seed (the noise of sample k depends only on "
                      "the seed and k)", 0, 2**31 - 1),
-                _int("block_samples", 20, "samples per measurement block; blocks hold the samples "
-                     "k·n+1 … (k+1)·n, whatever the pace", 1, MAX_BLOCK_SAMPLES_PER_TICK),
+                _int("block_samples", 100, "samples per measurement block; blocks hold the "
+                     "samples k·n+1 … (k+1)·n, whatever the pace (100: lossless to ~28x; "
+                     "5 for 5 ms latency in real time)", 1, MAX_BLOCK_SAMPLES_PER_TICK),
                 _int("wait_for_subscribers", 0, "do not start until this many subscribers have "
                      "matched /blade/measurements and /blade/measurement_blocks (e.g. 1 for a "
                      "recorder)", 0, 100)):
@@ -282,32 +284,34 @@ class SimulatorNode(Node):
         return rate == 0.0 or rate > 1.0
 
     def _ready(self) -> bool:
-        """Start conditions: the start delay, the subscribers, the first horizon."""
-        if time.monotonic() < self._wall_start:
+        """Start conditions: the start delay, the subscribers (and the settling of their
+        match), the first horizon; the settling and the wait for the horizon overlap."""
+        now = time.monotonic()
+        if now < self._wall_start:
             return False
         wanted = self._param("wait_for_subscribers")
-        if (self.pub_measurements.get_subscription_count()
-                + self.pub_blocks.get_subscription_count()) < wanted:
+        if self._matched_at is None:
+            if (self.pub_measurements.get_subscription_count()
+                    + self.pub_blocks.get_subscription_count()) < wanted:
+                return False
+            # The writer sees a reader before that reader has matched the writer, and a
+            # volatile reader drops samples from writers it does not know yet: let it settle.
+            self._matched_at = now + (MATCH_SETTLE_TIME if wanted else 0.0)
+            if wanted:
+                self.get_logger().info(f"{wanted} subscriber(s) matched")
+        if now < self._matched_at:
             return False
         if self._param("wait_for_horizon") and self.horizon_ns is None:
             return False
         self._started = True
-        # The writer sees a reader before that reader has matched the writer, and a volatile
-        # reader drops samples from writers it does not know yet: let matching settle.
-        settle = MATCH_SETTLE_TIME if wanted else 0.0
-        self._wall_start = time.monotonic() + settle  # pacing starts with the first sample
-        if wanted:
-            self.get_logger().info(f"{wanted} subscriber(s) matched; starting in {settle:g} s")
+        self._wall_start = now   # pacing starts with the first sample
         self._publish_configuration()
-        return False
+        return True
 
     def _tick(self) -> None:
         if self.rig.finished:
             return
-        if not self._started:
-            self._ready()
-            return
-        if time.monotonic() < self._wall_start:
+        if not self._started and not self._ready():
             return
         rate = self._param("rate_factor")
         now = self.rig.time
