@@ -14,6 +14,7 @@ bench:
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_ensemble.py
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_analysis.py
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_nodes.py
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_campaign.py
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_latency.py 20
 
 # Ten minutes of real time at 1 kHz with recorder, analyzer and a latency probe, 200 Hz ticks

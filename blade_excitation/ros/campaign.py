@@ -71,6 +71,7 @@ class CampaignMonitor(Node):
         self.flutter: dict[str, str] = {}
         self.airspeed = 0.0
         self.sim_time = 0.0
+        self._marks: list[tuple[float, int]] = []
         self._wall0 = time.monotonic()
         self._sim0: float | None = None
         self.create_subscription(DiagnosticArray, itf.PROGRAMME_STATUS, self._on_programme,
@@ -103,18 +104,25 @@ class CampaignMonitor(Node):
         if self._sim0 is None and t > 0:
             self._sim0, self._wall0 = t, time.monotonic()
         self.sim_time = t
+        self._announce()
 
     def _on_programme(self, msg: DiagnosticArray) -> None:
-        """Point starts arrive ahead of time (the schedule is sent ahead): print them with
-        their own time."""
+        """Point starts arrive ahead of time (the schedule is sent ahead): each is printed
+        when the rig reaches it (a point the run never reaches is not)."""
         for status in msg.status:
             keys = _keys(status)
             try:
                 index, when = int(keys.get("point", "-1")), float(keys.get("time", "nan"))
             except ValueError:
                 continue
-            if not 0 <= index < self.total:
-                continue
+            if 0 <= index < self.total and math.isfinite(when):
+                self._marks.append((when, index))
+        self._marks.sort()
+        self._announce()
+
+    def _announce(self) -> None:
+        while self._marks and self._marks[0][0] <= self.sim_time + 1e-9:
+            when, index = self._marks.pop(0)
             point = self.campaign.programme.points[index]
             angle = point.setting_angle
             extra = f", θ₀ = {math.degrees(angle):g}°" if angle is not None else ""
