@@ -373,7 +373,10 @@ def _markdown(summary: Mapping[str, Any], figures: Sequence[tuple[str, str]],
         f"{run['samples_recorded']} measurement samples recorded"
         + (f" of {run['samples_published']} published" if run.get("samples_published") else "")
         + f"; {run['grid_gaps']} gaps and {run['duplicates']} duplicates in the sample grid; "
-        f"{run['bag_messages']} messages in the bag (`bag/`).", "",
+        f"{run['bag_messages']} messages in the bag (`bag/`)."
+        + ("" if run.get("late_commands") is None else
+           f" Commands applied after their stamp (late): {run['late_commands']}.")
+        + " `blade-tunnel bag rerun bag` re-simulates the run from the bag and compares it.", "",
         "| topic | messages |", "|---|---|"]
     lines += [f"| `{t}` | {n} |" for t, n in sorted(run["bag_topics"].items())]
     if summary["events"]:
