@@ -36,6 +36,9 @@ fi
 # that `ros2 run` needs (editable installs skip data files).
 target="."
 [ -n "$extra" ] && target=".[$extra]"
+# setuptools reuses build/ between builds: a module deleted from the tree would live on there
+# and in the installed copy
+rm -rf build
 .venv/bin/python -m pip install --quiet --upgrade --upgrade-strategy only-if-needed "$target"
 # Compile the numba kernels into their on-disk cache now (about a minute on a fresh install,
 # under a second afterwards), not in the first test or simulation.
