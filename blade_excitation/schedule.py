@@ -68,11 +68,13 @@ class CommandSchedule:
     origin_ns : where segment 0 starts [ns].
     spacing_ns, segment_ns : trajectory point spacing and segment length [ns].
     stop_at_end : end the programme with ``rig_stop`` (else with a setpoint of 0).
+    channels : trajectory channels to send even where no point uses them (as zeros): a live
+        change that turns a waveform off must overwrite what was sent ahead for it.
     """
 
     def __init__(self, points: Sequence[ScheduledPoint], origin_ns: int, *,
                  spacing_ns: int = 2_000_000, segment_ns: int = 100_000_000,
-                 stop_at_end: bool = False) -> None:
+                 stop_at_end: bool = False, channels: Sequence[str] = ()) -> None:
         if spacing_ns <= 0 or segment_ns < spacing_ns:
             raise ValueError(f"spacing {spacing_ns} ns and segment {segment_ns} ns: need "
                              "0 < spacing <= segment")
@@ -83,7 +85,7 @@ class CommandSchedule:
         self.stop_at_end = stop_at_end
         self.end_ns = self.points[-1].end_ns if self.points else None
         self.channels = sorted({p.excitation.channel for p in self.points
-                                if p.excitation.waveform() is not None})
+                                if p.excitation.waveform() is not None} | set(channels))
         self._waves = [p.excitation.waveform(p.start_ns * 1e-9) for p in self.points]
 
     @classmethod

@@ -353,10 +353,10 @@ class Rig:
         if kind == PLUCK_JOINT and not self.has_spring:
             self._ignore(command, "a pluck needs a spring root")
             return
+        if kind == AIRSPEED_JOINT and value > 0.0 and self.stopping:
+            self._ignore(command, "the run is stopping (rig_stop, or a trip with on_trip=stop)")
+            return
         if kind == AIRSPEED_JOINT and self.latched and value > 0.0:
-            if self.config.on_trip == "stop" or self.stopping:
-                self._ignore(command, "the safety interlock stopped the run")
-                return
             self.latched = False
             self._cam.open(self.time)
             self._table.open(self.time)
@@ -602,7 +602,9 @@ def commands_from_trajectory(msg: Any) -> tuple[list[Command | Segment], int | N
     ------
     SimulationError
         An unknown joint, a point without a position for every joint, mismatched velocity or
-        acceleration lengths, or a stamp out of range; none of the message is used then.
+        acceleration lengths, a stamp out of range, a non-finite value, times not increasing,
+        or a command out of the rig's range: the message is refused whole (nothing of it is
+        to be used).
     """
     from .interface import COMMAND_JOINTS, EVENT_JOINTS, HORIZON_JOINT
 
@@ -631,9 +633,17 @@ def commands_from_trajectory(msg: Any) -> tuple[list[Command | Segment], int | N
             continue
         pos = np.array([p.positions[j] for p in msg.points], dtype=float)
         if joint in EVENT_JOINTS:
-            out += [Command(joint, float(x), int(t)) for x, t in zip(pos, times)]
+            for x, t in zip(pos, times):
+                command = Command(joint, float(x), int(t))
+                _validate(command)
+                out.append(command)
             continue
         vel = np.array([p.velocities[j] if len(p.velocities) else 0.0 for p in msg.points])
         acc = np.array([p.accelerations[j] if len(p.accelerations) else 0.0 for p in msg.points])
+        for label, values in (("position", pos), ("velocity", vel), ("acceleration", acc)):
+            if not np.all(np.isfinite(values)):
+                raise SimulationError(f"{joint}: a {label} is NaN or infinite")
+        if np.any(np.diff(times) <= 0):
+            raise SimulationError(f"{joint}: point times must be strictly increasing")
         out.append(Segment(joint, times, pos, vel, acc))
     return out, horizon

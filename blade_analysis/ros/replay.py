@@ -45,6 +45,10 @@ class ReplayNode(Node):
                                                 read_only=True))
         self.declare_parameter("publish_clock", True, d(description="publish /clock from bag time",
                                                         read_only=True))
+        self.declare_parameter("wait_for_subscribers", 0, d(
+            description="do not start until one of the replayed topics has this many "
+                        "subscribers matched (then 0.5 s more for the match to settle)",
+            read_only=True))
         p = lambda n: self.get_parameter(n).value  # noqa: E731
         path = Path(p("bag"))
         wanted = [t for t in p("topics") if t]
@@ -60,6 +64,8 @@ class ReplayNode(Node):
         self.finished = not self.messages
         self._index = 0
         self._t0 = self.messages[0][0] if self.messages else 0
+        self._wanted = int(p("wait_for_subscribers"))
+        self._start_at: float | None = None if self._wanted else time.monotonic()
         self._wall0 = time.monotonic()
         self.create_timer(0.002, self._tick)
         self.get_logger().info(f"replaying {len(self.messages)} messages from {path}")
@@ -92,6 +98,15 @@ class ReplayNode(Node):
 
     def _tick(self) -> None:
         if self.finished:
+            return
+        if self._start_at is None:
+            matched = max((pub.get_subscription_count()
+                           for pub in self._topic_publishers.values()), default=0)
+            if matched < self._wanted:
+                return
+            self._start_at = time.monotonic() + 0.5   # let the readers' side of the match settle
+        if time.monotonic() < self._start_at:
+            self._wall0 = time.monotonic()
             return
         if self.rate == 0.0:
             target = None

@@ -156,8 +156,9 @@ class ExcitationNode(Node):
             return CommandSchedule.from_programme(self.programme, origin_ns, spacing_ns=spacing,
                                                   segment_ns=segment,
                                                   stop_at_end=self._p("stop_at_end"))
+        used = self.schedule.channels if self.schedule is not None else ()
         return CommandSchedule([ScheduledPoint(origin_ns, None, self.spec)], origin_ns,
-                               spacing_ns=spacing, segment_ns=segment)
+                               spacing_ns=spacing, segment_ns=segment, channels=used)
 
     def _ready(self) -> bool:
         """Subscribers matched (no settling needed: the command topic is transient local, so a

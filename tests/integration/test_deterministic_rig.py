@@ -104,7 +104,8 @@ def test_the_analyzer_starts_afresh_when_time_jumps_back(ros, tmp_path):
         analyzer = second.add(AnalyzerNode, use_sim_time=True, window=1.0, update_period=0.5,
                               point_analysis=False)
         for _ in range(2):
-            replay = second.add(ReplayNode, bag=str(bag), rate_factor=1.0)
+            replay = second.add(ReplayNode, bag=str(bag), rate_factor=1.0,
+                                wait_for_subscribers=1)
             assert second.spin_until(lambda r=replay: r.finished, 30.0)
             second.spin_for(0.5)
             second.remove(replay)

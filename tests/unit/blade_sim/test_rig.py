@@ -192,7 +192,9 @@ def test_a_trip_with_on_trip_stop_ends_the_run_at_rest_and_a_stop_too(model_ii):
     assert rig.pop_events()[-1].kind == "ignored" and len(rig.advance(100)) == 0
     stopper = Rig(_config(model_ii, airspeed=5.0, ramp_rate=10.0))
     stopper.schedule(Command(STOP_JOINT, 0.0, int(0.2 * S)))
+    stopper.schedule(Command(AIRSPEED_JOINT, 8.0, int(0.4 * S)))    # refused: stopping
     assert len(stopper.advance(10_000)) == 700 and stopper.finished   # 0.2 s + 5/10 s
+    assert stopper.ignored_commands == 1
 
 
 @pytest.mark.parametrize("command, match", [
