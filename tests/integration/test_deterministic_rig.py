@@ -123,3 +123,34 @@ def test_the_analyzer_starts_afresh_when_time_jumps_back(ros, tmp_path):
     half = len(passes) // 2
     assert half >= 4 and len(passes) == 2 * half
     assert passes[:half] == passes[half:]
+
+
+def test_real_time_keeps_pace_and_reports_a_late_command(ros):
+    """At 1x the simulator does not wait for a stale horizon; a command stamped in the past is
+    applied at the next sample and reported as late."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from blade_sim.rig import Command
+
+    sim = ros.add(SimulatorNode, airspeed=12.0, rate_factor=1.0, wait_for_horizon=True,
+                  initial_root_pitch=0.0)
+    probe = ros.probe(sim_time=False)
+    events: list = []
+    probe.create_subscription(DiagnosticArray, itf.EVENTS, events.append, itf.EVENT_QOS)
+    pub = probe.create_publisher(JointTrajectory, itf.EXCITATION_COMMAND, itf.COMMAND_QOS)
+    assert ros.spin_until(lambda: pub.get_subscription_count() == 1, 10.0)
+    ros.spin_for(0.3)
+    assert sim.rig.time == 0.0                           # waits for the first horizon
+    pub.publish(horizon_message(200_000_000))            # a horizon at 0.2 s, never moved on
+    assert ros.spin_until(lambda: sim.rig.time >= 0.8, 5.0)   # real time: keeps pace past it
+    pub.publish(command_message(Command(itf.PLUCK_JOINT, 0.01, 300_000_000)))   # t = 0.3 s
+    assert ros.spin_until(lambda: sim.rig.late_commands == 1, 5.0)
+
+    def late() -> list:
+        return [s for m in events for s in m.status if s.name == itf.EVENT_NAMES["command"]
+                and {kv.key: kv.value for kv in s.values}.get("late") == "true"]
+
+    assert ros.spin_until(late, 5.0)
+    keys = {kv.key: kv.value for kv in late()[0].values}
+    assert keys["command"] == itf.PLUCK_JOINT and keys["stamp_ns"] == "300000000"
+    assert int(keys["applied_ns"]) > 800_000_000 and late()[0].level == late()[0].WARN
