@@ -64,7 +64,7 @@ def run(rate: float, stream: str, block_samples: int = 20) -> tuple[float, int, 
         analyzer = h.add(AnalyzerNode, use_sim_time=True, input=stream, point_analysis=False)
         sim = h.add(SimulatorNode, airspeed=15.0, rate_factor=rate, initial_root_pitch=0.0175,
                     publish_samples=not blocks, wait_for_subscribers=3 if blocks else 2,
-                    block_samples=block_samples)
+                    block_samples=block_samples, tick_rate=50.0)   # a fast campaign's ticks
         h.add(ExcitationNode, use_sim_time=True, type="sine", amplitude=0.005, frequency=4.3)
         h.spin_until(lambda: sim.rig.time > 0.2, 10.0)  # discovery and start-up
         t_sim0, wall0 = sim.rig.time, time.monotonic()

@@ -30,7 +30,8 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from blade_sim.interface import block_rows
+from blade_sim.interface import (MEASUREMENT_BLOCKS, MEASUREMENTS, PROGRAMME_STATUS, block_rows,
+                                 matches_topic)
 
 from .points import (FlutterMonitor, PointSegmenter, PointSettings, TestPoint, analyze_point,
                      point_keys, prediction_keys)
@@ -39,9 +40,9 @@ from .rolling import RollingAnalyzer, format_metrics
 __all__ = ["BagError", "BagWriter", "StatusRecord", "analyze_bag", "bag_info", "iter_messages",
            "read_measurements", "read_status_records", "recover", "MEASUREMENTS_TOPIC"]
 
-MEASUREMENTS_TOPIC = "/blade/measurements"
-PROGRAMME_TOPIC = "/excitation/programme"
-BLOCKS_TOPIC = "/blade/measurement_blocks"
+MEASUREMENTS_TOPIC = MEASUREMENTS
+PROGRAMME_TOPIC = PROGRAMME_STATUS
+BLOCKS_TOPIC = MEASUREMENT_BLOCKS
 FLOAT64_MULTI_ARRAY = "std_msgs/msg/Float64MultiArray"
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -50,12 +51,71 @@ class BagError(ValueError):
     """A bag cannot be written, read or recovered as asked (the message says why)."""
 
 
+def _absolute(topic: str) -> str:
+    return topic if topic.startswith("/") else "/" + topic
+
+
+def topic_connections(reader: Reader, topic: str) -> list[Any]:
+    """The connections of ``topic`` in a bag: an absolute name as recorded, or a relative name
+    of the rig's interface (``blade/measurements``), found in whichever one namespace the bag
+    holds it (``/blade/measurements``, ``/rig1/blade/measurements``).
+
+    Raises
+    ------
+    BagError
+        A relative name that matches topics of several namespaces.
+    """
+    found = [c for c in reader.connections if matches_topic(c.topic, topic)]
+    names = sorted({c.topic for c in found})
+    if len(names) > 1:
+        raise BagError(f"the bag holds {topic} in several namespaces ({', '.join(names)}); "
+                       "name one")
+    return found
+
+
 def qos_record(reliable: bool = True, depth: int = 200, transient_local: bool = False) -> Qos:
     """A rosbags QoS record (what rosbag2 stores as the offered QoS of a topic)."""
     return Qos(QosHistory.KEEP_LAST, depth,
                QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,
                QosDurability.TRANSIENT_LOCAL if transient_local else QosDurability.VOLATILE,
                QosTime(0, 0), QosTime(0, 0), QosLiveliness.AUTOMATIC, QosTime(0, 0), False)
+
+
+JOINT_STATE_TYPE = "sensor_msgs/msg/JointState"
+
+
+class JointStateEncoder:
+    """The CDR bytes of ``sensor_msgs/JointState`` samples that share one channel list: what a
+    recorder writes to make every sample of a measurement block a message of its own (so that
+    PlotJuggler or Foxglove can plot each channel against time), without a serializer call per
+    sample. A template message fixes the layout; each sample patches its stamp and positions
+    into a copy (tested equal to the rosbags serializer, byte for byte)."""
+
+    def __init__(self, names: Sequence[str], frame_id: str = "blade_root") -> None:
+        msgtype = TYPESTORE.types[JOINT_STATE_TYPE]
+        header = TYPESTORE.types["std_msgs/msg/Header"]
+        stamp = TYPESTORE.types["builtin_interfaces/msg/Time"]
+        empty = np.zeros(0)
+        self.width = len(names)
+        template = TYPESTORE.serialize_cdr(
+            msgtype(header=header(stamp=stamp(sec=0, nanosec=0), frame_id=frame_id),
+                    name=list(names), position=np.zeros(self.width), velocity=empty,
+                    effort=empty), JOINT_STATE_TYPE)
+        self._template = np.frombuffer(bytes(template), dtype=np.uint8)
+        # positions end right before the (empty) velocity and effort counts; the stamp follows
+        # the 4-byte encapsulation header
+        self._positions = self._template.size - 8 - 8 * self.width
+
+    def encode(self, stamps_ns: np.ndarray, values: np.ndarray) -> list[bytes]:
+        """One message per row of ``values`` [K, channels], stamped ``stamps_ns`` [K]."""
+        count = int(np.asarray(stamps_ns).size)
+        rows = np.tile(self._template, (count, 1))
+        sec, nsec = np.divmod(np.asarray(stamps_ns, dtype=np.int64), 1_000_000_000)
+        rows[:, 4:8] = sec.astype("<i4").view(np.uint8).reshape(count, 4)
+        rows[:, 8:12] = nsec.astype("<u4").view(np.uint8).reshape(count, 4)
+        data = np.ascontiguousarray(values, dtype="<f8").reshape(count, self.width)
+        rows[:, self._positions:self._positions + 8 * self.width] = data.view(np.uint8)
+        return [row.tobytes() for row in rows]
 
 
 class BagWriter:
@@ -80,13 +140,18 @@ class BagWriter:
             mode = CompressionMode.STORAGE if storage == "mcap" else CompressionMode.FILE
             self._writer.set_compression(mode, CompressionFormat.ZSTD)
         self._writer.open()
+        if storage == "mcap":
+            _write_type_hashes(self._writer.storage)
         self._connections: dict[str, Any] = {}
         self.messages = 0
         self.bytes = 0
         self.closed = False
 
     def add_topic(self, topic: str, msgtype: str, qos: Sequence[Qos] = ()) -> None:
-        """Register a topic (``msgtype`` like ``sensor_msgs/msg/JointState``) before writing it."""
+        """Register a topic (``msgtype`` like ``sensor_msgs/msg/JointState``) before writing it;
+        a relative name is stored as absolute (``blade/measurements`` → ``/blade/measurements``),
+        as rosbag2 records resolved names."""
+        topic = _absolute(topic)
         if topic in self._connections:
             return
         try:
@@ -97,7 +162,7 @@ class BagWriter:
 
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
         """Write one serialized message, unchanged."""
-        self._writer.write(self._connections[topic], int(timestamp_ns), bytes(data))
+        self._writer.write(self._connections[_absolute(topic)], int(timestamp_ns), bytes(data))
         self.messages += 1
         self.bytes += len(data)
 
@@ -116,6 +181,47 @@ class BagWriter:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _write_type_hashes(storage: Any) -> None:
+    """Give each mcap channel the ``topic_type_hash`` metadata that rosbag2 Jazzy writes beside
+    ``offered_qos_profiles`` (rosbags writes only the latter; sqlite3 bags have the hash in
+    their topics table already). Falls back to rosbags' own channels if its internals differ."""
+    try:
+        from rosbags.rosbag2.storage_mcap import Channel, write_channel, write_string
+    except ImportError:
+        return
+    original = storage.add_connection
+
+    def add_connection(connection: Any, offered_qos_profiles: str) -> None:
+        try:
+            metadata = BytesIO()
+            write_string(metadata, "offered_qos_profiles")
+            write_string(metadata, offered_qos_profiles)
+            write_string(metadata, "topic_type_hash")
+            write_string(metadata, connection.digest)
+            storage.channels.append(Channel(connection.id, connection.msgtype, connection.topic,
+                                            connection.ext.serialization_format,
+                                            metadata.getvalue()))
+            storage.channel_stats[connection.id] = 0
+            write_channel(storage.chunk.bio, storage.channels[-1], storage.schemas)
+        except (AttributeError, TypeError):
+            original(connection, offered_qos_profiles)
+
+    storage.add_connection = add_connection
+
+
+def qos_from_profile(profile: Any) -> Qos:
+    """A rosbags QoS record from an rclpy ``QoSProfile`` (a publisher's offered QoS)."""
+    def duration(d: Any) -> QosTime:
+        ns = int(getattr(d, "nanoseconds", 0))
+        return QosTime(*divmod(ns, 1_000_000_000)) if ns < 2**63 - 1 else QosTime(0, 0)
+
+    return Qos(QosHistory(int(profile.history)), int(profile.depth),
+               QosReliability(int(profile.reliability)), QosDurability(int(profile.durability)),
+               duration(profile.deadline), duration(profile.lifespan),
+               QosLiveliness(int(profile.liveliness)), duration(profile.liveliness_lease_duration),
+               False)
 
 
 def bag_info(path: str | Path) -> dict[str, Any]:
@@ -155,7 +261,7 @@ class Measurements:
         return self.values[:, self.channels.index(name)]
 
 
-JOINT_STATE = "sensor_msgs/msg/JointState"
+JOINT_STATE = JOINT_STATE_TYPE
 
 
 def iter_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC
@@ -173,9 +279,11 @@ def iter_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC
     """
     try:
         with Reader(Path(path)) as reader:
-            conns = [c for c in reader.connections if c.topic == topic]
-            blocks = [c for c in reader.connections if c.topic == BLOCKS_TOPIC]
-            if not conns and topic == MEASUREMENTS_TOPIC and blocks:
+            conns = topic_connections(reader, topic)
+            blocks = topic_connections(reader, BLOCKS_TOPIC)
+            if topic == MEASUREMENTS_TOPIC and blocks:
+                # the blocks hold the same samples (a recorder expands them into per-sample
+                # messages for the viewers); they read faster
                 yield from _iter_blocks(path, reader, blocks)
                 return
             if not conns:
@@ -239,7 +347,7 @@ def read_status_records(path: str | Path, topic: str) -> list[StatusRecord]:
     out: list[StatusRecord] = []
     try:
         with Reader(Path(path)) as reader:
-            conns = [c for c in reader.connections if c.topic == topic]
+            conns = topic_connections(reader, topic)
             if not conns:           # (an empty list would make rosbags read every topic)
                 return out
             for conn, _t, raw in reader.messages(connections=conns):
@@ -262,7 +370,7 @@ def iter_messages(path: str | Path, topic: str) -> Iterator[tuple[int, Any]]:
     """(bag time [ns], deserialized message) of every message on ``topic``, in bag order."""
     try:
         with Reader(Path(path)) as reader:
-            conns = [c for c in reader.connections if c.topic == topic]
+            conns = topic_connections(reader, topic)
             if not conns:
                 return
             for conn, t, raw in reader.messages(connections=conns):

@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from blade_sim.interface import FLUTTER, POINTS
+
 from .bagio import analyze_bag, bag_info, read_measurements, read_statuses
 from .classify import poincare_maxima
 from .points import PointSettings
@@ -99,8 +101,8 @@ def build_report(run_dir: str | Path, *, campaign: Mapping[str, Any], bag: str |
     info = bag_info(bag)
     offline = analyze_bag(bag, channels=settings.channels, sample_rate=run.get(
         "sample_rate", 1000.0), point_settings=settings, keep_monitor=True)
-    live_points = live_statuses(bag, "/analysis/points")
-    live_flutter = live_statuses(bag, "/analysis/flutter")
+    live_points = live_statuses(bag, POINTS)
+    live_flutter = live_statuses(bag, FLUTTER)
     same_points = offline["points"] == live_points
     same_flutter = offline["flutter"] == live_flutter
     differing = [i for i, (a, b) in enumerate(zip(offline["points"], live_points)) if a != b]

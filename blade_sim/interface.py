@@ -21,7 +21,7 @@ import numpy as np
 __all__ = [
     "FRAME_ID", "MEASUREMENTS", "MEASUREMENT_BLOCKS", "EVENTS", "AIRSPEED", "AIRSPEED_SETPOINT",
     "EXCITATION_COMMAND", "PROGRAMME_STATUS", "METRICS", "PSD", "POINTS", "FLUTTER", "CLOCK",
-    "CAM_JOINT", "TABLE_JOINT", "PLUCK_JOINT", "AIRSPEED_JOINT", "SETTING_ANGLE_JOINT",
+    "TOPICS", "matches_topic", "CAM_JOINT", "TABLE_JOINT", "PLUCK_JOINT", "AIRSPEED_JOINT", "SETTING_ANGLE_JOINT",
     "STOP_JOINT", "HORIZON_JOINT", "TRAJECTORY_JOINTS", "EVENT_JOINTS", "COMMAND_JOINTS",
     "RIG_CHANNELS", "DEFAULT_ANALYSIS_CHANNELS", "EVENT_NAMES", "PROGRAMME_STATUS_NAME",
     "BLOCK_TIME", "block_rows", "ns_seconds", "seconds_to_ns", "ns_to_seconds",
@@ -31,18 +31,35 @@ __all__ = [
 FRAME_ID = "blade_root"
 
 # ---------------------------------------------------------------------------------- topics
-MEASUREMENTS = "/blade/measurements"              # sensor_msgs/JointState, one per sample
-MEASUREMENT_BLOCKS = "/blade/measurement_blocks"  # std_msgs/Float64MultiArray, fixed-size blocks
-EVENTS = "/blade/events"                          # diagnostic_msgs/DiagnosticArray (rig events)
-AIRSPEED = "/tunnel/airspeed"                     # std_msgs/Float64, per tick
-AIRSPEED_SETPOINT = "/tunnel/airspeed_setpoint"   # std_msgs/Float64 (unstamped: applied at once)
-EXCITATION_COMMAND = "/excitation/command"        # trajectory_msgs/JointTrajectory (stamped)
-PROGRAMME_STATUS = "/excitation/programme"        # diagnostic_msgs/DiagnosticArray
-METRICS = "/analysis/metrics"                     # diagnostic_msgs/DiagnosticArray
-PSD = "/analysis/psd"                             # std_msgs/Float64MultiArray
-POINTS = "/analysis/points"                       # diagnostic_msgs/DiagnosticArray, per point
-FLUTTER = "/analysis/flutter"                     # diagnostic_msgs/DiagnosticArray, predictions
-CLOCK = "/clock"                                  # rosgraph_msgs/Clock
+# Relative names: they resolve in the node's namespace, so `-r __ns:=/rig1` moves a whole rig
+# (its /clock too with `-r /clock:=/rig1/clock`; msg_docs/README.md). /clock is global, as ROS
+# time sources expect it. In a bag the names are recorded resolved (/blade/measurements, or
+# /rig1/blade/measurements); the offline readers find a relative name in any one namespace.
+MEASUREMENTS = "blade/measurements"              # sensor_msgs/JointState, one per sample
+MEASUREMENT_BLOCKS = "blade/measurement_blocks"  # std_msgs/Float64MultiArray, fixed-size blocks
+EVENTS = "blade/events"                          # diagnostic_msgs/DiagnosticArray (rig events)
+AIRSPEED = "tunnel/airspeed"                     # std_msgs/Float64, per tick
+AIRSPEED_SETPOINT = "tunnel/airspeed_setpoint"   # std_msgs/Float64 (unstamped: applied at once)
+EXCITATION_COMMAND = "excitation/command"        # trajectory_msgs/JointTrajectory (stamped)
+PROGRAMME_STATUS = "excitation/programme"        # diagnostic_msgs/DiagnosticArray
+METRICS = "analysis/metrics"                     # diagnostic_msgs/DiagnosticArray
+PSD = "analysis/psd"                             # std_msgs/Float64MultiArray
+POINTS = "analysis/points"                       # diagnostic_msgs/DiagnosticArray, per point
+FLUTTER = "analysis/flutter"                     # diagnostic_msgs/DiagnosticArray, predictions
+CLOCK = "/clock"                                 # rosgraph_msgs/Clock
+#: Every topic of the rig (the recorder's default selection in a campaign, the docs' index).
+TOPICS = (MEASUREMENTS, MEASUREMENT_BLOCKS, EVENTS, AIRSPEED, AIRSPEED_SETPOINT,
+          EXCITATION_COMMAND, PROGRAMME_STATUS, METRICS, PSD, POINTS, FLUTTER, CLOCK)
+
+
+def matches_topic(recorded: str, name: str) -> bool:
+    """Whether a recorded (resolved) topic is ``name``: the same absolute name, or a relative
+    name of this module in some namespace (``/rig1/blade/measurements`` is
+    ``blade/measurements``)."""
+    if name.startswith("/"):
+        return recorded == name
+    return recorded == "/" + name or recorded.endswith("/" + name)
+
 
 # ----------------------------------------------------- joints of /excitation/command
 # Trajectories: points (t, x, ẋ, ẍ), interpolated (blade_sim.commands.CommandBuffer).

@@ -22,7 +22,7 @@ from .errors import SimulationError
 __all__ = ["MAX_AIRSPEED", "Tunnel", "check_airspeed", "check_ramp_rate"]
 
 #: 293 ft/s, the tunnel's maximum airspeed [m/s] (89.3064 m/s).
-MAX_AIRSPEED = 293.0 * 0.3048
+MAX_AIRSPEED = 89.3064  # 293 × 0.3048 exactly (the float product is 89.30640000000001)
 
 
 def check_airspeed(value: float) -> float:

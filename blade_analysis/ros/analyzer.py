@@ -51,10 +51,11 @@ _BLAS_THREADS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 class AnalyzerNode(Node):
     """Rolling-window metrics of the measured channels."""
 
-    def __init__(self, **kwargs: object) -> None:
-        super().__init__("analyzer", **kwargs)
+    @staticmethod
+    def declare_node_parameters(node: Node) -> None:
+        """Every parameter of the node, with its description and range (also for --help)."""
         d = ParameterDescriptor
-        self.declare_parameter("channels", DEFAULT_CHANNELS, d(
+        node.declare_parameter("channels", DEFAULT_CHANNELS, d(
             description="measurement channels to analyse", read_only=True))
         for name, default, text, low, high in (
                 ("window", 2.0, "analysis window [s]", 0.05, 120.0),
@@ -64,21 +65,21 @@ class AnalyzerNode(Node):
                  0.0, 1.0),
                 ("growth_threshold", 0.2, "envelope growth rate separating decaying/steady/"
                  "growing [1/s]", 0.0, 100.0)):
-            self.declare_parameter(name, default, d(description=text, read_only=True,
+            node.declare_parameter(name, default, d(description=text, read_only=True,
                                                     floating_point_range=[FloatingPointRange(
                                                         from_value=low, to_value=high, step=0.0)]))
         defaults = PointSettings()
-        self.declare_parameter("input", "samples", d(
-            description="samples: /blade/measurements (one JointState per sample); blocks: "
-                        "/blade/measurement_blocks (one message per tick, for fast runs)",
+        node.declare_parameter("input", "samples", d(
+            description="samples: blade/measurements (one JointState per sample); blocks: "
+                        "blade/measurement_blocks (blocks of samples, for fast runs)",
             read_only=True))
-        self.declare_parameter("point_analysis", True, d(
+        node.declare_parameter("point_analysis", True, d(
             description="analyse each airspeed plateau (modes, LCO, flutter prediction)",
             read_only=True))
-        self.declare_parameter("reference_channel", defaults.reference, d(
+        node.declare_parameter("reference_channel", defaults.reference, d(
             description="channel whose growth, spectrum and class decide a point's motion",
             read_only=True))
-        self.declare_parameter("modal_method", defaults.modal_method, d(
+        node.declare_parameter("modal_method", defaults.modal_method, d(
             description="free-decay identification: mp (matrix pencil) or era", read_only=True))
         for name, default, text, low, high in (
                 ("min_dwell", defaults.min_dwell, "shortest airspeed plateau analysed [s]",
@@ -95,9 +96,13 @@ class AnalyzerNode(Node):
                  "below", 0.0, 1.0),
                 ("air_density", defaults.air_density, "air density for dynamic pressure "
                  "[kg/m^3]", 0.1, 2.0)):
-            self.declare_parameter(name, default, d(description=text, read_only=True,
+            node.declare_parameter(name, default, d(description=text, read_only=True,
                                                     floating_point_range=[FloatingPointRange(
                                                         from_value=low, to_value=high, step=0.0)]))
+
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__("analyzer", **kwargs)
+        self.declare_node_parameters(self)
         p = lambda n: self.get_parameter(n).value  # noqa: E731
         self.channels = list(p("channels"))
         self.point_settings = PointSettings(
@@ -122,8 +127,8 @@ class AnalyzerNode(Node):
         self.latest: dict[str, dict[str, str]] = {}
         self.pub_metrics = self.create_publisher(DiagnosticArray, itf.METRICS, itf.STATUS_QOS)
         self.pub_psd = self.create_publisher(Float64MultiArray, itf.PSD, itf.STATUS_QOS)
-        self.pub_points = self.create_publisher(DiagnosticArray, itf.POINTS, itf.STATUS_QOS)
-        self.pub_flutter = self.create_publisher(DiagnosticArray, itf.FLUTTER, itf.STATUS_QOS)
+        self.pub_points = self.create_publisher(DiagnosticArray, itf.POINTS, itf.RESULT_QOS)
+        self.pub_flutter = self.create_publisher(DiagnosticArray, itf.FLUTTER, itf.RESULT_QOS)
         self.point_analysis = bool(p("point_analysis"))
         self.segmenter = PointSegmenter(self.channels, p("sample_rate"), self.point_settings)
         self.point_results: list[PointResult] = []
@@ -162,6 +167,11 @@ class AnalyzerNode(Node):
             self.create_subscription(DiagnosticArray, itf.PROGRAMME_STATUS, self._on_programme,
                                      itf.PROGRAMME_QOS)
         self.create_subscription(DiagnosticArray, itf.EVENTS, self._on_event, itf.EVENT_QOS)
+        self.get_logger().info(
+            f"analysing {', '.join(self.channels)} from "
+            f"{self.resolve_topic_name(itf.MEASUREMENT_BLOCKS if p('input') == 'blocks' else itf.MEASUREMENTS)}: "
+            f"{p('window'):g} s windows every {self.update_period:g} s"
+            + (", per test point" if self.point_analysis else ""))
 
     def _new_rolling(self) -> RollingAnalyzer:
         channels, rate, window, floor, growth = self._rolling_settings
@@ -393,7 +403,8 @@ def _ignore_sigint() -> None:
 
 def main(args: list[str] | None = None) -> int:
     """``ros2 run blade_analysis analyzer`` / ``blade-analyzer``."""
-    return itf.run_node(AnalyzerNode, args, sim_time=True)
+    return itf.run_node(AnalyzerNode, args, sim_time=True, package="blade_analysis",
+                        executable="analyzer")
 
 
 if __name__ == "__main__":

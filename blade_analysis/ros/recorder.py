@@ -17,7 +17,8 @@ from datetime import datetime, timezone
 from importlib import metadata as importlib_metadata
 from pathlib import Path
 
-from rcl_interfaces.msg import ParameterDescriptor
+import numpy as np
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
@@ -26,7 +27,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from blade_sim.ros import interfaces as itf
 
-from ..bagio import BagError, BagWriter, qos_record
+from ..bagio import (FLOAT64_MULTI_ARRAY, JOINT_STATE_TYPE, TYPESTORE, BagError, BagWriter,
+                     JointStateEncoder, qos_from_profile)
 
 __all__ = ["RecorderNode", "main"]
 
@@ -57,40 +59,57 @@ def software_version() -> tuple[str, str]:
 class RecorderNode(Node):
     """Records topics to a rosbag2 bag."""
 
-    def __init__(self, **kwargs: object) -> None:
-        super().__init__("recorder", **kwargs)
+    @staticmethod
+    def declare_node_parameters(node: Node) -> None:
+        """Every parameter of the node, with its description (also for --help)."""
         d = ParameterDescriptor
         stamp = datetime.now(timezone.utc).strftime("%Y%m%d_%H%M%S")
-        self.declare_parameter("output", f"blade_bag_{stamp}", d(
+        node.declare_parameter("output", f"blade_bag_{stamp}", d(
             description="bag directory (must not exist)", read_only=True))
-        self.declare_parameter("storage", "mcap", d(description="mcap | sqlite3", read_only=True))
-        self.declare_parameter("compress", False, d(
+        node.declare_parameter("storage", "mcap", d(description="mcap | sqlite3", read_only=True))
+        node.declare_parameter("compress", False, d(
             description="zstd (mcap STORAGE mode / sqlite3 FILE mode)", read_only=True))
-        self.declare_parameter("topics", [""], d(
-            description="topics to record; [''] = all discovered", read_only=True))
-        self.declare_parameter("discovery_period", 0.5, d(
-            description="wall seconds between topic discovery", read_only=True))
-        self.declare_parameter("split_duration", 0.0, d(
+        node.declare_parameter("topics", [""], d(
+            description="topics to record (relative names resolve in the node's namespace); "
+                        "[''] = all discovered", read_only=True))
+        node.declare_parameter("discovery_period", 0.5, d(
+            description="wall seconds between topic discovery", read_only=True,
+            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0, step=0.0)]))
+        node.declare_parameter("split_duration", 0.0, d(
             description="start a new bag after this many seconds of bag time; 0 = never",
-            read_only=True))
-        self.declare_parameter("split_size", 0, d(
-            description="start a new bag after this many bytes; 0 = never", read_only=True))
-        self.declare_parameter("blade_file", "", d(
+            read_only=True,
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e7, step=0.0)]))
+        node.declare_parameter("split_size", 0, d(
+            description="start a new bag after this many bytes; 0 = never", read_only=True,
+            integer_range=[IntegerRange(from_value=0, to_value=2**62, step=1)]))
+        node.declare_parameter("blade_file", "", d(
             description="blade file whose contents go into the bag metadata", read_only=True))
-        self.declare_parameter("metadata", "", d(
+        node.declare_parameter("metadata", "", d(
             description="free text (e.g. JSON) stored as custom metadata", read_only=True))
-        self.declare_parameter("parameter_nodes", ["simulator", "excitation", "analyzer"], d(
+        node.declare_parameter("expand_blocks", True, d(
+            description="also write each sample of a recorded measurement block as a "
+                        "sensor_msgs/JointState on blade/measurements (plottable in PlotJuggler "
+                        "and Foxglove; no extra DDS traffic)", read_only=True))
+        node.declare_parameter("parameter_nodes", ["simulator", "excitation", "analyzer"], d(
             description="nodes whose parameters are stored in the bag metadata (as JSON)",
             read_only=True))
+
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__("recorder", **kwargs)
+        self.declare_node_parameters(self)
         p = lambda n: self.get_parameter(n).value  # noqa: E731
         self.output = Path(p("output"))
         self.storage, self.compress = p("storage"), p("compress")
-        self.wanted = [t for t in p("topics") if t]
+        # relative names resolve in this node's namespace: a recorder in /rig1 records /rig1's
+        self.wanted = [self.resolve_topic_name(t) for t in p("topics") if t]
         self.split_duration, self.split_size = p("split_duration"), p("split_size")
         self.bags: list[Path] = []
         self._writer: BagWriter | None = None
         self._bag_start_ns: int | None = None
         self._subscribed: dict[str, tuple[str, list]] = {}
+        self._derived: dict[str, str] = {}        # block topic → per-sample topic in the bag
+        self._encoders: dict[tuple[str, ...], JointStateEncoder] = {}
+        self.expand_blocks = bool(p("expand_blocks"))
         self.received = 0
         self._counts: dict[str, int] = {}
         self.run_parameters: dict[str, dict[str, object]] = {}
@@ -132,6 +151,8 @@ class RecorderNode(Node):
                 self.get_logger().error(f"blade_file {blade!r} not stored: {exc}")
         for topic, (type_name, qos) in self._subscribed.items():
             self._writer.add_topic(topic, type_name, qos)
+        for topic in self._derived.values():
+            self._add_derived(topic)
         self._bag_start_ns = None
 
     def _rotate(self) -> None:
@@ -181,7 +202,8 @@ class RecorderNode(Node):
                              else ReliabilityPolicy.BEST_EFFORT,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
                              else DurabilityPolicy.VOLATILE)
-            offered = [qos_record(reliable, depth, latched)]
+            # what rosbag2 stores: the publishers' offered QoS, one profile per publisher
+            offered = [qos_from_profile(i.qos_profile) for i in infos]
             try:
                 msg_class = _message_class(type_name)
             except (ImportError, AttributeError, ValueError):
@@ -194,10 +216,29 @@ class RecorderNode(Node):
                 self.get_logger().warn(str(exc))
                 continue
             self._subscribed[topic] = (type_name, offered)
+            self._expansion(topic)
             sub = self.create_subscription(msg_class, topic,
                                            lambda raw, t=topic: self._on_message(t, raw), qos,
                                            raw=True)
             self.get_logger().info(f"recording {sub.topic_name} ({type_name})")
+
+    def _expansion(self, topic: str) -> None:
+        """With ``expand_blocks``, the samples of a measurement-block topic also go into the bag
+        one message each, as the simulator's per-sample topic of the same namespace (unless
+        that topic is recorded itself): every channel can then be plotted against time."""
+        if topic.endswith("/" + itf.MEASUREMENT_BLOCKS) and self.expand_blocks:
+            samples = topic[:-len(itf.MEASUREMENT_BLOCKS)] + itf.MEASUREMENTS
+            if samples not in self._subscribed:
+                self._derived[topic] = samples
+                self._add_derived(samples)
+        elif topic.endswith("/" + itf.MEASUREMENTS):
+            for blocks, samples in list(self._derived.items()):
+                if samples == topic:           # the real per-sample topic is recorded now
+                    del self._derived[blocks]
+
+    def _add_derived(self, topic: str) -> None:
+        assert self._writer is not None
+        self._writer.add_topic(topic, JOINT_STATE_TYPE, [qos_from_profile(itf.MEASUREMENT_QOS)])
 
     def _on_message(self, topic: str, raw: bytes) -> None:
         if self._writer is None or self._writer.closed:
@@ -212,10 +253,31 @@ class RecorderNode(Node):
         self._writer.write(topic, now, raw)
         self.received += 1
         self._counts[topic] = self._counts.get(topic, 0) + 1
+        derived = self._derived.get(topic)
+        if derived is not None:
+            self._write_samples(derived, raw)
+
+    def _write_samples(self, topic: str, raw: bytes) -> None:
+        """Each row of a measurement block as a JointState at its own stamp."""
+        try:
+            names, rows = itf.block_rows(TYPESTORE.deserialize_cdr(raw, FLOAT64_MULTI_ARRAY))
+        except Exception as exc:  # noqa: BLE001  (the block itself is recorded as it came)
+            self.get_logger().warning(f"a measurement block not expanded: {exc}",
+                                      throttle_duration_sec=5.0)
+            return
+        key = tuple(names)
+        encoder = self._encoders.get(key)
+        if encoder is None:
+            encoder = self._encoders[key] = JointStateEncoder(names, itf.FRAME_ID)
+        stamps = np.rint(rows[:, 0] * 1e9).astype(np.int64)
+        assert self._writer is not None
+        for stamp, data in zip(stamps.tolist(), encoder.encode(stamps, rows[:, 1:])):
+            self._writer.write(topic, stamp, data)
+        self._counts[topic] = self._counts.get(topic, 0) + len(stamps)
 
     def count(self, topic: str) -> int:
-        """Messages of ``topic`` written so far."""
-        return self._counts.get(topic, 0)
+        """Messages of ``topic`` (a relative name resolves in this node's namespace) written."""
+        return self._counts.get(self.resolve_topic_name(topic), 0)
 
     def close(self) -> None:
         """Store the run parameters and close the current bag (writes metadata.yaml)."""
@@ -233,7 +295,8 @@ class RecorderNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """``ros2 run blade_analysis recorder`` / ``blade-recorder``."""
-    return itf.run_node(RecorderNode, args, sim_time=True)
+    return itf.run_node(RecorderNode, args, sim_time=True, package="blade_analysis",
+                        executable="recorder")
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@ import importlib
 import time
 from pathlib import Path
 
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import QosDurability, QosReliability
@@ -25,30 +25,46 @@ from ..bagio import BagError
 
 __all__ = ["ReplayNode", "main"]
 
+#: Wall seconds between the last message and the exit (reliable delivery of the tail).
+EXIT_GRACE = 1.0
+
 
 class ReplayNode(Node):
     """Plays a rosbag2 bag back onto its topics."""
 
-    def __init__(self, **kwargs: object) -> None:
-        super().__init__("replay", **kwargs)
+    @staticmethod
+    def declare_node_parameters(node: Node) -> None:
+        """Every parameter of the node, with its description and range (also for --help)."""
         d = ParameterDescriptor
-        self.declare_parameter("bag", "", d(description="bag directory", read_only=True))
-        self.declare_parameter("rate_factor", 1.0, d(
-            description="bag seconds per wall second; 0 = as fast as possible", read_only=True))
-        self.declare_parameter("topics", [""], d(description="topics to play; [''] = all",
+
+        def ranged(low: float, high: float) -> list[FloatingPointRange]:
+            return [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
+
+        node.declare_parameter("bag", "", d(description="bag directory", read_only=True))
+        node.declare_parameter("rate_factor", 1.0, d(
+            description="bag seconds per wall second; 0 = as fast as possible", read_only=True,
+            floating_point_range=ranged(0.0, 1000.0)))
+        node.declare_parameter("topics", [""], d(description="topics to play; [''] = all",
                                                  read_only=True))
-        self.declare_parameter("start_offset", 0.0, d(description="skip this much bag time [s]",
-                                                      read_only=True))
-        self.declare_parameter("stop_offset", 0.0, d(
-            description="stop this long after the bag start [s]; 0 = the end", read_only=True))
-        self.declare_parameter("loop", False, d(description="start again at the end",
+        node.declare_parameter("start_offset", 0.0, d(description="skip this much bag time [s]",
+                                                      read_only=True,
+                                                      floating_point_range=ranged(0.0, 1e9)))
+        node.declare_parameter("stop_offset", 0.0, d(
+            description="stop this long after the bag start [s]; 0 = the end", read_only=True,
+            floating_point_range=ranged(0.0, 1e9)))
+        node.declare_parameter("loop", False, d(description="start again at the end (else the "
+                                                "node exits when the bag has been played)",
                                                 read_only=True))
-        self.declare_parameter("publish_clock", True, d(description="publish /clock from bag time",
+        node.declare_parameter("publish_clock", True, d(description="publish /clock from bag time",
                                                         read_only=True))
-        self.declare_parameter("wait_for_subscribers", 0, d(
+        node.declare_parameter("wait_for_subscribers", 0, d(
             description="do not start until one of the replayed topics has this many "
                         "subscribers matched (then 0.5 s more for the match to settle)",
-            read_only=True))
+            read_only=True, integer_range=[IntegerRange(from_value=0, to_value=100, step=1)]))
+
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__("replay", **kwargs)
+        self.declare_node_parameters(self)
         p = lambda n: self.get_parameter(n).value  # noqa: E731
         path = Path(p("bag"))
         wanted = [t for t in p("topics") if t]
@@ -64,6 +80,7 @@ class ReplayNode(Node):
         self.finished = not self.messages
         self._index = 0
         self._t0 = self.messages[0][0] if self.messages else 0
+        self._exit_at: float | None = time.monotonic() + EXIT_GRACE if self.finished else None
         self._wanted = int(p("wait_for_subscribers"))
         self._start_at: float | None = None if self._wanted else time.monotonic()
         self._wall0 = time.monotonic()
@@ -95,6 +112,12 @@ class ReplayNode(Node):
                 package, _kind, name = c.msgtype.split("/")
                 msg_class = getattr(importlib.import_module(f"{package}.msg"), name)
                 self._topic_publishers[c.topic] = self.create_publisher(msg_class, c.topic, qos)
+
+    @property
+    def exit_requested(self) -> bool:
+        """The bag has been played (and its last messages had time to be delivered): the
+        process exits, as ``ros2 bag play`` does (not with ``loop``)."""
+        return self._exit_at is not None and time.monotonic() >= self._exit_at
 
     def _tick(self) -> None:
         if self.finished:
@@ -131,12 +154,13 @@ class ReplayNode(Node):
                 self._index, self._wall0 = 0, time.monotonic()
             else:
                 self.finished = True
+                self._exit_at = time.monotonic() + EXIT_GRACE
                 self.get_logger().info(f"replay finished: {self.published} messages")
 
 
 def main(args: list[str] | None = None) -> int:
     """``ros2 run blade_analysis replay`` / ``blade-replay``."""
-    return itf.run_node(ReplayNode, args)
+    return itf.run_node(ReplayNode, args, package="blade_analysis", executable="replay")
 
 
 if __name__ == "__main__":

@@ -77,8 +77,8 @@ class CampaignMonitor(Node):
         self.create_subscription(DiagnosticArray, itf.PROGRAMME_STATUS, self._on_programme,
                                  itf.PROGRAMME_QOS)
         self.create_subscription(DiagnosticArray, itf.EVENTS, self._on_event, itf.EVENT_QOS)
-        self.create_subscription(DiagnosticArray, itf.POINTS, self._on_point, itf.STATUS_QOS)
-        self.create_subscription(DiagnosticArray, itf.FLUTTER, self._on_flutter, itf.STATUS_QOS)
+        self.create_subscription(DiagnosticArray, itf.POINTS, self._on_point, itf.RESULT_QOS)
+        self.create_subscription(DiagnosticArray, itf.FLUTTER, self._on_flutter, itf.RESULT_QOS)
         self.create_subscription(Float64, itf.AIRSPEED, self._on_airspeed, itf.STATUS_QOS)
         self.create_timer(2.0, self._progress, clock=self._wall_clock())
 
@@ -342,9 +342,12 @@ def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
         monitor = h.add(lambda **kw: CampaignMonitor(campaign, echo, **kw), use_sim_time=True)
         for name, module in modules.items():
             log = open(logs / f"{name}.log", "w", encoding="utf-8")  # noqa: SIM115
+            # -P: the installed package, not a checkout in the current directory; the node
+            # exits with this process (no orphans if the runner is killed)
             procs[name] = subprocess.Popen(
-                [sys.executable, "-m", module, "--ros-args", "--params-file", str(params_file)],
-                stdout=log, stderr=subprocess.STDOUT, env=os.environ.copy())
+                [sys.executable, "-P", "-m", module, "--ros-args", "--params-file",
+                 str(params_file)], stdout=log, stderr=subprocess.STDOUT,
+                env={**os.environ, itf.EXIT_WITH_PARENT: "1"})
         budget = _wall_budget(campaign) + 30.0
 
         def done() -> bool:

@@ -36,29 +36,57 @@ from ..schedule import CommandSchedule, ProgrammeMark, ScheduledPoint
 __all__ = ["ExcitationNode", "command_message", "horizon_message", "main", "segment_message"]
 
 _SPEC_FLOATS = ("amplitude", "frequency", "f_start", "f_stop", "duration", "cycles",
-                "step_duration", "start", "stop", "ramp")
+                "step_duration", "start", "stop", "ramp")   # the order of _SPEC_FIELDS
 #: Wall seconds between two top-ups of the schedule.
 TICK_PERIOD = 0.02
+
+
+#: The waveform fields: (name, default, description, low, high); times are from the node's
+#: start (or the waveform's, or the programme point's).
+_SPEC_FIELDS = (
+    ("amplitude", 0.0, "waveform amplitude: cam pitch [rad] (rig limit 5 deg) or table "
+     "displacement [m] (10 mm); a pluck's root-pitch disturbance [rad], may be negative",
+     -0.3, 0.3),
+    ("frequency", 0.0, "sine and burst frequency [Hz] (below Nyquist)", 0.0, 10000.0),
+    ("f_start", 0.0, "sweep start frequency [Hz]", 0.0, 10000.0),
+    ("f_stop", 0.0, "sweep end frequency [Hz]", 0.0, 10000.0),
+    ("duration", 0.0, "sweep duration [s]", 0.0, 1e6),
+    ("cycles", 0.0, "burst length in cycles", 0.0, 1e6),
+    ("step_duration", 0.0, "stepped sine: time at each frequency [s]", 0.0, 1e6),
+    ("start", 0.0, "waveform start (or the pluck's time) after the node's or the point's "
+     "start [s]", 0.0, 1e6),
+    ("stop", math.inf, "waveform stop after the node's or the point's start [s]; inf = never",
+     0.0, math.inf),
+    ("ramp", 0.0, "quintic on/off ramp of the waveform [s]", 0.0, 60.0),
+)
 
 
 class ExcitationNode(Node):
     """Sends the programme's stamped commands ahead of time, then the schedule horizon."""
 
-    def __init__(self, **kwargs: object) -> None:
-        super().__init__("excitation", **kwargs)
+    @staticmethod
+    def declare_node_parameters(node: Node) -> None:
+        """Every parameter of the node, with its description and range (also for --help)."""
         d = ParameterDescriptor
-        self.declare_parameter("type", "none", d(description="none | sine | stepped_sine | "
-                                                 "linear_sweep | log_sweep | burst | pluck"))
-        self.declare_parameter("channel", "cam_pitch", d(description="cam_pitch | table_lateral"))
-        for name in _SPEC_FLOATS:
-            default = math.inf if name == "stop" else 0.0
-            self.declare_parameter(name, default, d(
-                description=f"excitation {name} (SI: rad or m, Hz, s; times from the node's "
-                            "start or the programme point's start)"))
-        self.declare_parameter("frequencies", [0.0], d(description="stepped sine frequencies [Hz]"))
-        self.declare_parameter("programme_file", "", d(description="test programme YAML",
-                                                       read_only=True))
-        self.declare_parameter("stop_at_end", False, d(
+
+        def ranged(low: float, high: float) -> list[FloatingPointRange]:
+            return [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
+
+        node.declare_parameter("type", "none", d(description="waveform: none | sine | "
+                                                 "stepped_sine | linear_sweep | log_sweep | "
+                                                 "burst | pluck"))
+        node.declare_parameter("channel", "cam_pitch", d(
+            description="what the waveform drives: cam_pitch (the pitch cam) | table_lateral "
+                        "(the shake table)"))
+        for name, default, text, low, high in _SPEC_FIELDS:
+            node.declare_parameter(name, default, d(description=text,
+                                                    floating_point_range=ranged(low, high)))
+        node.declare_parameter("frequencies", [0.0], d(
+            description="stepped sine frequencies [Hz], one after another"))
+        node.declare_parameter("programme_file", "", d(
+            description="test programme YAML (points of airspeed, dwell, excitation); empty: "
+                        "the waveform of the parameters", read_only=True))
+        node.declare_parameter("stop_at_end", False, d(
             description="end the programme with rig_stop (the rig ramps the tunnel down and "
                         "ends the run) instead of a setpoint of 0", read_only=True))
         for name, default, text, low, high in (
@@ -71,15 +99,18 @@ class ExcitationNode(Node):
                 ("point_spacing", 0.002, "time between trajectory points [s]", 1e-4, 0.1),
                 ("sample_rate", 1000.0, "simulator sample rate, for the Nyquist check [Hz]",
                  10.0, 20000.0)):
-            self.declare_parameter(name, default, d(
+            node.declare_parameter(name, default, d(
                 description=text, read_only=name in ("start_time", "segment_period",
                                                      "point_spacing"),
-                floating_point_range=[FloatingPointRange(from_value=low, to_value=high,
-                                                         step=0.0)]))
-        self.declare_parameter("wait_for_subscribers", 0, d(
+                floating_point_range=ranged(low, high)))
+        node.declare_parameter("wait_for_subscribers", 0, d(
             description="send nothing until this many subscribers have matched "
-                        "/excitation/command (e.g. 2: the simulator and a recorder)",
+                        "excitation/command (e.g. 2: the simulator and a recorder)",
             read_only=True, integer_range=[IntegerRange(from_value=0, to_value=100, step=1)]))
+
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__("excitation", **kwargs)
+        self.declare_node_parameters(self)
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
@@ -94,6 +125,9 @@ class ExcitationNode(Node):
             self.get_logger().info(f"programme {path}: {len(self.programme.points)} points, "
                                    f"{self.programme.duration:g} s")
         self.spec = self._spec_from_parameters()
+        self.get_logger().info(
+            f"{'programme ' + path if path else 'waveform ' + self.spec.type}: stamped commands "
+            f"on {self.pub_command.topic_name}, {self._p('lead_time'):g} s ahead of the clock")
         self.schedule: CommandSchedule | None = None
         self.sent_until_ns = 0          # the horizon published so far
         self.finished = False           # the whole programme has been sent
@@ -274,7 +308,8 @@ def horizon_message(horizon_ns: int) -> JointTrajectory:
 
 def main(args: list[str] | None = None) -> int:
     """``ros2 run blade_excitation excitation`` / ``blade-excitation``."""
-    return itf.run_node(ExcitationNode, args, sim_time=True)
+    return itf.run_node(ExcitationNode, args, sim_time=True, package="blade_excitation",
+                        executable="excitation")
 
 
 if __name__ == "__main__":

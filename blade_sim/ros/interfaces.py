@@ -41,6 +41,11 @@ PROGRAMME_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
 EVENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Per-point results (/analysis/points, /analysis/flutter): kept for late joiners (a
+#: `ros2 topic echo --once` started late sees the latest point).
+RESULT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Metrics and statuses.
 STATUS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                         reliability=ReliabilityPolicy.RELIABLE,
@@ -94,46 +99,157 @@ TEARDOWN_TIMEOUT = 5.0
 SIGNAL_SETTLE_TIME = 1.0
 
 
-def run_node(node_class: type, args: list[str] | None = None, *, sim_time: bool = False) -> int:
+#: Set to 1 in a node's environment to make it exit when its parent process dies (the campaign
+#: runner sets it for --processes); a node started by `ros2 run` does so in any case.
+EXIT_WITH_PARENT = "BLADE_TUNNEL_EXIT_WITH_PARENT"
+
+
+def _parent_death_signal() -> None:
+    """SIGTERM when the parent dies (Linux), for a node started by ``ros2 run`` — which does not
+    forward SIGTERM to the node it started, so a SIGTERM to ``ros2 run`` would orphan it — or
+    by a parent that asks for it (``BLADE_TUNNEL_EXIT_WITH_PARENT=1``: the campaign runner). A
+    node started from a shell keeps running when the shell exits, as any process does."""
+    import ctypes
+    import os
+    import signal
+
+    parent = os.getppid()
+    try:
+        with open(f"/proc/{parent}/cmdline", "rb") as f:
+            words = [w.decode(errors="replace") for w in f.read().split(b"\0") if w]
+    except OSError:
+        words = []
+    by_ros2_run = any(os.path.basename(w) == "ros2" for w in words) and "run" in words
+    if not (by_ros2_run or os.environ.get(EXIT_WITH_PARENT) == "1"):
+        return
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)   # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent:                         # the parent died before prctl
+        os.kill(os.getpid(), signal.SIGTERM)
+
+
+def usage(node_class: type, package: str, executable: str) -> str:
+    """``--help``: what the node is, how to run it, and every parameter with its type,
+    default, range and description (from the node's declarations)."""
+    import sys
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+    from rclpy.signals import SignalHandlerOptions
+
+    module = sys.modules[node_class.__module__]
+    summary = (module.__doc__ or node_class.__doc__ or "").strip().split("\n\n")[0].replace("``", "")
+    lines = [summary, "", f"usage: ros2 run {package} {executable} [--ros-args -p NAME:=VALUE ... "
+             "| --params-file FILE | -r __ns:=/NAMESPACE]", "", "parameters:"]
+    context = Context()
+    rclpy.init(args=[executable], context=context, domain_id=0,
+               signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        node = Node(f"{executable}_help", context=context, start_parameter_services=False)
+        node_class.declare_node_parameters(node)
+        for name in sorted(node._parameters):  # noqa: SLF001
+            if name in ("use_sim_time", "start_type_description_service"):
+                continue
+            d = node.describe_parameters([name])[0]
+            value = node.get_parameter(name).value
+            ranges = ""
+            if d.floating_point_range:
+                r = d.floating_point_range[0]
+                ranges = f", {r.from_value:g} … {r.to_value:g}"
+            elif d.integer_range:
+                r = d.integer_range[0]
+                ranges = f", {r.from_value} … {r.to_value}"
+            live = "read-only" if d.read_only else "live"
+            lines.append(f"  {name} = {value!r} ({type(value).__name__}{ranges}, {live}): "
+                         f"{d.description}")
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+    lines += ["", "Interface: msg_docs/nodes/" + executable + ".md"]
+    return "\n".join(lines)
+
+
+def run_node(node_class: type, args: list[str] | None = None, *, sim_time: bool = False,
+             package: str = "", executable: str = "") -> int:
     """Standard ``main``: init, spin, exit 0 on SIGINT/SIGTERM, clean up.
 
-    A node that cannot start (bad parameter, blade file, programme or bag: a ``ValueError`` or
-    ``OSError`` from its constructor) prints one line saying why and exits with status 2.
+    * ``--help`` (or ``-h``) prints the node's parameters and exits 0; any other argument that
+      is not a ROS argument is refused (status 2).
+    * A node that cannot start — a bad, mistyped or out-of-range parameter, a parameter the
+      node does not declare, a bad blade file, programme or bag — prints one line
+      ``<executable>: error: <why>`` and exits with status 2 (no traceback; set
+      ``BLADE_TUNNEL_DEBUG=1`` for one).
+    * While running, an exception in a callback is logged (at most once a second) and the node
+      goes on: no message kills a node.
+    * A node that sets ``exit_requested`` (the replay at the end of its bag) exits with 0.
+    * The node gets SIGTERM when its parent process dies (``ros2 run`` does not forward it).
 
-    ``sim_time=True`` defaults ``use_sim_time`` to true (a later ``-p use_sim_time:=false``
-    on the command line still wins).
+    ``sim_time=True`` defaults ``use_sim_time`` to true (``-p use_sim_time:=false`` on the
+    command line still wins).
     """
+    import os
     import sys
 
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.utilities import remove_ros_args
 
     argv = list(sys.argv if args is None else args)
-    if sim_time:
-        argv = [argv[0], "--ros-args", "-p", "use_sim_time:=true", *argv[1:]]
-    rclpy.init(args=argv)
+    prog = executable or os.path.basename(argv[0])
+    rest = remove_ros_args(args=argv)[1:]
+    if any(a in ("-h", "--help") for a in rest):
+        print(usage(node_class, package, prog))
+        return 0
+    if rest:
+        print(f"{prog}: error: unexpected arguments {rest}; ROS arguments go after --ros-args "
+              "(e.g. --ros-args -p airspeed:=15.0)", file=sys.stderr)
+        return 2
+    if sim_time and not any(a.startswith("use_sim_time:=") for a in argv):
+        argv += ["--ros-args", "-p", "use_sim_time:=true"]
+    _parent_death_signal()
+    debug = bool(os.environ.get("BLADE_TUNNEL_DEBUG"))
     node = None
     executor = None
     status = 0
     try:
-        node = node_class()
+        try:
+            rclpy.init(args=argv)
+            node = node_class()
+            unknown = sorted(set(node._parameter_overrides) - set(node._parameters))  # noqa: SLF001
+            if unknown:
+                raise ValueError(f"unknown parameter{'s' if len(unknown) > 1 else ''} "
+                                 f"{', '.join(unknown)} (see `--help`; a params file's /** "
+                                 "section applies to every node)")
+        except (KeyboardInterrupt, ExternalShutdownException):
+            raise
+        except Exception as exc:  # noqa: BLE001  (a node that cannot start says why, once)
+            if debug:
+                raise
+            print(f"{prog}: error: {_one_line(exc)}", file=sys.stderr)
+            status = 2
+            return status
         executor = SingleThreadedExecutor()
         executor.add_node(node)
+        logger = node.get_logger()
         # A bounded wait: rclpy's SIGINT/SIGTERM handler shuts the context down, but its wake-up
         # of a blocked rcl_wait was seen to be lost (about 1 exit in 12); re-checking ok() every
         # 0.25 s bounds the exit time instead of hanging.
-        while rclpy.ok():
+        while rclpy.ok() and not getattr(node, "exit_requested", False):
             try:
                 executor.spin_once(timeout_sec=0.25)
-            except Exception:
-                if rclpy.ok():
-                    raise
-                break  # a callback was running when SIGINT/SIGTERM shut the context down
+            except (KeyboardInterrupt, ExternalShutdownException):
+                raise
+            except Exception as exc:  # noqa: BLE001  (a bad message must not kill the node)
+                if not rclpy.ok():
+                    break  # a callback was running when SIGINT/SIGTERM shut the context down
+                logger.error(f"a callback failed and was skipped: {_one_line(exc)}",
+                             throttle_duration_sec=1.0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, OSError) as exc:  # bad parameter, blade file, programme or bag
-        print(f"{argv[0]}: error: {exc}", file=sys.stderr)
-        status = 2
     finally:
         # rclpy's own teardown was seen to block, rarely, inside Node.destroy_node() ->
         # destroy_when_not_in_use() while holding the GIL, racing rclpy's signal thread as it
@@ -143,7 +259,7 @@ def run_node(node_class: type, args: list[str] | None = None, *, sim_time: bool 
         import faulthandler
         import time
 
-        if node is not None:
+        if node is not None and not getattr(node, "exit_requested", False):
             time.sleep(SIGNAL_SETTLE_TIME)
         faulthandler.dump_traceback_later(TEARDOWN_TIMEOUT, exit=True)
         try:
@@ -155,3 +271,16 @@ def run_node(node_class: type, args: list[str] | None = None, *, sim_time: bool 
         finally:
             faulthandler.cancel_dump_traceback_later()
     return status
+
+
+def _one_line(exc: BaseException) -> str:
+    """An exception as one line: its message, or its type if it has none; an rclpy parameter
+    exception as ``parameter NAME: why``."""
+    from rclpy.exceptions import ParameterException
+
+    if isinstance(exc, ParameterException):       # rclpy's text is "<why>: <name>"
+        why, _, name = " ".join(str(exc).split()).rpartition(": ")
+        why = why.split("Reason: ", 1)[-1]
+        return f"parameter {name}: {why}" if why else f"parameter {name}"
+    text = " ".join(str(exc).split())
+    return text or type(exc).__name__

@@ -83,7 +83,10 @@ class SimulatorNode(Node):
 
     def __init__(self, **kwargs: object) -> None:
         super().__init__("simulator", **kwargs)
-        self._declare_parameters()
+        self.declare_node_parameters(self)
+        if self.get_parameter("use_sim_time").value:
+            raise ValueError("use_sim_time must be false: the simulator owns time (it "
+                             "publishes /clock)")
         self._syncing = False
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
@@ -130,11 +133,13 @@ class SimulatorNode(Node):
             f"{p('rate_factor'):g}, {len(self.channels)} channels on {itf.MEASUREMENTS}")
 
     # ------------------------------------------------------------------ parameters
-    def _declare_parameters(self) -> None:
+    @staticmethod
+    def declare_node_parameters(node: Node) -> None:
+        """Every parameter of the node, with its description and range (also for --help)."""
         desc = ParameterDescriptor
-        self.declare_parameter("blade_file", "model_II", desc(
+        node.declare_parameter("blade_file", "model_II", desc(
             description="blade YAML file or shipped model name", read_only=True))
-        self.declare_parameter("root_condition", "", desc(
+        node.declare_parameter("root_condition", "", desc(
             description="clamped or spring; empty keeps the blade file's", read_only=True))
         for name, default, d in (
                 _float("airspeed", 0.0, "tunnel airspeed setpoint [m/s] (live); the tunnel is at "
@@ -146,9 +151,9 @@ class SimulatorNode(Node):
                        read_only=True),
                 _float("sample_rate", 1000.0, "output sample rate [Hz]", 10.0, 20000.0,
                        read_only=True),
-                _float("tick_rate", 50.0, "publishing ticks per wall second [Hz]: 50 for "
-                       "throughput, 200 for latency (p99 21 -> 6 ms at 1x)", 1.0, 1000.0,
-                       read_only=True),
+                _float("tick_rate", 200.0, "publishing ticks per wall second [Hz]: 200 (5 "
+                       "samples per burst at 1 kHz: `ros2 topic hz` reads 1000 Hz, p99 latency "
+                       "6 ms), 50 for throughput in fast runs", 1.0, 1000.0, read_only=True),
                 _float("rate_factor", 1.0,
                        "simulated seconds per wall second; 0 = unpaced (as fast as possible)",
                        0.0, 1000.0),
@@ -165,21 +170,21 @@ class SimulatorNode(Node):
                        0.01, 1.5, read_only=True),
                 _float("limit_tip_deflection", 0.25, "safety limit on the tip deflection [m]",
                        0.001, 1.0, read_only=True)):
-            self.declare_parameter(name, default, d)
-        self.declare_parameter("publish_samples", True, desc(
+            node.declare_parameter(name, default, d)
+        node.declare_parameter("publish_samples", True, desc(
             description="publish one sensor_msgs/JointState per sample on /blade/measurements",
             read_only=True))
-        self.declare_parameter("publish_blocks", True, desc(
+        node.declare_parameter("publish_blocks", True, desc(
             description="publish the samples in blocks of block_samples, one Float64MultiArray "
                         "each, on /blade/measurement_blocks (for high rates)", read_only=True))
-        self.declare_parameter("geometric_nonlinearity", True, desc(
+        node.declare_parameter("geometric_nonlinearity", True, desc(
             description="type 1 (true) or type 0 (false)", read_only=True))
-        self.declare_parameter("stall", True, desc(
+        node.declare_parameter("stall", True, desc(
             description="ONERA stall equations on (Case B) or attached flow only", read_only=True))
-        self.declare_parameter("on_trip", "continue", desc(
+        node.declare_parameter("on_trip", "continue", desc(
             description="after a safety trip: continue (latched until a new airspeed setpoint) "
                         "or stop (the run ends once the tunnel is at rest)", read_only=True))
-        self.declare_parameter("wait_for_horizon", False, desc(
+        node.declare_parameter("wait_for_horizon", False, desc(
             description="follow the command source's schedule horizon: start at its first "
                         "horizon and, in fast and unpaced modes, never integrate past the latest "
                         "(no command is then late; a run is the same at any pace)",
@@ -195,7 +200,7 @@ class SimulatorNode(Node):
                 _int("wait_for_subscribers", 0, "do not start until this many subscribers have "
                      "matched /blade/measurements and /blade/measurement_blocks (e.g. 1 for a "
                      "recorder)", 0, 100)):
-            self.declare_parameter(name, default, d)
+            node.declare_parameter(name, default, d)
 
     #: The parameters that make the rig (rig_config_from_parameters) and its first sample.
     _rig_parameters = ("blade_file", "root_condition", "freeplay_half_width", "modes", "strips",
@@ -450,7 +455,7 @@ class SimulatorNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """``ros2 run blade_sim simulator`` / ``blade-simulator``."""
-    return itf.run_node(SimulatorNode, args)
+    return itf.run_node(SimulatorNode, args, package="blade_sim", executable="simulator")
 
 
 if __name__ == "__main__":

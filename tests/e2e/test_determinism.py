@@ -16,7 +16,7 @@ from rosbags.rosbag2 import Reader, Writer
 
 from blade_analysis.bagio import TYPESTORE
 from blade_sim.cli import main
-from blade_sim.interface import MEASUREMENT_BLOCKS
+from blade_sim.interface import MEASUREMENT_BLOCKS, matches_topic
 
 pytestmark = pytest.mark.timeout(400)
 
@@ -50,7 +50,7 @@ points:
 def _blocks(bag) -> list[np.ndarray]:
     out = []
     with Reader(bag) as reader:
-        conns = [c for c in reader.connections if c.topic == MEASUREMENT_BLOCKS]
+        conns = [c for c in reader.connections if matches_topic(c.topic, MEASUREMENT_BLOCKS)]
         for conn, _t, raw in reader.messages(connections=conns):
             out.append(np.array(TYPESTORE.deserialize_cdr(raw, conn.msgtype).data))
     return out
@@ -92,7 +92,7 @@ def _alter_one_sample(source, target, block: int, row: int, column: int) -> None
                  for c in reader.connections}
         seen = 0
         for conn, t, raw in reader.messages():
-            if conn.topic == MEASUREMENT_BLOCKS:
+            if matches_topic(conn.topic, MEASUREMENT_BLOCKS):
                 if seen == block:
                     msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
                     width = msg.layout.dim[1].size

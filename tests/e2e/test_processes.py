@@ -28,7 +28,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def _start(module: str, *ros_args: str, executable: list[str] | None = None) -> subprocess.Popen:
-    cmd = executable or [sys.executable, "-m", module]
+    cmd = executable or [sys.executable, "-P", "-m", module]   # -P: the installed package
     return subprocess.Popen([*cmd, "--ros-args", "--log-level", "warn", *ros_args],
                             env=dict(os.environ), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True)
@@ -257,9 +257,10 @@ def test_bad_bags_give_a_clear_error_and_a_nonzero_exit(tmp_path):
     junk = tmp_path / "junk"
     junk.mkdir()
     (junk / "metadata.yaml").write_text("not: [a bag")
-    for cmd in ([sys.executable, "-m", "blade_sim.cli", "bag", "analyze", str(junk)],
-                [sys.executable, "-m", "blade_sim.cli", "bag", "info", str(tmp_path / "missing")],
-                [sys.executable, "-m", "blade_analysis.ros.replay", "--ros-args", "-p",
+    for cmd in ([sys.executable, "-P", "-m", "blade_sim.cli", "bag", "analyze", str(junk)],
+                [sys.executable, "-P", "-m", "blade_sim.cli", "bag", "info",
+                 str(tmp_path / "missing")],
+                [sys.executable, "-P", "-m", "blade_analysis.ros.replay", "--ros-args", "-p",
                  f"bag:={junk}"]):
         result = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
         assert result.returncode == 2, result

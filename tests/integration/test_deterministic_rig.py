@@ -153,4 +153,4 @@ def test_real_time_keeps_pace_and_reports_a_late_command(ros):
     assert ros.spin_until(late, 5.0)
     keys = {kv.key: kv.value for kv in late()[0].values}
     assert keys["command"] == itf.PLUCK_JOINT and keys["stamp_ns"] == "300000000"
-    assert int(keys["applied_ns"]) > 800_000_000 and late()[0].level == late()[0].WARN
+    assert int(keys["applied_ns"]) >= 800_000_000 and late()[0].level == late()[0].WARN

@@ -187,8 +187,8 @@ def test_excitation_rejects_out_of_limit_parameters_and_keeps_its_spec(ros):
     client = AsyncParameterClient(probe, "excitation")
     assert client.wait_for_services(timeout_sec=5.0)
     for name, value, reason in (("amplitude", 0.2, "rig limit"), ("frequency", 600.0, "Nyquist"),
-                                ("amplitude", float("nan"), "finite"),
-                                ("frequency", -1.0, "> 0")):
+                                ("amplitude", float("nan"), "out of range"),
+                                ("frequency", -1.0, "out of range")):
         future = client.set_parameters([Parameter(name, value=value)])
         assert ros.spin_until(future.done, 5.0)
         result = future.result().results[0]

@@ -32,7 +32,7 @@ def _statuses(bag, topic):
 
     out = []
     with Reader(bag) as reader:
-        conns = [c for c in reader.connections if c.topic == topic]
+        conns = [c for c in reader.connections if itf.matches_topic(c.topic, topic)]
         for conn, _t, raw in reader.messages(connections=conns):
             msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
             for status in msg.status:

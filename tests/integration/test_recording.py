@@ -36,7 +36,7 @@ def test_recording_is_complete_and_offline_analysis_equals_live(ros, tmp_path, s
     ros.remove(recorder)  # closes the bag (as on SIGINT)
 
     info = bag_info(bag)
-    assert info["topics"][itf.MEASUREMENTS]["type"] == "sensor_msgs/msg/JointState"
+    assert info["topics"]["/" + itf.MEASUREMENTS]["type"] == "sensor_msgs/msg/JointState"
     assert "model II" in info["custom_data"]["blade_tunnel.blade_file"]
     assert info["custom_data"]["blade_tunnel.metadata"] == '{"campaign": "test"}'
     assert info["custom_data"]["blade_tunnel.git_commit"]
@@ -56,7 +56,7 @@ def test_recording_is_complete_and_offline_analysis_equals_live(ros, tmp_path, s
 
     compared = 0
     with Reader(bag) as reader:
-        conns = [c for c in reader.connections if c.topic == itf.METRICS]
+        conns = [c for c in reader.connections if itf.matches_topic(c.topic, itf.METRICS)]
         for conn, _t, raw in reader.messages(connections=conns):
             msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
             stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
