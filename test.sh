@@ -5,4 +5,4 @@ set -euo pipefail
 cd "$(dirname "$0")"
 tools/bootstrap.sh test
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # DDS stays on loopback (conftest sets it too)
-exec .venv/bin/pytest -n 2 -p no:cacheprovider "$@"
+exec .venv/bin/pytest -n 2 --dist loadgroup -p no:cacheprovider "$@"

@@ -32,17 +32,28 @@ class RosHarness:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.nodes: list[Node] = []
 
-    def add(self, node_class: type, **parameters: object) -> Node:
-        """Create a node in this context with parameter overrides, and add it to the executor."""
+    def add(self, node_class: type, *, namespace: str | None = None,
+            remap: dict[str, str] | None = None, **parameters: object) -> Node:
+        """Create a node in this context with parameter overrides, and add it to the executor.
+
+        ``namespace`` puts it in a namespace (like ``-r __ns:=/rig1``); ``remap`` adds remapping
+        rules (like ``-r /clock:=/rig1/clock``)."""
         overrides = [Parameter(k, value=v) for k, v in parameters.items()]
-        node = node_class(context=self.context, parameter_overrides=overrides)
+        extra: dict[str, object] = {}
+        if namespace:
+            extra["namespace"] = namespace
+        if remap:
+            extra["cli_args"] = ["--ros-args", *[a for old, new in remap.items()
+                                                 for a in ("-r", f"{old}:={new}")]]
+        node = node_class(context=self.context, parameter_overrides=overrides, **extra)
         self.executor.add_node(node)
         self.nodes.append(node)
         return node
 
-    def probe(self, name: str = "probe", *, sim_time: bool = True) -> Node:
+    def probe(self, name: str = "probe", *, sim_time: bool = True,
+              namespace: str | None = None) -> Node:
         """A plain node for test subscriptions and clients."""
-        node = Node(name, context=self.context,
+        node = Node(name, context=self.context, namespace=namespace or "",
                     parameter_overrides=[Parameter("use_sim_time", value=sim_time)])
         self.executor.add_node(node)
         self.nodes.append(node)

@@ -130,7 +130,8 @@ class SimulatorNode(Node):
         self.get_logger().info(
             f"{self.model.name}: N={self.model.discretisation.modes}, "
             f"NN={self.model.discretisation.strips}, {self.sample_rate:g} Hz, rate factor "
-            f"{p('rate_factor'):g}, {len(self.channels)} channels on {itf.MEASUREMENTS}")
+            f"{p('rate_factor'):g}, {len(self.channels)} channels on "
+            f"{self.pub_measurements.topic_name}")
 
     # ------------------------------------------------------------------ parameters
     @staticmethod

@@ -193,11 +193,12 @@ for f in bag.glob("*.mcap"):
     from mcap_ros2.decoder import DecoderFactory
     with open(f, "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        n, last = 0, None
+        n, last, hashes = 0, None, {}
         for schema, channel, message, decoded in reader.iter_decoded_messages(topics=["/blade/measurements"]):
             n += 1
             last = [decoded.header.stamp.sec, decoded.header.stamp.nanosec, list(decoded.name)[:2]]
-        out = {"count": n, "last": last}
+            hashes[channel.topic] = channel.metadata.get("topic_type_hash", "")
+        out = {"count": n, "last": last, "hashes": hashes}
 for f in bag.glob("*.db3"):
     con = sqlite3.connect(f)
     (n,) = con.execute("select count(*) from messages m join topics t on m.topic_id = t.id "
@@ -221,8 +222,12 @@ def rosless_venv(tmp_path_factory):
     return venv, clean
 
 
-@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
-def test_independent_readers_read_the_recorder_bag(tmp_path, rosless_venv, storage):
+@pytest.mark.parametrize("storage, stream", [("mcap", "samples"), ("sqlite3", "samples"),
+                                             ("mcap", "blocks")])
+def test_independent_readers_read_the_recorder_bag(tmp_path, rosless_venv, storage, stream):
+    """Per-sample messages as recorded, or expanded by the recorder from the blocks (a fast
+    campaign's stream): an independent mcap reader without ROS sees every sample as a stamped
+    JointState on /blade/measurements, and the channel carries the rosbag2 type hash."""
     sys.path.insert(0, str(REPO / "tests" / "integration"))
     from ros_harness import RosHarness
 
@@ -233,9 +238,12 @@ def test_independent_readers_read_the_recorder_bag(tmp_path, rosless_venv, stora
     bag = tmp_path / "bag"
     h = RosHarness()
     try:
-        sim = h.add(SimulatorNode, airspeed=12.0, rate_factor=2.0, wait_for_subscribers=1)
+        blocks = stream == "blocks"
+        sim = h.add(SimulatorNode, airspeed=12.0, rate_factor=2.0, wait_for_subscribers=1,
+                    publish_samples=not blocks)
         rec = h.add(RecorderNode, use_sim_time=True, output=str(bag), storage=storage,
-                    topics=[itf.MEASUREMENTS], discovery_period=0.1)
+                    topics=[itf.MEASUREMENT_BLOCKS if blocks else itf.MEASUREMENTS],
+                    discovery_period=0.1)
         assert h.spin_until(lambda: sim.rig.time >= 2.0, 20.0)
         h.pause(sim, 0.3)
         h.remove(rec)
@@ -251,6 +259,7 @@ def test_independent_readers_read_the_recorder_bag(tmp_path, rosless_venv, stora
         last = ours.stamps[-1]
         assert theirs["last"][0] + theirs["last"][1] * 1e-9 == pytest.approx(last, abs=1e-9)
         assert theirs["last"][2] == ours.channels[:2]
+        assert theirs["hashes"]["/blade/measurements"].startswith("RIHS01_")
 
 
 def test_bad_bags_give_a_clear_error_and_a_nonzero_exit(tmp_path):

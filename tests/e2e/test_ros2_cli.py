@@ -1,0 +1,232 @@
+"""The nodes driven by the upstream ROS 2 Jazzy command line, as a ROS 2 user drives them.
+
+A scratch venv holds a normal (non-editable) install of the project and the `ros2` tools from
+``../shared/ros2cli-jazzy``; every command runs from the repository root, where a checkout must
+not shadow the install. This is the README's "ROS 2 nodes" section, command for command.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import signal
+import statistics
+import time
+from pathlib import Path
+
+import pytest
+
+from ros2cli import REPO, ROS2CLI, Ros2, make_ros2_venv
+
+pytestmark = [pytest.mark.timeout(400),
+              pytest.mark.xdist_group("ros2cli"),   # one worker builds the scratch venv, once
+              pytest.mark.skipif(not ROS2CLI.is_dir(), reason=f"the upstream ros2 command line "
+                                 f"is not here ({ROS2CLI} is absent: a user's clone has no "
+                                 "../shared); these tests need it")]
+
+
+@pytest.fixture(scope="module")
+def ros2(tmp_path_factory) -> Ros2:
+    tools = make_ros2_venv(tmp_path_factory.mktemp("ros2cli"))
+    try:
+        yield tools
+    finally:
+        tools.run("daemon", "stop", timeout=30)
+
+
+def _numba_caches() -> dict[str, float]:
+    """The compiled-kernel caches inside the checkout (a node that imported the checkout would
+    write them there)."""
+    return {str(p): p.stat().st_mtime for p in REPO.glob("blade_*/**/*.nbi")}
+
+
+def _stderr_line(result) -> str:  # noqa: ANN001
+    lines = [line for line in (result.stderr + result.stdout).splitlines()
+             if "error:" in line]
+    return lines[0] if lines else ""
+
+
+def test_packages_and_executables(ros2):
+    assert ros2.run("pkg", "executables", "blade_sim", check=True).stdout.split() == [
+        "blade_sim", "simulator"]
+    listed = ros2.run("pkg", "executables", "blade_analysis", check=True).stdout
+    assert {"analyzer", "recorder", "replay"} <= set(listed.split())
+    assert "blade_excitation excitation" in ros2.run("pkg", "executables", "blade_excitation",
+                                                     check=True).stdout
+
+
+@pytest.mark.parametrize("argument, why", [
+    ("airspeed:=200.0", "out of range"),
+    ("airspeed:=15", "of type 'INTEGER', expecting type 'DOUBLE'"),
+    ("airspeed:=nan", "out of range"),
+    ("air_speed:=15.0", "unknown parameter air_speed"),
+    ("use_sim_time:=true", "the simulator owns time"),
+    ("blade_file:=no_such_blade.yaml", "cannot read"),
+])
+def test_bad_startup_parameters_give_one_line_and_status_2(ros2, argument, why):
+    result = ros2.run("run", "blade_sim", "simulator", "--ros-args", "-p", argument)
+    assert result.returncode == 2, result
+    assert "Traceback" not in result.stderr + result.stdout
+    line = _stderr_line(result)
+    assert line.startswith("simulator: error:") and why in line, (line, result.stderr)
+
+
+def test_help_and_bad_arguments(ros2):
+    for package, executable in (("blade_sim", "simulator"), ("blade_excitation", "excitation"),
+                                ("blade_analysis", "analyzer"), ("blade_analysis", "recorder"),
+                                ("blade_analysis", "replay")):
+        result = ros2.run("run", package, executable, "--help")
+        assert result.returncode == 0 and "Traceback" not in result.stderr, result
+        assert f"usage: ros2 run {package} {executable}" in result.stdout
+        assert "parameters:" in result.stdout
+    assert "airspeed = 0.0 (float, 0 … 89.3064, live)" in ros2.run(
+        "run", "blade_sim", "simulator", "--help").stdout
+    excitation = ros2.run("run", "blade_excitation", "excitation", "--ros-args", "-p",
+                          "frequencies:=[]")
+    assert excitation.returncode == 2 and _stderr_line(excitation).startswith("excitation: error:")
+
+
+def test_a_running_rig_through_the_ros2_command_line(ros2, tmp_path):
+    before = _numba_caches()
+    started = time.monotonic()
+    sim = ros2.start("run", "blade_sim", "simulator", "--ros-args", "-p", "airspeed:=12.0")
+    try:
+        assert ros2.wait_for(lambda: "/simulator" in ros2.run("node", "list").stdout, 30.0)
+        assert time.monotonic() - started < 20.0        # the install's cache, not a recompile
+        info = ros2.run("node", "info", "/simulator", check=True).stdout
+        for topic in ("/blade/measurements: sensor_msgs/msg/JointState",
+                      "/blade/measurement_blocks: std_msgs/msg/Float64MultiArray",
+                      "/blade/events: diagnostic_msgs/msg/DiagnosticArray",
+                      "/clock: rosgraph_msgs/msg/Clock",
+                      "/excitation/command: trajectory_msgs/msg/JointTrajectory",
+                      "/tunnel/airspeed_setpoint: std_msgs/msg/Float64"):
+            assert topic in info, info
+        # the sample rate as `ros2 topic hz` measures it, with its default (sensor-data) QoS
+        hz = ros2.start("topic", "hz", "/blade/measurements", "--window", "2000")
+        time.sleep(8.0)
+        Ros2.stop(hz)
+        rates = [float(r) for r in re.findall(r"average rate: ([0-9.]+)", hz.stdout.read())]
+        assert len(rates) >= 3 and abs(statistics.median(rates) - 1000.0) <= 10.0, rates  # ±1 %
+        echo = ros2.run("topic", "echo", "--once", "/tunnel/airspeed", check=True).stdout
+        assert "data: 12.0" in echo
+        # an operator's setpoint with `ros2 topic pub`'s default QoS, and the parameter follows
+        ros2.run("topic", "pub", "--once", "/tunnel/airspeed_setpoint", "std_msgs/msg/Float64",
+                 "{data: 14.0}", check=True)
+        assert ros2.wait_for(lambda: "14.0" in ros2.run("param", "get", "/simulator",
+                                                        "airspeed").stdout, 10.0)
+        refused = ros2.run("param", "set", "/simulator", "airspeed", "100.0")
+        refused = refused.stdout + refused.stderr
+        assert "Setting parameter failed" in refused and "out of range" in refused
+        typo = ros2.run("param", "set", "/simulator", "air_speed", "10.0")
+        assert "Setting parameter failed" in typo.stdout + typo.stderr
+        described = ros2.run("param", "describe", "/simulator", "airspeed", check=True).stdout
+        assert "Min value: 0.0" in described and "Max value: 89.3064" in described
+        dumped = ros2.run("param", "dump", "/simulator", check=True).stdout
+        assert "airspeed: 14.0" in dumped and "rate_factor: 1.0" in dumped
+        loaded = tmp_path / "live.yaml"
+        loaded.write_text("/simulator:\n  ros__parameters:\n    setting_angle: 0.05\n")
+        ros2.run("param", "load", "/simulator", str(loaded), check=True)
+        assert "0.05" in ros2.run("param", "get", "/simulator", "setting_angle").stdout
+        services = ros2.run("service", "list", check=True).stdout
+        assert "/simulator/set_parameters" in services
+        # a stamped command by hand (a pluck at t = 0: late, so applied at once and reported),
+        # and the rig's events with their history
+        ros2.run("topic", "pub", "--once", "--qos-durability", "transient_local",
+                 "/excitation/command", "trajectory_msgs/msg/JointTrajectory",
+                 "{joint_names: [root_pluck], points: [{positions: [0.0175]}]}", check=True)
+        events = ros2.start("topic", "echo", "/blade/events")
+        time.sleep(4.0)
+        Ros2.stop(events)
+        log = events.stdout.read()
+        assert "blade_sim: configuration" in log and "value: root_pluck" in log, log[-2000:]
+    finally:
+        assert Ros2.stop(sim) == 0
+    assert _numba_caches() == before     # nothing of the checkout was imported or compiled
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def test_sigterm_to_ros2_run_does_not_orphan_the_node(ros2):
+    run = ros2.start("run", "blade_sim", "simulator")
+    try:
+        assert ros2.wait_for(lambda: _children(run.pid), 20.0)
+        node = _children(run.pid)[0]
+        time.sleep(2.0)                            # the node is up
+        os.kill(run.pid, signal.SIGTERM)           # to ros2 run only, not its process group
+        assert ros2.wait_for(lambda: not _alive(node), 20.0)   # the node follows its parent
+    finally:
+        Ros2.stop(run, signal.SIGKILL)
+
+
+def test_a_namespace_moves_the_whole_rig_and_late_subscribers_get_the_results(ros2, tmp_path):
+    programme = tmp_path / "programme.yaml"
+    programme.write_text("points:\n"
+                         "  - {airspeed: 15.0, dwell: 1.5, excitation: {type: pluck, "
+                         "amplitude: 0.0175, start: 0.3}}\n")
+    ns = ["-r", "__ns:=/rig7", "-r", "/clock:=/rig7/clock"]
+    nodes = [ros2.start("run", "blade_sim", "simulator", "--ros-args", *ns, "-p",
+                        "airspeed:=15.0", "-p", "airspeed_ramp_rate:=10.0", "-p",
+                        "rate_factor:=3.0", "-p", "wait_for_horizon:=true", "-p",
+                        "wait_for_subscribers:=1", "-p", "publish_samples:=false"),
+             ros2.start("run", "blade_analysis", "analyzer", "--ros-args", *ns, "-p",
+                        "input:=blocks", "-p", "min_dwell:=0.5"),
+             ros2.start("run", "blade_excitation", "excitation", "--ros-args", *ns, "-p",
+                        f"programme_file:={programme}", "-p", "stop_at_end:=true", "-p",
+                        "start_time:=0.0", "-p", "wait_for_subscribers:=1")]
+    try:
+        assert ros2.wait_for(lambda: {"/rig7/blade/measurement_blocks", "/rig7/analysis/points",
+                                      "/rig7/excitation/command"} <= set(ros2.run(
+                                          "topic", "list").stdout.split()), 30.0)
+        topics = ros2.run("topic", "list").stdout.split()
+        assert "/blade/measurement_blocks" not in topics and "/rig7/clock" in topics
+        # the run (1.5 s of programme, 1.5 s of ramp-down at 3x) is long over after 10 s; a
+        # subscriber that starts then still gets the point (transient local)
+        time.sleep(10.0)
+        point = ros2.run("topic", "echo", "--once", "/rig7/analysis/points", timeout=60)
+        assert point.returncode == 0 and "airspeed_m_s" in point.stdout, point
+        assert re.search(r"key: airspeed_m_s\s+value: '15(\.0)?'", point.stdout), point.stdout
+        assert "decaying" in point.stdout
+    finally:
+        for node in nodes:
+            Ros2.stop(node)
+
+
+def test_replay_exits_when_the_bag_is_played(ros2, tmp_path):
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    from blade_analysis.bagio import BagWriter, qos_record
+
+    bag = tmp_path / "small"
+    with BagWriter(bag) as writer:
+        writer.add_topic("blade/measurements", "sensor_msgs/msg/JointState", [qos_record()])
+        for k in range(1, 501):
+            msg = JointState(name=["root_pitch"], position=[math.sin(k / 10)], velocity=[0.0],
+                             effort=[0.0])
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1_000_000, 10**9)
+            writer.write("blade/measurements", k * 1_000_000, serialize_message(msg))
+    started = time.monotonic()
+    result = ros2.run("run", "blade_analysis", "replay", "--ros-args", "-p", f"bag:={bag}",
+                      timeout=60)
+    assert result.returncode == 0, result
+    assert time.monotonic() - started < 30.0 and "replay finished: 500 messages" in (
+        result.stdout + result.stderr)
