@@ -108,6 +108,10 @@ class JointStateEncoder:
 
     def encode(self, stamps_ns: np.ndarray, values: np.ndarray) -> list[bytes]:
         """One message per row of ``values`` [K, channels], stamped ``stamps_ns`` [K]."""
+        return [row.tobytes() for row in self.encode_array(stamps_ns, values)]
+
+    def encode_array(self, stamps_ns: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """The messages of :meth:`encode` as the rows of one uint8 array [K, length]."""
         count = int(np.asarray(stamps_ns).size)
         rows = np.tile(self._template, (count, 1))
         sec, nsec = np.divmod(np.asarray(stamps_ns, dtype=np.int64), 1_000_000_000)
@@ -115,7 +119,7 @@ class JointStateEncoder:
         rows[:, 8:12] = nsec.astype("<u4").view(np.uint8).reshape(count, 4)
         data = np.ascontiguousarray(values, dtype="<f8").reshape(count, self.width)
         rows[:, self._positions:self._positions + 8 * self.width] = data.view(np.uint8)
-        return [row.tobytes() for row in rows]
+        return rows
 
 
 class BagWriter:
@@ -165,6 +169,59 @@ class BagWriter:
         self._writer.write(self._connections[_absolute(topic)], int(timestamp_ns), bytes(data))
         self.messages += 1
         self.bytes += len(data)
+
+    def write_many(self, topic: str, timestamps_ns: np.ndarray, data: np.ndarray) -> None:
+        """Write several serialized messages of one topic, all of one length: ``data`` is
+        uint8 [messages, length] (the samples of a measurement block, from
+        :meth:`JointStateEncoder.encode_array`).
+
+        In an mcap bag the message records go into the open chunk in one write, with the same
+        indexes and statistics rosbags keeps for each (``write`` per message costs ≈ 3.6 µs,
+        most of a recorder's time at 28× real time; tested equal, byte for byte); elsewhere, or
+        if rosbags' internals are not as expected, one ``write`` per message."""
+        stamps = np.asarray(timestamps_ns, dtype=np.int64)
+        rows = np.ascontiguousarray(data, dtype=np.uint8)
+        connection = self._connections[_absolute(topic)]
+        writer = self._writer
+        storage = writer.storage
+        chunk = getattr(storage, "chunk", None)
+        if (chunk is None or not hasattr(storage, "channel_stats") or not stamps.size
+                or writer.compression_mode == CompressionMode.MESSAGE):
+            for stamp, payload in zip(stamps.tolist(), rows):
+                self.write(topic, stamp, payload.tobytes())
+            return
+        count, length = rows.shape
+        record = np.dtype([("op", "u1"), ("size", "<u8"), ("channel", "<u2"),
+                           ("sequence", "<u4"), ("log_time", "<u8"), ("publish_time", "<u8"),
+                           ("data", "u1", (length,))])
+        records = np.zeros(count, dtype=record)
+        records["op"], records["size"], records["channel"] = 0x05, 22 + length, connection.id
+        records["log_time"] = records["publish_time"] = stamps
+        records["data"] = rows
+        size = record.itemsize
+        start = 0
+        while start < count:
+            chunk = storage.chunk
+            offset = chunk.bio.tell()
+            # rosbags closes a chunk after the message that takes it past 1 MiB: the same cut
+            end = min(count, start + max(1, (2**20 - offset) // size + 1))
+            part = stamps[start:end]
+            chunk.msgs[connection.id].extend(
+                zip(part.tolist(), range(offset, offset + (end - start) * size, size)))
+            chunk.bio.write(records[start:end].tobytes())
+            first, last = int(part.min()), int(part.max())
+            for owner in (storage, chunk):
+                owner.message_start_time = min(first, owner.message_start_time)
+                owner.message_end_time = max(last, owner.message_end_time)
+            if chunk.bio.tell() > 2**20:
+                storage.close_chunk()
+            start = end
+        storage.channel_stats[connection.id] += count
+        writer.counts[connection.id] += count
+        writer.min_timestamp = min(int(stamps.min()), writer.min_timestamp)
+        writer.max_timestamp = max(int(stamps.max()), writer.max_timestamp)
+        self.messages += count
+        self.bytes += count * length
 
     def set_metadata(self, key: str, value: str) -> None:
         """Custom data stored in metadata.yaml (``custom_data``)."""

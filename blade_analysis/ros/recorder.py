@@ -271,8 +271,7 @@ class RecorderNode(Node):
             encoder = self._encoders[key] = JointStateEncoder(names, itf.FRAME_ID)
         stamps = np.rint(rows[:, 0] * 1e9).astype(np.int64)
         assert self._writer is not None
-        for stamp, data in zip(stamps.tolist(), encoder.encode(stamps, rows[:, 1:])):
-            self._writer.write(topic, stamp, data)
+        self._writer.write_many(topic, stamps, encoder.encode_array(stamps, rows[:, 1:]))
         self._counts[topic] = self._counts.get(topic, 0) + len(stamps)
 
     def count(self, topic: str) -> int:

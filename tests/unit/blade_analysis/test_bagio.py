@@ -145,3 +145,35 @@ def test_offline_analysis_streams_the_bag(tmp_path):
         tracemalloc.stop()
         assert report["received"] == seconds * 1000
     assert peaks[1] < 1.5 * peaks[0], peaks
+
+
+def test_expanded_samples_are_the_serializer_bytes_and_bulk_writes_the_same_bag(tmp_path, rng):
+    """JointStateEncoder gives the rosbags serializer's bytes; BagWriter.write_many gives the
+    bag that one write per message gives (the same file, byte for byte, chunks included)."""
+    from blade_analysis.bagio import TYPESTORE, JointStateEncoder
+
+    names = ["tip_lag", "tip_flap", "root_pitch", "strain_flap_r0.04"]
+    encoder = JointStateEncoder(names)
+    values = rng.normal(size=(300, len(names)))
+    stamps = 5 * 10**9 + np.arange(300) * 1_000_000
+    encoded = encoder.encode(stamps, values)
+    for k in (0, 7, 299):
+        msg = TYPESTORE.deserialize_cdr(encoded[k], "sensor_msgs/msg/JointState")
+        assert list(msg.name) == names and np.array_equal(msg.position, values[k])
+        assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == stamps[k]
+        assert bytes(TYPESTORE.serialize_cdr(msg, "sensor_msgs/msg/JointState")) == encoded[k]
+    files = []
+    for mode in ("one_by_one", "bulk"):
+        bag = tmp_path / mode / "bag"
+        bag.parent.mkdir()
+        with BagWriter(bag) as writer:
+            writer.add_topic(TOPIC, "sensor_msgs/msg/JointState", [qos_record()])
+            for block in range(40):        # 12 000 messages: the 1 MiB chunks are cut inside
+                t = stamps + block * 300_000_000
+                if mode == "bulk":
+                    writer.write_many(TOPIC, t, encoder.encode_array(t, values + block))
+                else:
+                    for stamp, data in zip(t.tolist(), encoder.encode(t, values + block)):
+                        writer.write(TOPIC, stamp, data)
+        files.append(next(bag.glob("*.mcap")).read_bytes())
+    assert len(files[0]) > 2**21 and files[0] == files[1]
