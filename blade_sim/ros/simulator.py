@@ -52,8 +52,9 @@ MAX_BLOCK_SAMPLES_PER_TICK = 2000
 #: left to the subscribers: in one process (one executor, one GIL) a simulator that is always
 #: behind would otherwise run on every executor iteration and starve them (their histories
 #: overflow and samples are lost); when the cap binds, the simulator falls behind the pace
-#: instead (the achieved real-time factor drops, nothing is lost).
-TICK_DUTY = 0.5
+#: instead (the achieved real-time factor drops, nothing is lost). 0.5 lost 2 blocks of 1 600
+#: unpaced once the recorder also expanded the blocks; 0.45 was lossless (bench_nodes.py).
+TICK_DUTY = 0.45
 #: Wall seconds between "subscribers matched" and the first sample (wait_for_subscribers).
 MATCH_SETTLE_TIME = 0.5
 _LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,
@@ -196,7 +197,7 @@ class SimulatorNode(Node):
                 _int("noise_seed", 0, "sensor noise seed (the noise of sample k depends only on "
                      "the seed and k)", 0, 2**31 - 1),
                 _int("block_samples", 100, "samples per measurement block; blocks hold the "
-                     "samples k·n+1 … (k+1)·n, whatever the pace (100: lossless to ~28x; "
+                     "samples k·n+1 … (k+1)·n, whatever the pace (100: lossless to ~24x; "
                      "5 for 5 ms latency in real time)", 1, MAX_BLOCK_SAMPLES_PER_TICK),
                 _int("wait_for_subscribers", 0, "do not start until this many subscribers have "
                      "matched /blade/measurements and /blade/measurement_blocks (e.g. 1 for a "
