@@ -37,6 +37,15 @@ def test_recording_is_complete_and_offline_analysis_equals_live(ros, tmp_path, s
 
     info = bag_info(bag)
     assert info["topics"]["/" + itf.MEASUREMENTS]["type"] == "sensor_msgs/msg/JointState"
+    from rosbags.rosbag2 import Reader as BagReader
+
+    with BagReader(bag) as reader:          # the publisher's offered QoS, as rosbag2 stores it
+        offered = {c.topic: c.ext.offered_qos_profiles for c in reader.connections}
+    # (discovery carries reliability and durability, not the history depth: rosbag2 stores
+    # the same)
+    assert [q.reliability.name for q in offered["/" + itf.MEASUREMENTS]] == ["RELIABLE"]
+    assert offered["/" + itf.MEASUREMENTS][0].durability.name == "VOLATILE"
+    assert offered["/" + itf.EVENTS][0].durability.name == "TRANSIENT_LOCAL"
     assert "model II" in info["custom_data"]["blade_tunnel.blade_file"]
     assert info["custom_data"]["blade_tunnel.metadata"] == '{"campaign": "test"}'
     assert info["custom_data"]["blade_tunnel.git_commit"]
