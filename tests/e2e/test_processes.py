@@ -133,8 +133,8 @@ def test_install_layout_and_ros2_run_launcher(tmp_path):
     proc = subprocess.Popen([str(venv / "lib/blade_sim/simulator"), "--ros-args", "-p",
                              "airspeed:=10.0"], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
-    try:
-        samples, _ = _listen(30.0, lambda s, m: len(s) > 100)
+    try:   # (the first start in a new install compiles the kernel: ~25 s, more under load)
+        samples, _ = _listen(120.0, lambda s, m: len(s) > 100)
     finally:
         code = _stop([proc], signal.SIGINT)[0]
     output = proc.stdout.read()
