@@ -82,19 +82,22 @@ def test_random_delivery_over_dds_gives_the_cores_samples_bit_for_bit(ros, rng):
 def test_the_analyzer_starts_afresh_when_time_jumps_back(ros, tmp_path):
     """A bag replayed twice into one analyzer: the second pass gives the first pass's metrics
     (the windows of the two passes are not mixed)."""
+    from blade_analysis.bagio import read_measurements
     from blade_analysis.ros.recorder import RecorderNode
     from blade_analysis.ros.replay import ReplayNode
     from diagnostic_msgs.msg import DiagnosticArray
     from ros_harness import RosHarness
 
     bag = tmp_path / "run"
+    # per-sample messages are lossless in real time only, on a busy two-core machine
     sim = ros.add(SimulatorNode, airspeed=15.0, initial_root_pitch=0.0175,
-                  wait_for_subscribers=1, rate_factor=4.0)
+                  wait_for_subscribers=1, rate_factor=1.0)
     recorder = ros.add(RecorderNode, use_sim_time=True, output=str(bag),
                        topics=[itf.MEASUREMENTS], discovery_period=0.1)
     assert ros.spin_until(lambda: sim.rig.time >= 3.0, 30.0)
     ros.pause(sim, 0.5)
     ros.remove(recorder)
+    assert read_measurements(bag).stamps.size == sim.samples_published   # a complete bag
 
     second = RosHarness()
     try:
