@@ -31,10 +31,10 @@ from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StorageP
 from rosbags.typesys import Stores, get_typestore
 
 from blade_sim.interface import (MEASUREMENT_BLOCKS, MEASUREMENTS, PROGRAMME_STATUS, block_rows,
-                                 matches_topic)
+                                 check_samples, matches_topic)
 
 from .points import (FlutterMonitor, PointSegmenter, PointSettings, TestPoint, analyze_point,
-                     point_keys, prediction_keys)
+                     point_keys, prediction_keys, programme_mark)
 from .rolling import RollingAnalyzer, format_metrics
 
 __all__ = ["BagError", "BagWriter", "StatusRecord", "analyze_bag", "bag_info", "iter_messages",
@@ -353,8 +353,13 @@ def iter_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC
                 msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
                 if len(msg.name) != len(names) or list(msg.name) != names:
                     names = list(msg.name)
-                yield (msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, names,
-                       np.asarray(msg.position, dtype=float))
+                stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+                values = np.asarray(msg.position, dtype=float)
+                try:     # what the live analyzer drops, the offline analysis skips
+                    check_samples(names, np.concatenate([[stamp], values])[None, :])
+                except ValueError:
+                    continue
+                yield stamp, names, values
     except BagError:
         raise
     except Exception as exc:
@@ -373,6 +378,10 @@ def _iter_blocks(path: str | Path, reader: Reader, conns: list
             names, rows = block_rows(TYPESTORE.deserialize_cdr(raw, conn.msgtype))
         except ValueError as exc:
             raise BagError(f"{path}: a malformed measurement block: {exc}") from exc
+        try:     # what the live analyzer drops, the offline analysis skips
+            check_samples(names, rows)
+        except ValueError:
+            continue
         for row in rows:
             yield float(row[0]), names, row[1:]
 
@@ -438,9 +447,15 @@ def iter_messages(path: str | Path, topic: str) -> Iterator[tuple[int, Any]]:
 
 def read_programme_marks(path: str | Path, topic: str = PROGRAMME_TOPIC
                          ) -> list[tuple[float, int | None]]:
-    """(time, point index) of every programme status in the bag (empty without a programme)."""
-    return [(float(keys["time"]), int(keys["point"]) if keys.get("point") else None)
-            for _message, keys in read_statuses(path, topic) if "time" in keys]
+    """(time, point index) of every valid programme status in the bag (empty without a
+    programme); malformed ones are skipped, as the live analyzer drops them."""
+    marks = []
+    for _message, keys in read_statuses(path, topic):
+        try:
+            marks.append(programme_mark(keys))
+        except ValueError:
+            continue
+    return marks
 
 
 def analyze_bag(path: str | Path, *, channels: Iterable[str] = ("root_pitch", "tip_twist",

@@ -70,7 +70,9 @@ def _critical_mode(result: Mapping[str, Any], f_ref: float | None) -> dict[str, 
 
 
 def _abort_status(message: str) -> str:
-    """The report's short status for a safety event's message."""
+    """The report's short status for a safety event's (or an interrupt's) message."""
+    if message.startswith("interrupted"):
+        return message
     if "exceeded the limit" in message:
         return "aborted: amplitude limit"
     if "non-finite" in message or "NaN" in message:
@@ -308,6 +310,15 @@ def _markdown(summary: Mapping[str, Any], figures: Sequence[tuple[str, str]],
         f"of wall time (real-time factor {_fmt(run.get('real_time_factor'), 2)}), "
         f"{run.get('sample_rate', 1000):g} Hz.",
         "",
+    ]
+    stop = run.get("interrupted")
+    if stop:
+        point = stop.get("point")
+        lines += [f"**Interrupted** by {stop.get('signal')} at point "
+                  f"{'—' if point is None else point + 1} (t = {_fmt(stop.get('time'), 2)} s): "
+                  "the excitation was stopped and the tunnel ramped down; the report covers the "
+                  "run up to there.", ""]
+    lines += [
         "## Test points",
         "",
         f"Reference channel `{ref}`. Modes: the identified mode nearest the theory's critical "

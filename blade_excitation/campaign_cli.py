@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
 import time
 from pathlib import Path
@@ -81,6 +82,10 @@ def _run(args: argparse.Namespace) -> int:
     from .ros.campaign import run_campaign
 
     outcome = run_campaign(campaign, run_dir, processes=args.processes, echo=echo)
+    aborts = dict(outcome.aborts)
+    if outcome.interrupted is not None and outcome.interrupted.get("point") is not None:
+        aborts.setdefault(int(outcome.interrupted["point"]),
+                          f"interrupted ({outcome.interrupted['signal']})")
     echo("writing the report (offline re-analysis of the bag) …")
     run = {"mode": outcome.mode, "wall_time": outcome.wall_time,
            "simulated_time": outcome.simulated_time,
@@ -88,9 +93,10 @@ def _run(args: argparse.Namespace) -> int:
            if outcome.wall_time else None,
            "sample_rate": campaign.sample_rate, "samples_published": outcome.samples_published,
            "late_commands": outcome.late_commands,
-           "stopped_early": outcome.stopped_early, "pace": campaign.pace}
+           "stopped_early": outcome.stopped_early or outcome.interrupted is not None,
+           "interrupted": outcome.interrupted, "pace": campaign.pace}
     summary = build_report(run_dir, campaign=campaign_info(campaign), bag=outcome.bag,
-                           settings=settings, aborts=outcome.aborts, events=outcome.events,
+                           settings=settings, aborts=aborts, events=outcome.events,
                            run=run, theory=theory, plots=not args.no_plots)
     _print_summary(summary, settings.reference)
     print(f"\nreport: {run_dir / 'report.md'}   summary: {run_dir / 'summary.json'}   "
@@ -102,6 +108,10 @@ def _run(args: argparse.Namespace) -> int:
         print("blade-tunnel: the run is not clean: "
               f"live = offline: {parity['points_identical'] and parity['flutter_identical']}, "
               f"samples missing: {lost}", file=sys.stderr)
+    if outcome.interrupted is not None:
+        print(f"blade-tunnel: interrupted by {outcome.interrupted['signal']}; the report covers "
+              "the run up to there", file=sys.stderr)
+        return 128 + int(signal.Signals[outcome.interrupted["signal"]])
     return 0 if ok else 1
 
 

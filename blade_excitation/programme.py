@@ -24,7 +24,7 @@ from typing import Any
 
 import yaml
 
-from blade_sim.rig import MAX_SETTING_ANGLE
+from blade_sim.rig import CAM_LIMIT, MAX_SETTING_ANGLE, TABLE_LIMIT
 
 from .waveforms import Burst, LinearSweep, LogSweep, Sine, Sum
 
@@ -33,9 +33,10 @@ __all__ = ["ExcitationSpec", "ProgrammeError", "TestPoint", "TestProgramme", "lo
 
 TYPES = ("none", "sine", "stepped_sine", "linear_sweep", "log_sweep", "burst", "pluck")
 CHANNELS = ("cam_pitch", "table_lateral")
-#: Rig limits: the cam cannot exceed 5° of pitch, the table 10 mm of travel.
-MAX_CAM_AMPLITUDE = math.radians(5.0)
-MAX_TABLE_AMPLITUDE = 0.010
+#: Rig limits (defined by the rig, blade_sim.rig): the cam cannot exceed 5° of pitch, the table
+#: 10 mm of travel.
+MAX_CAM_AMPLITUDE = CAM_LIMIT
+MAX_TABLE_AMPLITUDE = TABLE_LIMIT
 
 
 class ProgrammeError(ValueError):

@@ -24,7 +24,7 @@ __all__ = [
     "TOPICS", "matches_topic", "CAM_JOINT", "TABLE_JOINT", "PLUCK_JOINT", "AIRSPEED_JOINT", "SETTING_ANGLE_JOINT",
     "STOP_JOINT", "HORIZON_JOINT", "TRAJECTORY_JOINTS", "EVENT_JOINTS", "COMMAND_JOINTS",
     "RIG_CHANNELS", "DEFAULT_ANALYSIS_CHANNELS", "EVENT_NAMES", "PROGRAMME_STATUS_NAME",
-    "BLOCK_TIME", "block_rows", "ns_seconds", "seconds_to_ns", "ns_to_seconds",
+    "BLOCK_TIME", "block_rows", "check_samples", "MAX_SAMPLE_TIME", "ns_seconds", "seconds_to_ns", "ns_to_seconds",
     "sample_stamp_ns", "stamps_to_seconds", "first_sample_at_or_after", "last_sample_at_or_before",
 ]
 
@@ -124,6 +124,27 @@ def block_rows(msg: object) -> tuple[list[str], np.ndarray]:
         raise ValueError(f"block holds {data.size} values, layout says "
                          f"{dims[0].size} x {dims[1].size}")
     return names[1:], data.reshape(dims[0].size, dims[1].size)
+
+
+#: Latest sample time a measurement may carry [s] (11.6 days; beyond it a stamp is refused).
+MAX_SAMPLE_TIME = 1e6
+
+
+def check_samples(names: list[str], rows: np.ndarray) -> None:
+    """Raise ValueError unless ``rows`` [K, 1 + channels] (column 0 the stamp [s]) are valid
+    measurements: unique non-empty channel names, stamps finite within 0 … 1e6 s and strictly
+    increasing, values finite. What a node receives is checked at the edge with this."""
+    if not names or len(set(names)) != len(names) or not all(names):
+        raise ValueError("channel names must be unique and non-empty")
+    if rows.ndim != 2 or rows.shape[1] != 1 + len(names):
+        raise ValueError(f"{rows.shape} values for {len(names)} channels")
+    stamps = rows[:, 0]
+    if not np.all(np.isfinite(stamps)) or np.any(stamps < 0) or np.any(stamps > MAX_SAMPLE_TIME):
+        raise ValueError(f"a stamp is not a time within 0..{MAX_SAMPLE_TIME:g} s")
+    if np.any(np.diff(stamps) <= 0):
+        raise ValueError("stamps must increase")
+    if not np.all(np.isfinite(rows[:, 1:])):
+        raise ValueError("a value is NaN or infinite")
 
 
 # ------------------------------------------------------------------------ stamp arithmetic

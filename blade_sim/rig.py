@@ -5,6 +5,8 @@ message conversion, pacing), and ``blade-tunnel bag rerun`` drives the same clas
 
 * :meth:`Rig.schedule` queues a time-stamped :class:`Command` (tunnel setpoint, ramp rate, θ₀,
   pluck, sensor noise, stop) or inserts a :class:`Segment` of the cam or shake-table trajectory.
+  A stop ends the run: the cam and the table go to zero, the tunnel ramps to 0 (later plucks
+  and positive setpoints are refused), and the run finishes when the tunnel is at rest.
 * :meth:`Rig.advance` integrates up to n samples on the grid t_k = k / f_s and applies each
   command at the first sample whose stamp is at or after the command's stamp. A command stamped
   before the current sample (it arrived late) is applied at the current sample and counted as
@@ -61,7 +63,8 @@ from .tunnel import Tunnel, check_airspeed
 
 __all__ = ["Command", "NoiseLevels", "Rig", "RigConfig", "RigEvent", "RigSamples", "Segment",
            "RAMP_RATE", "NOISE", "rig_config_from_parameters", "MAX_SETTING_ANGLE",
-           "MAX_PLUCK", "MAX_STAMP_NS", "commands_from_trajectory"]
+           "MAX_PLUCK", "MAX_STAMP_NS", "CAM_LIMIT", "TABLE_LIMIT", "MAX_POINTS", "MAX_PENDING",
+           "commands_from_trajectory"]
 
 FloatArray = NDArray[np.float64]
 
@@ -76,6 +79,12 @@ MAX_SETTING_ANGLE = 0.5
 MAX_PLUCK = 0.3
 #: Latest stamp a command may carry [ns] (about 11.6 days of simulated time).
 MAX_STAMP_NS = 10**15
+#: The cam's travel [rad] (5°) and the shake table's [m] (10 mm): a command beyond is refused.
+CAM_LIMIT = math.radians(5.0)
+TABLE_LIMIT = 0.010
+#: Most points one trajectory segment or message may carry, and most commands queued at once.
+MAX_POINTS = 100_000
+MAX_PENDING = 100_000
 #: Samples per noise generator: sample k's noise comes from the generator of k // NOISE_CHUNK.
 NOISE_CHUNK = 1024
 #: Largest number of samples integrated in one integrator call.
@@ -309,6 +318,9 @@ class Rig:
         if self.finished:
             self._ignore(command, "the run has finished")
             return
+        if len(self._heap) >= MAX_PENDING:
+            raise SimulationError(f"{len(self._heap)} commands are queued already; at most "
+                                  f"{MAX_PENDING}")
         if command.stamp_ns is None:
             index, late = self.index, False
         else:
@@ -324,9 +336,18 @@ class Rig:
         times = np.asarray(segment.times_ns, dtype=np.int64)
         if times.size == 0:
             return
+        if times.size > MAX_POINTS:
+            raise SimulationError(f"{segment.joint}: {times.size} points in one segment; at most "
+                                  f"{MAX_POINTS}")
         if np.any(times < 0) or np.any(times > MAX_STAMP_NS):
             raise SimulationError(f"{segment.joint}: point times must be within "
                                   f"0..{MAX_STAMP_NS} ns")
+        limit = CAM_LIMIT if segment.joint == CAM_JOINT else TABLE_LIMIT
+        position = np.asarray(segment.position, dtype=float)
+        if np.any(np.abs(position) > limit):   # (NaN is refused by the buffer below)
+            raise SimulationError(f"{segment.joint}: a position of "
+                                  f"{float(np.max(np.abs(position))):g} is beyond the rig's "
+                                  f"travel ±{limit:g} {'rad' if limit == CAM_LIMIT else 'm'}")
         if segment.joint == CAM_JOINT and not self.has_spring:
             raise SimulationError("cam_pitch needs a spring root (the clamped blade has no cam)")
         buffer = (self._cam if segment.joint == CAM_JOINT else self._table).signal
@@ -347,8 +368,8 @@ class Rig:
 
     def _apply(self, command: Command, late: bool) -> None:
         kind, value = command.kind, command.value
-        if kind == PLUCK_JOINT and self.latched:
-            self._ignore(command, "safety latch")
+        if kind == PLUCK_JOINT and (self.latched or self.stopping):
+            self._ignore(command, "safety latch" if self.latched else "the run is stopping")
             return
         if kind == PLUCK_JOINT and not self.has_spring:
             self._ignore(command, "a pluck needs a spring root")
@@ -374,9 +395,11 @@ class Rig:
             self.integrator.y = self.integrator.y + self.system.pluck_state(float(value))
         elif kind == NOISE:
             self.noise = value
-        elif kind == STOP_JOINT:
+        elif kind == STOP_JOINT:      # the end of the run: excitation off, tunnel down
             self.stopping = True
             self.tunnel.set(0.0, self.index)
+            self._cam.close(self.time)
+            self._table.close(self.time)
         shown = ("" if kind == STOP_JOINT else
                  f" {value}" if kind == NOISE else f" {float(value):g}")
         when = "immediate" if command.stamp_ns is None else f"stamped {command.stamp_ns} ns"
@@ -613,6 +636,8 @@ def commands_from_trajectory(msg: Any) -> tuple[list[Command | Segment], int | N
     if unknown:
         raise SimulationError(f"unknown joint names {unknown}; expected a subset of "
                               f"{list(COMMAND_JOINTS)}")
+    if len(msg.points) > MAX_POINTS:
+        raise SimulationError(f"{len(msg.points)} points in one message; at most {MAX_POINTS}")
     base = _time_ns(msg.header.stamp)
     times = np.array([base + _time_ns(p.time_from_start) for p in msg.points], dtype=np.int64)
     if times.size and (times.min() < 0 or times.max() > MAX_STAMP_NS):

@@ -30,6 +30,8 @@ import threading
 from collections import deque
 from concurrent.futures import Future, ProcessPoolExecutor
 
+import numpy as np
+
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
@@ -39,7 +41,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from blade_sim.ros import interfaces as itf
 
 from ..points import (PointResult, PointSegmenter, PointSettings, TestPoint,
-                      analyze_and_predict, point_keys, prediction_keys)
+                      analyze_and_predict, point_keys, prediction_keys, programme_mark)
 from ..rolling import RollingAnalyzer, format_metrics
 
 __all__ = ["AnalyzerNode", "main"]
@@ -122,6 +124,7 @@ class AnalyzerNode(Node):
         self._close_at: float | None = None
         self.stream_closed = False
         self.received = 0
+        self.rejected = 0
         self.points_published = 0
         self.resets = 0
         self.latest: dict[str, dict[str, str]] = {}
@@ -217,14 +220,28 @@ class AnalyzerNode(Node):
         self._close_at = None
         self.close_point()
 
+    def _reject(self, what: str, why: object) -> None:
+        """A malformed message: dropped, counted, logged (at most every 5 s)."""
+        self.rejected += 1
+        self.get_logger().warning(f"dropped a malformed {what} ({self.rejected} so far): {why}",
+                                  throttle_duration_sec=5.0)
+
     def _on_sample(self, msg: JointState) -> None:
-        self._add(itf.stamp_to_seconds(msg.header.stamp), msg.name, msg.position)
+        names = list(msg.name)
+        row = np.array([[itf.stamp_to_seconds(msg.header.stamp), *msg.position]], dtype=float)
+        try:
+            itf.check_samples(names, row)
+        except ValueError as exc:
+            self._reject("sample", exc)
+            return
+        self._add(float(row[0, 0]), names, row[0, 1:].tolist())
 
     def _on_block(self, msg: Float64MultiArray) -> None:
         try:
             names, rows = itf.block_rows(msg)
+            itf.check_samples(names, rows)
         except ValueError as exc:
-            self.get_logger().error(f"ignored a malformed measurement block: {exc}")
+            self._reject("measurement block", exc)
             return
         for row in rows.tolist():
             self._add(row[0], names, row[1:])
@@ -258,11 +275,9 @@ class AnalyzerNode(Node):
         for status in msg.status:
             keys = {kv.key: kv.value for kv in status.values}
             try:
-                time = float(keys["time"])
-                index = int(keys["point"]) if keys.get("point") else None
-            except (KeyError, ValueError):
-                self.get_logger().warning(f"ignored a programme status without time/point: "
-                                          f"{status.message!r}")
+                time, index = programme_mark(keys)
+            except ValueError as exc:
+                self._reject("programme status", exc)
                 continue
             with self._lock:
                 closed = self.segmenter.mark(time, index)
@@ -397,8 +412,15 @@ class AnalyzerNode(Node):
 
 
 def _ignore_sigint() -> None:
-    """Worker initialiser: Ctrl-C goes to the node, which shuts the worker down in order."""
+    """Worker initialiser: Ctrl-C goes to the node, which shuts the worker down in order; and
+    the worker ends with its parent (a killed node or campaign leaves no worker behind)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).prctl(1, int(signal.SIGTERM), 0, 0, 0)   # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
 
 
 def main(args: list[str] | None = None) -> int:

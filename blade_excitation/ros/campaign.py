@@ -27,8 +27,10 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -37,12 +39,14 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from std_msgs.msg import Float64
+from trajectory_msgs.msg import JointTrajectory
 
+from blade_sim.rig import Command
 from blade_sim.ros import interfaces as itf
 
 from ..campaign import Campaign
 
-__all__ = ["CampaignMonitor", "RunOutcome", "run_campaign"]
+__all__ = ["CampaignInterrupted", "CampaignMonitor", "RunOutcome", "run_campaign"]
 
 RECORDED_TOPICS = [itf.PROGRAMME_STATUS, itf.EVENTS, itf.POINTS, itf.FLUTTER, itf.METRICS,
                    itf.AIRSPEED, itf.AIRSPEED_SETPOINT, itf.EXCITATION_COMMAND]
@@ -80,6 +84,8 @@ class CampaignMonitor(Node):
         self.create_subscription(DiagnosticArray, itf.POINTS, self._on_point, itf.RESULT_QOS)
         self.create_subscription(DiagnosticArray, itf.FLUTTER, self._on_flutter, itf.RESULT_QOS)
         self.create_subscription(Float64, itf.AIRSPEED, self._on_airspeed, itf.STATUS_QOS)
+        self.pub_command = self.create_publisher(JointTrajectory, itf.EXCITATION_COMMAND,
+                                                 itf.COMMAND_QOS)
         self.create_timer(2.0, self._progress, clock=self._wall_clock())
 
     def _wall_clock(self) -> Any:
@@ -218,6 +224,42 @@ class RunOutcome:
     samples_published: int | None = None
     late_commands: int | None = None
     mode: str = "one process"
+    interrupted: dict[str, Any] | None = None   # {"signal": "SIGINT", "point": k} on Ctrl-C
+
+
+class CampaignInterrupted(BaseException):
+    """SIGINT or SIGTERM arrived during a run (a BaseException, like KeyboardInterrupt: it
+    passes through the harness, which logs and skips what a callback raises)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+@contextmanager
+def _interruptible() -> Iterator[None]:
+    """SIGINT and SIGTERM raise :class:`CampaignInterrupted` in the main thread while the run
+    goes on, so that the runner can stop it in order (no traceback, a report)."""
+    def handler(signum: int, _frame: object) -> None:
+        raise CampaignInterrupted(signum)
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, old in previous.items():
+            signal.signal(s, old)
+
+
+def _stop_command() -> Any:
+    """An immediate ``rig_stop`` (stamp 0: applied at the next sample, reported as late)."""
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    return JointTrajectory(joint_names=[itf.STOP_JOINT],
+                           points=[JointTrajectoryPoint(positions=[0.0])])
 
 
 def _expected_duration(campaign: Campaign) -> float:
@@ -225,6 +267,22 @@ def _expected_duration(campaign: Campaign) -> float:
         campaign.programme.points[:-1], campaign.programme.points[1:])) / campaign.ramp_rate
     return campaign.programme.duration + ramps + campaign.programme.points[-1].airspeed / \
         campaign.ramp_rate + 2.0
+
+
+def _interrupted(exc: CampaignInterrupted, monitor: CampaignMonitor,
+                 echo: Callable[[str], None]) -> dict[str, Any]:
+    point = monitor.point_at(monitor.sim_time)
+    echo(f"[t = {monitor.sim_time:7.2f} s] interrupted ({exc}) at point "
+         f"{'—' if point is None else point + 1}: stopping the excitation, ramping the tunnel "
+         "down, closing the bag")
+    return {"signal": str(exc), "point": point, "time": monitor.sim_time}
+
+
+def _ramp_budget(campaign: Campaign) -> float:
+    """Wall seconds to let the tunnel ramp down after an interrupt."""
+    top = max((p.airspeed for p in campaign.programme.points), default=0.0)
+    pace = campaign.pace if campaign.pace > 0 else 1.0
+    return (top / campaign.ramp_rate + 2.0) / min(pace, 1.0) + 15.0
 
 
 def _wall_budget(campaign: Campaign) -> float:
@@ -297,22 +355,37 @@ def _run_in_process(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
         excitation = h.add(ExcitationNode, **params["excitation"])
         budget = _wall_budget(campaign)
 
-        if not h.spin_until(lambda: sim.rig.finished, budget):
-            echo(f"campaign did not finish within {budget:.0f} s of wall time; stopping")
-            outcome.stopped_early = True
+        with _interruptible():
+            try:
+                if not h.spin_until(lambda: sim.rig.finished, budget):
+                    echo(f"campaign did not finish within {budget:.0f} s of wall time; stopping")
+                    outcome.stopped_early = True
+            except CampaignInterrupted as exc:
+                outcome.interrupted = _interrupted(exc, monitor, echo)
+                sim.rig.schedule(Command(itf.STOP_JOINT, 0.0))   # at the next sample
+                try:
+                    h.spin_until(lambda: sim.rig.finished, _ramp_budget(campaign))
+                except CampaignInterrupted:
+                    echo("interrupted again: closing the bag without waiting for the tunnel")
         outcome.simulated_time = sim.rig.time
         outcome.samples_published = sim.samples_published
         outcome.late_commands = sim.rig.late_commands
         outcome.stopped_early = outcome.stopped_early or sim.rig.trips > 0 and \
             campaign.safety.on_abort == "stop"
         # the run is over: everything published must reach the analyzer and the recorder
-        analyzer.close_at(sim.rig.time)
-        if not h.spin_until(lambda: analyzer.received >= sim.samples_published
-                            and analyzer.wait_for_points(0.0), 120.0):
-            echo("the analyzer did not finish its last point within 120 s")
-        h.spin_until(lambda: recorder.count(itf.MEASUREMENT_BLOCKS) >= sim.blocks_published
-                     and recorder.count(itf.POINTS) >= analyzer.points_published
-                     and recorder.count(itf.FLUTTER) >= analyzer.points_published, 30.0)
+        # (a further Ctrl-C now only shortens these waits; the bag is closed in any case)
+        with _interruptible():
+            try:
+                analyzer.close_at(sim.rig.time)
+                if not h.spin_until(lambda: analyzer.received >= sim.samples_published
+                                    and analyzer.wait_for_points(0.0), 120.0):
+                    echo("the analyzer did not finish its last point within 120 s")
+                h.spin_until(lambda: recorder.count(itf.MEASUREMENT_BLOCKS)
+                             >= sim.blocks_published
+                             and recorder.count(itf.POINTS) >= analyzer.points_published
+                             and recorder.count(itf.FLUTTER) >= analyzer.points_published, 30.0)
+            except CampaignInterrupted:
+                echo("interrupted again: closing the bag now")
         h.remove(recorder)
         outcome.aborts = dict(monitor.aborts)
         outcome.events = list(monitor.events)
@@ -344,17 +417,28 @@ def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
             log = open(logs / f"{name}.log", "w", encoding="utf-8")  # noqa: SIM115
             # -P: the installed package, not a checkout in the current directory; the node
             # exits with this process (no orphans if the runner is killed)
+            # their own session: a Ctrl-C in the terminal reaches this runner only, which then
+            # stops the nodes in order (the recorder last, its bag closed)
             procs[name] = subprocess.Popen(
                 [sys.executable, "-P", "-m", module, "--ros-args", "--params-file",
                  str(params_file)], stdout=log, stderr=subprocess.STDOUT,
-                env={**os.environ, itf.EXIT_WITH_PARENT: "1"})
+                env={**os.environ, itf.EXIT_WITH_PARENT: "1"}, start_new_session=True)
         budget = _wall_budget(campaign) + 30.0
 
         def done() -> bool:
             return monitor.finished or any(p.poll() is not None for p in procs.values())
 
-        if not h.spin_until(done, budget):
-            outcome.stopped_early = True
+        with _interruptible():
+            try:
+                if not h.spin_until(done, budget):
+                    outcome.stopped_early = True
+            except CampaignInterrupted as exc:
+                outcome.interrupted = _interrupted(exc, monitor, echo)
+                monitor.pub_command.publish(_stop_command())
+                try:
+                    h.spin_until(done, _ramp_budget(campaign))
+                except CampaignInterrupted:
+                    echo("interrupted again: stopping the nodes without waiting for the tunnel")
         dead = [n for n, p in procs.items() if p.poll() is not None]
         if dead:
             echo(f"node process(es) {dead} exited early; see {logs}")
@@ -363,12 +447,16 @@ def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
             outcome.stopped_early = True
         # the analyzer closes its last point at the rig's finished event: wait for it to go
         # quiet, then for the recorder to write it
-        quiet_since = time.monotonic()
-        seen = len(monitor.points)
-        while time.monotonic() - quiet_since < 3.0:
-            h.spin_for(0.2)
-            if len(monitor.points) != seen:
-                seen, quiet_since = len(monitor.points), time.monotonic()
+        with _interruptible():
+            try:
+                quiet_since = time.monotonic()
+                seen = len(monitor.points)
+                while time.monotonic() - quiet_since < 3.0:
+                    h.spin_for(0.2)
+                    if len(monitor.points) != seen:
+                        seen, quiet_since = len(monitor.points), time.monotonic()
+            except CampaignInterrupted:
+                echo("interrupted again: stopping the nodes now")
         try:
             outcome.simulated_time = float(monitor.final.get("time", "nan"))
             outcome.samples_published = int(monitor.final.get("samples", ""))
@@ -380,8 +468,9 @@ def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
             if proc.poll() is None:
                 proc.send_signal(signal.SIGINT)
                 try:
-                    proc.wait(timeout=20.0)
+                    proc.wait(timeout=30.0)     # the recorder writes metadata.yaml meanwhile
                 except subprocess.TimeoutExpired:
+                    echo(f"{name} did not stop within 30 s; killed")
                     proc.kill()
         outcome.aborts = dict(monitor.aborts)
         outcome.events = list(monitor.events)

@@ -12,6 +12,7 @@ import time
 from collections.abc import Callable
 
 import rclpy
+import rclpy.logging
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -31,6 +32,7 @@ class RosHarness:
                    signal_handler_options=SignalHandlerOptions.NO)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.nodes: list[Node] = []
+        self.callback_errors = 0
 
     def add(self, node_class: type, *, namespace: str | None = None,
             remap: dict[str, str] | None = None, **parameters: object) -> Node:
@@ -60,10 +62,23 @@ class RosHarness:
         return node
 
     def spin_until(self, predicate: Callable[[], bool], timeout: float) -> bool:
-        """Spin until ``predicate()`` holds or ``timeout`` wall seconds pass."""
+        """Spin until ``predicate()`` holds or ``timeout`` wall seconds pass.
+
+        A callback that raises is logged (at most once a second) and skipped, as in a node's
+        own process (``run_node``): one bad message must not end a campaign."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.01)
+            try:
+                self.executor.spin_once(timeout_sec=0.01)
+            except (KeyboardInterrupt, SystemExit):
+                raise
+            except Exception as exc:  # noqa: BLE001
+                if not self.context.ok():
+                    raise
+                self.callback_errors += 1
+                rclpy.logging.get_logger("harness").error(
+                    f"a callback failed and was skipped: {' '.join(str(exc).split())}",
+                    throttle_duration_sec=1.0)
             if predicate():
                 return True
         return predicate()
