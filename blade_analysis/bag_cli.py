@@ -40,6 +40,8 @@ def _recover(args: argparse.Namespace) -> int:
     print(f"recovered {summary['total']} messages into {summary['output']}")
     for topic, n in sorted(summary["messages"].items()):
         print(f"  {topic:32s} {n:8d}")
+    for damaged in summary["damaged_chunks"]:
+        print(f"  left out: {damaged}")
     return 0
 
 

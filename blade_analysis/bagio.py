@@ -37,7 +37,8 @@ from .points import (FlutterMonitor, PointSegmenter, PointSettings, TestPoint, a
                      point_keys, prediction_keys, programme_mark)
 from .rolling import RollingAnalyzer, format_metrics
 
-__all__ = ["BagError", "BagWriter", "StatusRecord", "analyze_bag", "bag_info", "iter_messages",
+__all__ = ["BagError", "BagWriter", "DamagedChunk", "StatusRecord", "analyze_bag", "bag_info",
+           "check_chunks", "iter_messages",
            "read_measurements", "read_status_records", "recover", "MEASUREMENTS_TOPIC"]
 
 MEASUREMENTS_TOPIC = MEASUREMENTS
@@ -130,9 +131,18 @@ class BagWriter:
     path : the bag directory (must not exist).
     storage : ``"mcap"`` (default) or ``"sqlite3"``.
     compress : zstd compression (mcap: STORAGE mode, i.e. compressed chunks; sqlite3: FILE mode).
+    chunk_duration : seconds of bag time a chunk (mcap) or transaction (sqlite3) may span: it is
+        closed, written and flushed to the operating system once its messages span this much
+        (and at 1 MiB, and by :meth:`flush`). A SIGKILL loses at most the part being filled.
+
+    Durability beyond rosbags' writer: each mcap chunk carries its CRC-32 (rosbags writes 0,
+    so a flipped bit would go unnoticed), schemas and channels are flushed as soon as they are
+    added (a file killed inside its first data chunk still names its topics), and the sqlite3
+    writer commits per chunk instead of once at close.
     """
 
-    def __init__(self, path: str | Path, *, storage: str = "mcap", compress: bool = False) -> None:
+    def __init__(self, path: str | Path, *, storage: str = "mcap", compress: bool = False,
+                 chunk_duration: float = 0.5) -> None:
         if storage not in ("mcap", "sqlite3"):
             raise BagError(f"storage={storage!r} must be 'mcap' or 'sqlite3'")
         self.path = Path(path)
@@ -144,8 +154,14 @@ class BagWriter:
             mode = CompressionMode.STORAGE if storage == "mcap" else CompressionMode.FILE
             self._writer.set_compression(mode, CompressionFormat.ZSTD)
         self._writer.open()
+        if not (0.0 < chunk_duration <= 3600.0):
+            raise BagError(f"chunk_duration={chunk_duration!r} must be in (0, 3600] s")
+        self._chunk_ns = int(chunk_duration * 1e9)
+        self._pending_start: int | None = None   # first stamp of the unflushed data
+        self.storage_name = storage
         if storage == "mcap":
             _write_type_hashes(self._writer.storage)
+            _write_chunk_crcs(self._writer.storage)
         self._connections: dict[str, Any] = {}
         self.messages = 0
         self.bytes = 0
@@ -163,12 +179,41 @@ class BagWriter:
                 topic, msgtype, typestore=TYPESTORE, offered_qos_profiles=list(qos))
         except Exception as exc:  # rosbags raises its own errors for unknown types
             raise BagError(f"cannot add {topic} ({msgtype}): {exc}") from exc
+        self.flush()      # the topic is on disk before its first message
 
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
         """Write one serialized message, unchanged."""
-        self._writer.write(self._connections[_absolute(topic)], int(timestamp_ns), bytes(data))
+        stamp = int(timestamp_ns)
+        if self._pending_start is None:
+            self._pending_start = stamp
+        self._writer.write(self._connections[_absolute(topic)], stamp, bytes(data))
         self.messages += 1
         self.bytes += len(data)
+        if stamp - self._pending_start >= self._chunk_ns or self._chunk_was_closed():
+            self.flush()
+
+    def _chunk_was_closed(self) -> bool:
+        """True right after rosbags closed a full (1 MiB) mcap chunk on its own."""
+        chunk = getattr(self._writer.storage, "chunk", None)
+        return chunk is not None and chunk.bio.tell() == 0
+
+    def flush(self) -> None:
+        """Write what is buffered to the operating system now: the open mcap chunk is closed
+        (with its CRC) and the file flushed; sqlite3 commits. A no-op when nothing is pending.
+        After a SIGKILL the data up to the last flush survive (``recover``)."""
+        if self.closed:
+            return
+        storage = self._writer.storage
+        try:
+            if self.storage_name == "mcap":
+                if storage.chunk.bio.tell():
+                    storage.close_chunk()
+                storage.bio.flush()
+            else:
+                storage.conn.commit()
+        except AttributeError:   # rosbags' internals differ: its own chunking still applies
+            pass
+        self._pending_start = None
 
     def write_many(self, topic: str, timestamps_ns: np.ndarray, data: np.ndarray) -> None:
         """Write several serialized messages of one topic, all of one length: ``data`` is
@@ -176,9 +221,10 @@ class BagWriter:
         :meth:`JointStateEncoder.encode_array`).
 
         In an mcap bag the message records go into the open chunk in one write, with the same
-        indexes and statistics rosbags keeps for each (``write`` per message costs ≈ 3.6 µs,
-        most of a recorder's time at 28× real time; tested equal, byte for byte); elsewhere, or
-        if rosbags' internals are not as expected, one ``write`` per message."""
+        indexes, statistics and chunk cuts (1 MiB, ``chunk_duration``) as one :meth:`write`
+        per message (which costs ≈ 3.6 µs, most of a recorder's time at 28× real time; tested
+        equal, byte for byte); elsewhere, or if rosbags' internals are not as expected, one
+        ``write`` per message."""
         stamps = np.asarray(timestamps_ns, dtype=np.int64)
         rows = np.ascontiguousarray(data, dtype=np.uint8)
         connection = self._connections[_absolute(topic)]
@@ -203,8 +249,14 @@ class BagWriter:
         while start < count:
             chunk = storage.chunk
             offset = chunk.bio.tell()
-            # rosbags closes a chunk after the message that takes it past 1 MiB: the same cut
+            if self._pending_start is None:
+                self._pending_start = int(stamps[start])
+            # rosbags closes a chunk after the message that takes it past 1 MiB, ``write``
+            # after the message that reaches chunk_duration: the same cuts
             end = min(count, start + max(1, (2**20 - offset) // size + 1))
+            due = np.flatnonzero(stamps[start:end] - self._pending_start >= self._chunk_ns)
+            if due.size:
+                end = start + int(due[0]) + 1
             part = stamps[start:end]
             chunk.msgs[connection.id].extend(
                 zip(part.tolist(), range(offset, offset + (end - start) * size, size)))
@@ -213,8 +265,8 @@ class BagWriter:
             for owner in (storage, chunk):
                 owner.message_start_time = min(first, owner.message_start_time)
                 owner.message_end_time = max(last, owner.message_end_time)
-            if chunk.bio.tell() > 2**20:
-                storage.close_chunk()
+            if chunk.bio.tell() > 2**20 or due.size:
+                self.flush()
             start = end
         storage.channel_stats[connection.id] += count
         writer.counts[connection.id] += count
@@ -268,6 +320,68 @@ def _write_type_hashes(storage: Any) -> None:
     storage.add_connection = add_connection
 
 
+def _write_chunk_crcs(storage: Any) -> None:
+    """Make rosbags' mcap writer store each chunk's CRC-32 (of the uncompressed records, as the
+    mcap specification defines it; rosbags writes 0, "no CRC") and flush the file after each
+    chunk. The chunk and index records are otherwise rosbags' own, byte for byte; if its
+    internals are not as expected the writer is left as it is."""
+    try:
+        from binascii import crc32
+
+        from rosbags.rosbag2.storage_mcap import (PendingChunk, write_record, write_string,
+                                                  write_uint16, write_uint32, write_uint64)
+    except ImportError:
+        return
+    if not all(hasattr(storage, a) for a in ("chunk", "bio", "chunks", "compressor",
+                                              "compression")):
+        return
+
+    def close_chunk() -> None:
+        pending = storage.chunk
+        raw = pending.bio.getvalue()
+        rec = BytesIO()
+        write_uint64(rec, pending.message_start_time)
+        write_uint64(rec, pending.message_end_time)
+        write_uint64(rec, len(raw))
+        write_uint32(rec, crc32(raw))
+        compressed = storage.compressor(raw)
+        write_string(rec, storage.compression)
+        write_uint64(rec, len(compressed))
+        rec.write(compressed)
+        chunk_start = storage.bio.tell()
+        write_record(storage.bio, 0x06, rec)
+        chunk_end = storage.bio.tell()
+        offsets: list[tuple[int, int]] = []
+        for cid, msgs in pending.msgs.items():
+            offsets.append((cid, storage.bio.tell()))
+            rec = BytesIO()
+            write_uint16(rec, cid)
+            write_uint32(rec, len(msgs) * 16)
+            for ts, offset in msgs:
+                write_uint64(rec, ts)
+                write_uint64(rec, offset)
+            write_record(storage.bio, 0x07, rec)
+        rec = BytesIO()
+        write_uint64(rec, pending.message_start_time)
+        write_uint64(rec, pending.message_end_time)
+        write_uint64(rec, chunk_start)
+        write_uint64(rec, chunk_end - chunk_start)
+        write_uint32(rec, len(offsets) * 10)
+        for cid, offset in offsets:
+            write_uint16(rec, cid)
+            write_uint64(rec, offset)
+        write_uint64(rec, storage.bio.tell() - chunk_end)
+        write_string(rec, storage.compression)
+        write_uint64(rec, len(compressed))
+        write_uint64(rec, len(raw))
+        storage.chunks.append(rec)
+        storage.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), type(pending.msgs)(list))
+        storage.bio.flush()
+
+    storage.close_chunk = close_chunk
+    storage.bio.flush()           # the mcap header is on disk from the start
+
+
 def qos_from_profile(profile: Any) -> Qos:
     """A rosbags QoS record from an rclpy ``QoSProfile`` (a publisher's offered QoS)."""
     def duration(d: Any) -> QosTime:
@@ -294,6 +408,20 @@ def bag_info(path: str | Path) -> dict[str, Any]:
                     "custom_data": custom}
     except Exception as exc:
         raise BagError(f"cannot read bag {path}: {exc}") from exc
+
+
+def _read_error(path: str | Path, topic: str, exc: Exception) -> BagError:
+    """The error for a bag that failed while being read, naming a damaged chunk if there is
+    one (rosbags says only "Chunk checksum mismatch")."""
+    try:
+        damaged = check_chunks(path)
+    except (OSError, BagError):
+        damaged = []
+    if damaged:
+        return BagError(f"cannot read {topic} from {path}: {damaged[0].describe()}"
+                        + (f" (and {len(damaged) - 1} more)" if len(damaged) > 1 else "")
+                        + "; `blade-tunnel bag recover` keeps the sound chunks")
+    return BagError(f"cannot read {topic} from {path}: {exc}")
 
 
 def _custom_data(path: Path) -> dict[str, str]:
@@ -363,7 +491,7 @@ def iter_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC
     except BagError:
         raise
     except Exception as exc:
-        raise BagError(f"cannot read {topic} from {path}: {exc}") from exc
+        raise _read_error(path, topic, exc) from exc
 
 
 def _iter_blocks(path: str | Path, reader: Reader, conns: list
@@ -422,7 +550,7 @@ def read_status_records(path: str | Path, topic: str) -> list[StatusRecord]:
                 out += [StatusRecord(stamp, st.name, st.message,
                                      {kv.key: kv.value for kv in st.values}) for st in msg.status]
     except Exception as exc:
-        raise BagError(f"cannot read {topic} from {path}: {exc}") from exc
+        raise _read_error(path, topic, exc) from exc
     return out
 
 
@@ -442,7 +570,7 @@ def iter_messages(path: str | Path, topic: str) -> Iterator[tuple[int, Any]]:
             for conn, t, raw in reader.messages(connections=conns):
                 yield t, TYPESTORE.deserialize_cdr(raw, conn.msgtype)
     except Exception as exc:
-        raise BagError(f"cannot read {topic} from {path}: {exc}") from exc
+        raise _read_error(path, topic, exc) from exc
 
 
 def read_programme_marks(path: str | Path, topic: str = PROGRAMME_TOPIC
@@ -472,6 +600,11 @@ def analyze_bag(path: str | Path, *, channels: Iterable[str] = ("root_pitch", "t
     ``/analysis/flutter``), ``point_results`` (the full per-point results, JSON-ready), plus
     ``received`` and ``missing``.
     """
+    damaged = check_chunks(path) if Path(path).exists() else []
+    if damaged:
+        raise BagError(f"{path}: {len(damaged)} damaged chunk(s), not analysed: "
+                       + "; ".join(d.describe() for d in damaged[:3])
+                       + ". `blade-tunnel bag recover` keeps the sound chunks")
     chans = list(channels)
     settings = point_settings or PointSettings(
         channels=tuple(chans), noise_floor=noise_floor,
@@ -537,18 +670,6 @@ def _bytes(buf: BytesIO) -> bytes:
     return buf.read(n)
 
 
-def _records(data: bytes) -> Iterable[tuple[int, bytes]]:
-    """(opcode, content) of every complete record; stops at the first truncated one."""
-    pos = 0
-    while pos + 9 <= len(data):
-        op = data[pos]
-        (size,) = struct.unpack_from("<Q", data, pos + 1)
-        if pos + 9 + size > len(data):
-            return
-        yield op, data[pos + 9:pos + 9 + size]
-        pos += 9 + size
-
-
 def _decompress(data: bytes, compression: str, size: int) -> bytes:
     if compression == "":
         return data
@@ -559,55 +680,177 @@ def _decompress(data: bytes, compression: str, size: int) -> bytes:
     raise BagError(f"unsupported chunk compression {compression!r}")
 
 
+@dataclass(frozen=True)
+class DamagedChunk:
+    """An mcap chunk that cannot be trusted: which file, its number and byte offset, the bag
+    time it spans and why (CRC mismatch, size mismatch, undecodable)."""
+
+    file: str
+    index: int
+    offset: int
+    start_ns: int
+    end_ns: int
+    reason: str
+
+    def describe(self) -> str:
+        return (f"{self.file}: chunk {self.index} (byte {self.offset}, bag time "
+                f"{self.start_ns * 1e-9:.3f}-{self.end_ns * 1e-9:.3f} s) {self.reason}")
+
+
+def _chunk_payload(content: bytes, file: str, index: int, offset: int
+                   ) -> tuple[bytes | None, DamagedChunk | None]:
+    """The uncompressed records of one chunk record, or why they cannot be trusted."""
+    from binascii import crc32
+
+    buf = BytesIO(content)
+    start, end, size, crc = struct.unpack("<QQQI", buf.read(28))
+
+    def damaged(reason: str) -> tuple[None, DamagedChunk]:
+        return None, DamagedChunk(file, index, offset, start, end, reason)
+
+    try:
+        compression = _string(buf)
+        (clen,) = struct.unpack("<Q", buf.read(8))
+    except (struct.error, UnicodeDecodeError):
+        return damaged("has a malformed header")
+    payload = buf.read(clen)
+    if len(payload) < clen or size > 1 << 34:
+        return damaged("is truncated or malformed")
+    try:
+        raw = _decompress(payload, compression, size)
+    except Exception as exc:  # noqa: BLE001  (a corrupt zstd frame, an unknown compression)
+        return damaged(f"cannot be decompressed ({exc})")
+    if len(raw) != size:
+        return damaged(f"has {len(raw)} bytes, its header says {size}")
+    if crc and crc32(raw) != crc:
+        return damaged(f"fails its CRC check (stored {crc:#010x}, computed {crc32(raw):#010x})")
+    return raw, None
+
+
+def _file_records(file: Path) -> Iterator[tuple[int, bytes, int]]:
+    """(opcode, content, file offset) of every complete top-level record of an mcap file, read
+    one record at a time (memory bounded by the largest record, i.e. a chunk); stops at the
+    first truncated record (a killed recorder's last, partly written one)."""
+    size_on_disk = file.stat().st_size
+    with file.open("rb") as fh:
+        magic = fh.read(len(_MAGIC))
+        if not magic:
+            raise BagError(f"{file} is empty (its recorder wrote nothing)")
+        if magic != _MAGIC[:len(magic)] or len(magic) < len(_MAGIC):
+            raise BagError(f"{file} is not an mcap file")
+        offset = len(_MAGIC)
+        while True:
+            head = fh.read(9)
+            if len(head) < 9:
+                return
+            op = head[0]
+            (size,) = struct.unpack_from("<Q", head, 1)
+            if offset + 9 + size > size_on_disk:
+                return
+            content = fh.read(size)
+            if len(content) < size:
+                return
+            yield op, content, offset
+            offset += 9 + size
+
+
+def check_chunks(path: str | Path) -> list[DamagedChunk]:
+    """Every damaged chunk of an mcap bag (a directory or one .mcap file): chunks whose CRC-32,
+    size or compression do not check out. Empty for a sound bag and for sqlite3 bags (sqlite
+    checks its own pages). :func:`analyze_bag` refuses a bag with any; :func:`recover` keeps
+    the sound chunks and names the others."""
+    src = Path(path)
+    files = sorted(src.glob("*.mcap")) if src.is_dir() else [src]
+    bad: list[DamagedChunk] = []
+    for file in files:
+        if file.suffix != ".mcap":
+            continue
+        index = 0
+        for op, content, offset in _file_records(file):
+            if op == 0x06:
+                _raw, problem = _chunk_payload(content, file.name, index, offset)
+                if problem is not None:
+                    bad.append(problem)
+                index += 1
+    return bad
+
+
+def _records_at(data: bytes, base: int) -> Iterable[tuple[int, bytes, int]]:
+    """(opcode, content, file offset) of every complete record of a data section."""
+    pos = 0
+    while pos + 9 <= len(data):
+        op = data[pos]
+        (size,) = struct.unpack_from("<Q", data, pos + 1)
+        if pos + 9 + size > len(data):
+            return
+        yield op, data[pos + 9:pos + 9 + size], base + pos
+        pos += 9 + size
+
+
 def recover(path: str | Path, output: str | Path | None = None) -> dict[str, Any]:
-    """Rebuild a readable bag from a killed recorder's mcap file(s).
+    """Rebuild a readable bag from a killed recorder's files, as ``ros2 bag reindex`` would.
+
+    mcap: scans the records, keeps every complete schema, channel and message that reached the
+    disk (a file cut anywhere: inside a record, inside the first chunk, after the header) and
+    every chunk whose CRC checks out; damaged chunks are left out and named. sqlite3: every
+    committed row of the ``.db3`` (the writer commits per chunk). The new bag is mcap (or
+    sqlite3 for a sqlite3 source).
 
     Parameters
     ----------
-    path : the damaged bag directory (or one .mcap file).
+    path : the damaged bag directory (or one .mcap / .db3 file).
     output : the new bag directory (default ``<path>_recovered``).
 
-    Returns a summary: messages recovered per topic. Raises :class:`BagError` if nothing at all
-    can be read (not an mcap file, no schema).
+    Returns a summary: messages recovered per topic, the damaged chunks (descriptions). Raises
+    :class:`BagError` if nothing at all can be read (not an mcap file, no schema).
     """
     src = Path(path)
+    if not src.exists():
+        raise BagError(f"{src} does not exist")
+    databases = sorted(src.glob("*.db3")) if src.is_dir() else \
+        [src] if src.suffix == ".db3" else []
+    out = Path(output) if output else src.with_name(src.name + "_recovered")
+    if out.exists():
+        raise BagError(f"{out} exists already; not overwriting")
+    if databases:
+        return _recover_sqlite(src, databases, out)
     files = sorted(src.glob("*.mcap")) if src.is_dir() else [src]
     if not files:
-        raise BagError(f"no .mcap file in {src}")
-    out = Path(output) if output else src.with_name(src.name + "_recovered")
+        raise BagError(f"no .mcap or .db3 file in {src}")
     schemas: dict[int, tuple[str, str, str]] = {}
     channels: dict[int, tuple[str, int, bytes]] = {}
     messages: list[tuple[int, int, bytes]] = []
+    damaged: list[DamagedChunk] = []
 
-    def scan(blob: bytes) -> None:
-        for op, content in _records(blob):
+    def scan(records: Iterable[tuple[int, bytes, int]], file: str,
+             chunk_counter: list[int] | None) -> None:
+        for op, content, offset in records:
             buf = BytesIO(content)
-            if op == 0x03:  # schema
-                (sid,) = struct.unpack("<H", buf.read(2))
-                name, encoding, data = _string(buf), _string(buf), _bytes(buf).decode()
-                schemas[sid] = (name, encoding, data)
-            elif op == 0x04:  # channel
-                (cid, sid) = struct.unpack("<HH", buf.read(4))
-                topic, _enc = _string(buf), _string(buf)
-                (mlen,) = struct.unpack("<I", buf.read(4))
-                channels[cid] = (topic, sid, buf.read(mlen))
-            elif op == 0x05:  # message
-                cid, _seq, log_time, _pub = struct.unpack("<HIQQ", buf.read(22))
-                messages.append((log_time, cid, buf.read()))
-            elif op == 0x06:  # chunk
-                _start, _end, size, _crc = struct.unpack("<QQQI", buf.read(28))
-                compression = _string(buf)
-                (clen,) = struct.unpack("<Q", buf.read(8))
-                payload = buf.read(clen)
-                if len(payload) < clen:
-                    return
-                scan(_decompress(payload, compression, size))
+            try:
+                if op == 0x03:  # schema
+                    (sid,) = struct.unpack("<H", buf.read(2))
+                    name, encoding, data = _string(buf), _string(buf), _bytes(buf).decode()
+                    schemas[sid] = (name, encoding, data)
+                elif op == 0x04:  # channel
+                    (cid, sid) = struct.unpack("<HH", buf.read(4))
+                    topic, _enc = _string(buf), _string(buf)
+                    (mlen,) = struct.unpack("<I", buf.read(4))
+                    channels[cid] = (topic, sid, buf.read(mlen))
+                elif op == 0x05:  # message
+                    cid, _seq, log_time, _pub = struct.unpack("<HIQQ", buf.read(22))
+                    messages.append((log_time, cid, buf.read()))
+                elif op == 0x06 and chunk_counter is not None:  # chunk (records inside it)
+                    raw, problem = _chunk_payload(content, file, chunk_counter[0], offset)
+                    chunk_counter[0] += 1
+                    if problem is not None:
+                        damaged.append(problem)
+                    else:
+                        scan(_records_at(raw, 0), file, None)
+            except (struct.error, UnicodeDecodeError):
+                continue            # a malformed record: skipped, the scan goes on
 
     for file in files:
-        blob = file.read_bytes()
-        if not blob.startswith(_MAGIC):
-            raise BagError(f"{file} is not an mcap file")
-        scan(blob[len(_MAGIC):])
+        scan(_file_records(file), file.name, [0])
     if not channels:
         raise BagError(f"{src}: no channel record reached the disk; nothing to recover")
     counts: dict[str, int] = {}
@@ -616,7 +859,10 @@ def recover(path: str | Path, output: str | Path | None = None) -> dict[str, Any
             msgtype = schemas[sid][0] if sid in schemas else None
             if msgtype is None:
                 continue
-            writer.add_topic(topic, msgtype, _qos_from_metadata(meta))
+            try:
+                writer.add_topic(topic, msgtype, _qos_from_metadata(meta))
+            except BagError:
+                continue          # a type this typestore does not know
             counts[topic] = 0
         for log_time, cid, data in sorted(messages, key=lambda m: m[0]):
             topic = channels.get(cid, (None,))[0]
@@ -624,7 +870,81 @@ def recover(path: str | Path, output: str | Path | None = None) -> dict[str, Any
                 writer.write(topic, log_time, data)
                 counts[topic] += 1
         writer.set_metadata("blade_tunnel.recovered_from", str(src))
-    return {"output": str(out), "messages": counts, "total": sum(counts.values())}
+    return {"output": str(out), "messages": counts, "total": sum(counts.values()),
+            "damaged_chunks": [d.describe() for d in damaged]}
+
+
+def _recover_sqlite(src: Path, databases: list[Path], out: Path) -> dict[str, Any]:
+    """The committed rows of a killed sqlite3 recording, as a new sqlite3 bag."""
+    counts: dict[str, int] = {}
+    try:
+        return _copy_sqlite(src, databases, out, counts)
+    except BagError:
+        import shutil
+
+        shutil.rmtree(out, ignore_errors=True)
+        raise
+
+
+def _copy_sqlite(src: Path, databases: list[Path], out: Path, counts: dict[str, int]
+                 ) -> dict[str, Any]:
+    import sqlite3
+
+    from rosbags.rosbag2.metadata import parse_qos
+
+    import tempfile
+
+    with BagWriter(out, storage="sqlite3") as writer, \
+            tempfile.TemporaryDirectory(prefix="blade_recover_") as scratch:
+        for database in databases:
+            try:
+                # on a copy: sqlite rolls a hot journal left by the kill back, and the source
+                # stays as the kill left it
+                conn = sqlite3.connect(_copy_with_journal(database, scratch))
+                topics = conn.execute(
+                    "SELECT id, name, type, offered_qos_profiles FROM topics").fetchall()
+            except sqlite3.Error as exc:
+                raise BagError(f"{database}: not a readable rosbag2 sqlite3 file ({exc})") from exc
+            names = {}
+            for tid, name, msgtype, qos in topics:
+                try:
+                    profiles = parse_qos(qos) if qos else [qos_record()]
+                except Exception:  # noqa: BLE001  (QoS is informative; the messages matter)
+                    profiles = [qos_record()]
+                try:
+                    writer.add_topic(name, msgtype, profiles)
+                except BagError:
+                    continue
+                names[tid] = name
+                counts.setdefault(name, 0)
+            try:
+                for tid, stamp, data in conn.execute(
+                        "SELECT topic_id, timestamp, data FROM messages ORDER BY id"):
+                    if tid in names:
+                        writer.write(names[tid], stamp, data)
+                        counts[names[tid]] += 1
+            except sqlite3.Error as exc:
+                raise BagError(f"{database}: damaged after {sum(counts.values())} messages "
+                               f"({exc})") from exc
+            finally:
+                conn.close()
+        if not counts:
+            raise BagError(f"{src}: no topic was committed; nothing to recover")
+        writer.set_metadata("blade_tunnel.recovered_from", str(src))
+    return {"output": str(out), "messages": counts, "total": sum(counts.values()),
+            "damaged_chunks": []}
+
+
+def _copy_with_journal(database: Path, scratch: str) -> str:
+    """Copy a .db3 and its rollback journal / WAL (if any) into ``scratch``; the copy's path."""
+    import shutil
+
+    target = Path(scratch) / database.name
+    for suffix in ("", "-journal", "-wal"):
+        part = database.with_name(database.name + suffix)
+        if part.exists():
+            shutil.copyfile(part, target.with_name(target.name + suffix))
+    return str(target)
 
 
 def _qos_from_metadata(meta: bytes) -> list[Qos]:

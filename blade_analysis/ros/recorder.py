@@ -5,8 +5,9 @@ QoS, message definition and type hash. Topics are the ``topics`` parameter, or e
 (re-discovered every ``discovery_period``). Bag timestamps are the reception time on the node
 clock (sim time by default, as ``ros2 bag record --use-sim-time``). The bag gets custom metadata:
 software version, git commit, the blade file's contents and a free ``metadata`` string. SIGINT
-and SIGTERM close the bag cleanly; after a SIGKILL, ``blade-tunnel bag recover`` restores what
-reached the disk. Interface: msg_docs/nodes/recorder.md.
+and SIGTERM close the bag cleanly. A chunk (mcap, with its CRC) or transaction (sqlite3) is
+written at least every ``chunk_duration`` of bag time and of wall time, so after a SIGKILL
+``blade-tunnel bag recover`` restores all but at most that much. Interface: msg_docs/nodes/recorder.md.
 """
 
 from __future__ import annotations
@@ -75,6 +76,11 @@ class RecorderNode(Node):
         node.declare_parameter("discovery_period", 0.5, d(
             description="wall seconds between topic discovery", read_only=True,
             floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0, step=0.0)]))
+        node.declare_parameter("chunk_duration", 0.5, d(
+            description="seconds of bag time per chunk (mcap) or transaction (sqlite3): "
+                        "what a SIGKILL can lose at most; also flushed every this many wall "
+                        "seconds", read_only=True,
+            floating_point_range=[FloatingPointRange(from_value=0.05, to_value=60.0, step=0.0)]))
         node.declare_parameter("split_duration", 0.0, d(
             description="start a new bag after this many seconds of bag time; 0 = never",
             read_only=True,
@@ -117,7 +123,11 @@ class RecorderNode(Node):
             name: AsyncParameterClient(self, name)
             for name in p("parameter_nodes") if name and name != self.get_name()}
         self._pending: dict[str, object] = {}
+        self.chunk_duration = float(p("chunk_duration"))
         self._open_bag()
+        # what is buffered reaches the disk also when bag time stands still (a paused rig)
+        self.create_timer(self.chunk_duration, self._flush,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         # discovery runs on the steady clock: with sim time and a rig waiting for this recorder
         # (wait_for_subscribers), /clock does not advance until the recorder has subscribed
         self.create_timer(p("discovery_period"), self._discover,
@@ -130,7 +140,8 @@ class RecorderNode(Node):
         path = self.output if not (self.split_duration or self.split_size) else \
             self.output.with_name(f"{self.output.name}_{len(self.bags)}")
         try:
-            self._writer = BagWriter(path, storage=self.storage, compress=self.compress)
+            self._writer = BagWriter(path, storage=self.storage, compress=self.compress,
+                                     chunk_duration=self.chunk_duration)
         except BagError as exc:
             self.get_logger().error(str(exc))
             raise
@@ -154,6 +165,10 @@ class RecorderNode(Node):
         for topic in self._derived.values():
             self._add_derived(topic)
         self._bag_start_ns = None
+
+    def _flush(self) -> None:
+        if self._writer is not None:
+            self._writer.flush()
 
     def _rotate(self) -> None:
         assert self._writer is not None

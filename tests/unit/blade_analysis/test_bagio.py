@@ -7,8 +7,8 @@ import shutil
 import numpy as np
 import pytest
 
-from blade_analysis.bagio import (TYPESTORE, BagError, BagWriter, bag_info, qos_record,
-                                  read_measurements, recover)
+from blade_analysis.bagio import (TYPESTORE, BagError, BagWriter, analyze_bag, bag_info,
+                                  check_chunks, qos_record, read_measurements, recover)
 
 TOPIC = "/blade/measurements"
 
@@ -60,9 +60,9 @@ def test_recover_a_killed_mcap_bag(tmp_path, compress):
         bag_info(killed)  # unreadable as it is
     summary = recover(killed)
     recovered = summary["messages"][TOPIC]
-    # The bound: only the chunk still being filled (< 1 MiB of messages) is lost.
-    per_chunk = 2**20 // len(_joint_state(1)) + 1
-    assert 0 < 6000 - recovered <= per_chunk
+    # The bound: only the chunk still being filled (< chunk_duration = 0.5 s of bag time,
+    # here 500 messages 1 ms apart) is lost.
+    assert 0 < 6000 - recovered <= 500
     data = read_measurements(summary["output"])
     np.testing.assert_allclose(data.stamps, np.arange(1, recovered + 1) * 1e-3)
     assert "blade_tunnel.recovered_from" in bag_info(summary["output"])["custom_data"]
@@ -72,7 +72,7 @@ def test_bad_bags_give_clear_errors(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(BagError, match="cannot read bag"):
         bag_info(tmp_path / "empty")
-    with pytest.raises(BagError, match="no .mcap file"):
+    with pytest.raises(BagError, match="no .mcap or .db3 file"):
         recover(tmp_path / "empty")
     junk = tmp_path / "junk"
     junk.mkdir()
@@ -112,7 +112,8 @@ def test_wrong_types_corrupt_and_truncated_bags_give_clear_errors(tmp_path):
     corrupt = tmp_path / "corrupt"
     shutil.copytree(good, corrupt)
     blob = bytearray(data)
-    blob[len(blob) // 2: len(blob) // 2 + 64] = b"\xff" * 64        # a damaged chunk
+    at = bytes(blob).index(_joint_state(1500))                     # inside a chunk's records
+    blob[at: at + 64] = b"\xff" * 64                                # a damaged chunk
     (corrupt / mcap.name).write_bytes(bytes(blob))
     truncated = tmp_path / "truncated"
     shutil.copytree(good, truncated)
@@ -177,3 +178,89 @@ def test_expanded_samples_are_the_serializer_bytes_and_bulk_writes_the_same_bag(
                         writer.write(TOPIC, stamp, data)
         files.append(next(bag.glob("*.mcap")).read_bytes())
     assert len(files[0]) > 2**21 and files[0] == files[1]
+
+
+def _small_bag(path, storage="mcap", n=1000):
+    with BagWriter(path, storage=storage, chunk_duration=0.2) as writer:
+        writer.add_topic(TOPIC, "sensor_msgs/msg/JointState", [qos_record()])
+        for k in range(1, n + 1):
+            writer.write(TOPIC, k * 1_000_000, _joint_state(k))
+    return path
+
+
+def test_recover_handles_a_file_cut_anywhere(tmp_path):
+    """A kill can leave the file cut at any byte: inside the header, a schema, the first chunk,
+    any later one. Every cut gives either a clear BagError (nothing usable yet) or a bag whose
+    messages are a prefix of what was written, on the unbroken grid, never a traceback."""
+    mcap = next(_small_bag(tmp_path / "src").glob("*.mcap"))
+    blob = mcap.read_bytes()
+    recovered = []
+    for i, cut in enumerate([*range(0, 200, 11), *range(200, len(blob), 3989)]):
+        damaged = tmp_path / f"cut{i}"
+        damaged.mkdir()
+        (damaged / "cut.mcap").write_bytes(blob[:cut])
+        try:
+            summary = recover(damaged)
+        except BagError as exc:
+            assert "nothing to recover" in str(exc) or "wrote nothing" in str(exc) or \
+                "not an mcap file" in str(exc), (cut, exc)
+            recovered.append(-1)
+            continue
+        n = summary["total"]
+        if n:
+            stamps = read_measurements(summary["output"]).stamps
+            np.testing.assert_allclose(stamps, np.arange(1, n + 1) * 1e-3)
+        recovered.append(n)
+    assert recovered == sorted(recovered)                    # more file, never fewer messages
+    assert 0 in recovered                                    # cut inside the first data chunk:
+    assert max(recovered) >= 800                             # the topic, no message yet
+
+
+def test_a_flipped_bit_is_caught_by_the_chunk_crc(tmp_path):
+    bag = _small_bag(tmp_path / "bag")
+    assert check_chunks(bag) == []
+    mcap = next(bag.glob("*.mcap"))
+    blob = bytearray(mcap.read_bytes())
+    blob[len(blob) // 2] ^= 0x10                             # one bit, inside a chunk's records
+    mcap.write_bytes(bytes(blob))
+    damaged = check_chunks(bag)
+    assert len(damaged) == 1 and "fails its CRC check" in damaged[0].describe()
+    with pytest.raises(BagError, match=r"damaged chunk.*chunk \d+ \(byte \d+, bag time"):
+        analyze_bag(bag)
+    with pytest.raises(BagError, match="fails its CRC check"):
+        read_measurements(bag)
+    summary = recover(bag, tmp_path / "sound")
+    assert summary["damaged_chunks"] == [damaged[0].describe()]
+    assert 500 < summary["total"] < 1000                     # the sound chunks, nothing else
+    assert check_chunks(tmp_path / "sound") == []
+
+
+KILLED_WRITER = """
+import os, sys
+import numpy as np
+from blade_analysis.bagio import BagWriter, JointStateEncoder
+writer = BagWriter(sys.argv[1], storage=sys.argv[2])
+writer.add_topic("/blade/measurements", "sensor_msgs/msg/JointState")
+stamps = np.arange(1, int(sys.argv[3]) + 1, dtype=np.int64) * 1_000_000
+rows = np.random.default_rng(1).normal(size=(stamps.size, 3))
+encoder = JointStateEncoder(["root_pitch", "tip_twist", "tip_flap"])
+for block in range(0, stamps.size, 100):     # the way the recorder writes expanded blocks
+    writer.write_many("/blade/measurements", stamps[block:block + 100],
+                      encoder.encode_array(stamps[block:block + 100], rows[block:block + 100]))
+os.kill(os.getpid(), 9)
+"""
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_a_writer_killed_mid_run_loses_at_most_its_open_chunk(tmp_path, storage):
+    import subprocess
+    import sys
+
+    bag = tmp_path / "killed"
+    subprocess.run([sys.executable, "-c", KILLED_WRITER, str(bag), storage, "2750"], check=False)
+    assert not (bag / "metadata.yaml").exists()
+    summary = recover(bag)
+    n = summary["messages"][TOPIC]
+    assert 2750 - 500 <= n < 2750                            # ≤ 0.5 s of 1 kHz data lost
+    data = read_measurements(summary["output"])
+    np.testing.assert_allclose(data.stamps, np.arange(1, n + 1) * 1e-3)
