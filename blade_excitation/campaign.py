@@ -54,6 +54,18 @@ class CampaignError(ValueError):
     """A malformed campaign file; the message names the file, line and field."""
 
 
+class CampaignInterrupted(BaseException):
+    """SIGINT or SIGTERM arrived during ``blade-tunnel run`` (a BaseException, like
+    KeyboardInterrupt: it passes through the harness, which logs and skips what a callback
+    raises). The runner then stops the rig in order and writes the report."""
+
+    def __init__(self, signum: int) -> None:
+        import signal
+
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
 @dataclass(frozen=True)
 class SafetyLimits:
     """The interlock (simulator ``limit_*``): |twist| [rad], |tip deflection| [m], and what a

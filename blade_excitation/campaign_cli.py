@@ -16,8 +16,8 @@ import sys
 import time
 from pathlib import Path
 
-from .campaign import (CampaignError, campaign_info, load_campaign, point_settings,
-                       shipped_campaigns, theory_reference)
+from .campaign import (CampaignError, CampaignInterrupted, campaign_info, load_campaign,
+                       point_settings, shipped_campaigns, theory_reference)
 
 __all__ = ["add_parser"]
 
@@ -51,7 +51,56 @@ def _list(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Signals:
+    """How ``run`` answers SIGINT / SIGTERM, phase by phase (one handler for the whole command,
+    so that no moment of it ends in a traceback or a default-action death):
+
+    * before and while the nodes start, and during the run: :class:`CampaignInterrupted` (the
+      runner's own regions turn it into an orderly stop and a report; before the run there is
+      nothing to report and the command ends at once with one line);
+    * while the report is written: the first signal is remembered and the report finished
+      (it takes seconds), a second one ends the command at once.
+    """
+
+    def __init__(self) -> None:
+        self.deferred: int | None = None
+        self.defer = False
+        self.previous: dict[int, object] = {}
+
+    def __enter__(self) -> _Signals:
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            self.previous = {s: signal.signal(s, self._handle)
+                             for s in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for s, old in self.previous.items():
+            signal.signal(s, old)  # type: ignore[arg-type]
+
+    def _handle(self, signum: int, _frame: object) -> None:
+        if self.defer and self.deferred is None:
+            self.deferred = signum
+            print(f"blade-tunnel: {signal.Signals(signum).name} received; finishing the report "
+                  "(again to stop at once)", file=sys.stderr, flush=True)
+            return
+        raise CampaignInterrupted(signum)
+
+
 def _run(args: argparse.Namespace) -> int:
+    with _Signals() as signals:
+        try:
+            return _run_command(args, signals)
+        except CampaignInterrupted as exc:
+            print(f"blade-tunnel: interrupted by {exc} before the run began (nothing to report; "
+                  "a bag, if one was opened, is closed)" if not signals.defer else
+                  f"blade-tunnel: interrupted by {exc} again; the report is incomplete",
+                  file=sys.stderr)
+            return 128 + exc.signum
+
+
+def _run_command(args: argparse.Namespace, signals: _Signals) -> int:
     import dataclasses
 
     try:
@@ -82,6 +131,7 @@ def _run(args: argparse.Namespace) -> int:
     from .ros.campaign import run_campaign
 
     outcome = run_campaign(campaign, run_dir, processes=args.processes, echo=echo)
+    signals.defer = True
     aborts = dict(outcome.aborts)
     if outcome.interrupted is not None and outcome.interrupted.get("point") is not None:
         aborts.setdefault(int(outcome.interrupted["point"]),
@@ -112,6 +162,12 @@ def _run(args: argparse.Namespace) -> int:
         print(f"blade-tunnel: interrupted by {outcome.interrupted['signal']}; the report covers "
               "the run up to there", file=sys.stderr)
         return 128 + int(signal.Signals[outcome.interrupted["signal"]])
+    late = signals.deferred or (int(signal.Signals[outcome.late_signal])
+                                if outcome.late_signal else None)
+    if late is not None:
+        print(f"blade-tunnel: {signal.Signals(late).name} came after the run had "
+              "finished; the report is complete", file=sys.stderr)
+        return 128 + late
     return 0 if ok else 1
 
 

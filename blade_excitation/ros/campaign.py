@@ -44,7 +44,7 @@ from trajectory_msgs.msg import JointTrajectory
 from blade_sim.rig import Command
 from blade_sim.ros import interfaces as itf
 
-from ..campaign import Campaign
+from ..campaign import Campaign, CampaignInterrupted
 
 __all__ = ["CampaignInterrupted", "CampaignMonitor", "RunOutcome", "run_campaign"]
 
@@ -225,24 +225,25 @@ class RunOutcome:
     late_commands: int | None = None
     mode: str = "one process"
     interrupted: dict[str, Any] | None = None   # {"signal": "SIGINT", "point": k} on Ctrl-C
+    late_signal: str | None = None   # a signal after the run had finished (not acted on)
 
 
-class CampaignInterrupted(BaseException):
-    """SIGINT or SIGTERM arrived during a run (a BaseException, like KeyboardInterrupt: it
-    passes through the harness, which logs and skips what a callback raises)."""
+@dataclass
+class _SignalState:
+    """SIGINT / SIGTERM received outside the run's interruptible regions (while the nodes start,
+    between regions): remembered, and acted on when the run region begins (an immediate
+    orderly stop) or, after the run, reported (``RunOutcome.late_signal``)."""
 
-    def __init__(self, signum: int) -> None:
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
+    pending: int | None = None
+
+    def raise_pending(self) -> None:
+        if self.pending is not None:
+            signum, self.pending = self.pending, None
+            raise CampaignInterrupted(signum)
 
 
 @contextmanager
-def _interruptible() -> Iterator[None]:
-    """SIGINT and SIGTERM raise :class:`CampaignInterrupted` in the main thread while the run
-    goes on, so that the runner can stop it in order (no traceback, a report)."""
-    def handler(signum: int, _frame: object) -> None:
-        raise CampaignInterrupted(signum)
-
+def _main_thread_handler(handler: Callable[[int, Any], None]) -> Iterator[None]:
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -252,6 +253,28 @@ def _interruptible() -> Iterator[None]:
     finally:
         for s, old in previous.items():
             signal.signal(s, old)
+
+
+@contextmanager
+def _deferring(state: _SignalState) -> Iterator[None]:
+    """For the whole run: a signal outside the interruptible regions is remembered."""
+    def handler(signum: int, _frame: object) -> None:
+        if state.pending is None:
+            state.pending = signum
+
+    with _main_thread_handler(handler):
+        yield
+
+
+@contextmanager
+def _interruptible() -> Iterator[None]:
+    """SIGINT and SIGTERM raise :class:`CampaignInterrupted` in the main thread while the run
+    goes on, so that the runner can stop it in order (no traceback, a report)."""
+    def handler(signum: int, _frame: object) -> None:
+        raise CampaignInterrupted(signum)
+
+    with _main_thread_handler(handler):
+        yield
 
 
 def _stop_command() -> Any:
@@ -326,13 +349,19 @@ def run_campaign(campaign: Campaign, run_dir: Path, *, processes: bool = False,
          f"{campaign.programme.duration:g} s of dwell, "
          f"{'real time' if campaign.mode == 'real_time' else f'fast mode, {campaign.pace:g}x'})")
     echo(f"run folder: {run_dir}")
-    if processes:
-        return _run_processes(campaign, run_dir, bag, params, echo)
-    return _run_in_process(campaign, run_dir, bag, params, echo)
+    state = _SignalState()
+    with _deferring(state):
+        if processes:
+            outcome = _run_processes(campaign, run_dir, bag, params, echo, state)
+        else:
+            outcome = _run_in_process(campaign, run_dir, bag, params, echo, state)
+    if state.pending is not None:
+        outcome.late_signal = signal.Signals(state.pending).name
+    return outcome
 
 
 def _run_in_process(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
-                    echo: Callable[[str], None]) -> RunOutcome:
+                    echo: Callable[[str], None], state: _SignalState) -> RunOutcome:
     from blade_analysis.ros.analyzer import AnalyzerNode
     from blade_analysis.ros.recorder import RecorderNode
     from blade_sim.ros.harness import RosHarness
@@ -357,6 +386,7 @@ def _run_in_process(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
 
         with _interruptible():
             try:
+                state.raise_pending()          # a signal while the nodes started
                 if not h.spin_until(lambda: sim.rig.finished, budget):
                     echo(f"campaign did not finish within {budget:.0f} s of wall time; stopping")
                     outcome.stopped_early = True
@@ -396,7 +426,7 @@ def _run_in_process(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
 
 
 def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
-                   echo: Callable[[str], None]) -> RunOutcome:
+                   echo: Callable[[str], None], state: _SignalState) -> RunOutcome:
     """Each node in its own process (``python -m``), talking over DDS on this host."""
     from blade_sim.ros.harness import RosHarness
 
@@ -430,6 +460,7 @@ def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
 
         with _interruptible():
             try:
+                state.raise_pending()          # a signal while the nodes started
                 if not h.spin_until(done, budget):
                     outcome.stopped_early = True
             except CampaignInterrupted as exc:
