@@ -15,6 +15,8 @@ import argparse
 import json
 import sys
 
+from blade_sim.arguments import bounded_float, new_file
+
 from .bagio import BagError, analyze_bag, bag_info, read_measurements, recover, write_report
 
 __all__ = ["add_parser"]
@@ -45,7 +47,28 @@ def _recover(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sample_rate_of(bag: str) -> float | None:
+    """The sample rate of a bag's measurements, from the spacing of its first samples."""
+    import itertools
+
+    import numpy as np
+
+    from .bagio import iter_measurements
+
+    stamps = [stamp for stamp, _names, _values in itertools.islice(iter_measurements(bag), 200)]
+    if len(stamps) < 2:
+        return None
+    step = float(np.median(np.diff(stamps)))
+    return 1.0 / step if step > 0 else None
+
+
 def _analyze(args: argparse.Namespace) -> int:
+    measured = _sample_rate_of(args.bag)
+    if args.sample_rate is None:
+        args.sample_rate = round(measured, 3) if measured else 1000.0
+    elif measured and abs(measured / args.sample_rate - 1.0) > 0.01:
+        raise BagError(f"--sample-rate {args.sample_rate:g} Hz, but the bag's samples are "
+                       f"{measured:.6g} Hz apart; leave --sample-rate out to use the bag's")
     report = analyze_bag(args.bag, window=args.window, update_period=args.update_period,
                          sample_rate=args.sample_rate)
     if args.report:
@@ -99,11 +122,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     rer.set_defaults(func=_guard(_rerun))
     ana = verbs.add_parser("analyze", help="the analyzer's pipeline over a bag")
     ana.add_argument("bag")
-    ana.add_argument("--report", help="write the JSON report here")
-    ana.add_argument("--plot", help="write a time-history PNG here")
-    ana.add_argument("--window", type=float, default=2.0)
-    ana.add_argument("--update-period", type=float, default=0.5)
-    ana.add_argument("--sample-rate", type=float, default=1000.0)
+    ana.add_argument("--report", type=new_file, help="write the JSON report here")
+    ana.add_argument("--plot", type=new_file, help="write a time-history PNG here")
+    ana.add_argument("--window", type=bounded_float(0.05, 3600.0), default=2.0,
+                     help="analysis window [s] (as the analyzer's window parameter)")
+    ana.add_argument("--update-period", type=bounded_float(0.01, 3600.0), default=0.5,
+                     help="seconds of data between updates")
+    ana.add_argument("--sample-rate", type=bounded_float(10.0, 20000.0), default=None,
+                     help="the rig's sample rate [Hz] (default: the bag's sample spacing)")
     ana.set_defaults(func=_guard(_analyze))
 
 

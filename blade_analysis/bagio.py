@@ -402,9 +402,11 @@ def bag_info(path: str | Path) -> dict[str, Any]:
             topics = {c.topic: {"type": c.msgtype, "count": c.msgcount}
                       for c in reader.connections}
             custom = _custom_data(Path(path))
+            empty = reader.message_count == 0   # (rosbags reports start 2^63 - 1, end 0)
             return {"path": str(path), "topics": topics, "messages": reader.message_count,
-                    "start_ns": reader.start_time, "end_ns": reader.end_time,
-                    "duration_s": (reader.end_time - reader.start_time) * 1e-9,
+                    "start_ns": None if empty else reader.start_time,
+                    "end_ns": None if empty else reader.end_time,
+                    "duration_s": 0.0 if empty else (reader.end_time - reader.start_time) * 1e-9,
                     "custom_data": custom}
     except Exception as exc:
         raise BagError(f"cannot read bag {path}: {exc}") from exc

@@ -26,6 +26,7 @@ import yaml
 
 from blade_sim.errors import BladeSimError
 from blade_sim.params import load_blade
+from blade_sim.textfiles import InputFileError, load_yaml, read_text_file
 from blade_sim.tunnel import MAX_AIRSPEED
 
 from .programme import ProgrammeError, TestProgramme, parse_programme
@@ -168,27 +169,6 @@ class Campaign:
         return params
 
 
-# ------------------------------------------------------------------------------- line numbers
-def _line_map(text: str) -> dict[tuple, int]:
-    """Path (keys and indices) → 1-based line of every node of a YAML document."""
-    lines: dict[tuple, int] = {}
-
-    def walk(node: yaml.Node, path: tuple) -> None:
-        lines.setdefault(path, node.start_mark.line + 1)
-        if isinstance(node, yaml.MappingNode):
-            for key, value in node.value:
-                lines[path + (key.value,)] = key.start_mark.line + 1
-                walk(value, path + (key.value,))
-        elif isinstance(node, yaml.SequenceNode):
-            for i, item in enumerate(node.value):
-                walk(item, path + (i,))
-
-    root = yaml.compose(text, Loader=yaml.SafeLoader)
-    if root is not None:
-        walk(root, ())
-    return lines
-
-
 def _parse_path(where: str) -> tuple:
     """'points[2].excitation.frequency' → ('points', 2, 'excitation', 'frequency')."""
     out: list[Any] = []
@@ -275,8 +255,9 @@ def parse_campaign(text: str, path: str | Path = "<campaign>") -> Campaign:
     """Validate a campaign document (YAML text); relative blade paths resolve against ``path``."""
     path = Path(path)
     try:
-        data = yaml.safe_load(text)
-        lines = _line_map(text)
+        data, lines = load_yaml(text)
+    except InputFileError as exc:
+        raise CampaignError(f"{path}: {exc}") from exc
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"{path}:{mark.line + 1}" if mark else str(path)
@@ -323,7 +304,7 @@ def parse_campaign(text: str, path: str | Path = "<campaign>") -> Campaign:
     if strips:
         overrides["discretisation.strips"] = strips
     try:
-        load_blade(blade_ref, overrides)
+        model = load_blade(blade_ref, overrides)
     except (BladeSimError, ValueError) as exc:
         raise ctx.error("blade", f"{exc}") from exc
 
@@ -369,6 +350,19 @@ def parse_campaign(text: str, path: str | Path = "<campaign>") -> Campaign:
             analysis[key] = _number(ctx, value, f"analysis.{key}", low=0.0)
     if analysis.get("modal_method", "mp") not in ("mp", "era"):
         raise ctx.error("analysis.modal_method", "must be mp or era")
+    from blade_sim.interface import DEFAULT_ANALYSIS_CHANNELS, RIG_CHANNELS
+    from blade_sim.system import output_channel_names
+
+    measured = [*output_channel_names(model.instruments), *RIG_CHANNELS]
+    for i, channel in enumerate(analysis.get("channels", ())):
+        if channel not in measured:
+            raise ctx.error(f"analysis.channels[{i}]", f"{channel!r} is not a measured channel "
+                            f"of this blade; one of {', '.join(measured)}")
+    reference = analysis.get("reference_channel")
+    if reference is not None and reference not in analysis.get("channels",
+                                                               DEFAULT_ANALYSIS_CHANNELS):
+        raise ctx.error("analysis.reference_channel", f"{reference!r} is not among the "
+                        "analysed channels")
 
     # points: expand `airspeeds: [...]` rows; keep the row of each expanded point for errors
     raw_points = top["points"]
@@ -426,9 +420,9 @@ def load_campaign(path: str | Path) -> Campaign:
     """Read and validate a campaign file (a path, or the name of a shipped campaign)."""
     p = find_campaign(path)
     try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise CampaignError(f"{p}: cannot read: {exc.strerror}") from exc
+        text = read_text_file(p)
+    except InputFileError as exc:
+        raise CampaignError(str(exc)) from exc
     return parse_campaign(text, p)
 
 

@@ -232,10 +232,12 @@ def parse_programme(data: Any, *, max_airspeed: float = 293 * 0.3048,
 
 def load_programme(path: str | Path, **kwargs: float) -> TestProgramme:
     """Read and validate a programme YAML file."""
+    from blade_sim.textfiles import InputFileError, load_yaml, read_text_file
+
     try:
-        data = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ProgrammeError(f"programme_file: cannot read {path}: {exc.strerror}") from exc
+        data, _lines = load_yaml(read_text_file(path))
+    except InputFileError as exc:
+        raise ProgrammeError(f"programme_file: {exc}") from exc
     except yaml.YAMLError as exc:
         raise ProgrammeError(f"programme_file: {path} is not valid YAML: {exc}") from exc
     return parse_programme(data, **kwargs)

@@ -33,12 +33,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import BladeSimError
+from .arguments import bounded_float, new_file
+from .errors import BladeSimError, SimulationError
 from .excitation import Excitation
 from .integrate import SimulationResult, simulate
 from .params import load_blade
 from .structure import StructuralModel
 from .system import BladeSystem, OperatingPoint
+from .tunnel import MAX_AIRSPEED
 
 __all__ = ["main"]
 
@@ -119,6 +121,9 @@ def _simulate(args: argparse.Namespace) -> int:
     op = OperatingPoint(airspeed=args.airspeed, setting_angle=math.radians(args.theta0),
                         geometric_nonlinearity=args.type == 1, stall=not args.attached)
     pitch = lateral = None
+    if (args.cam_amplitude or args.table_amplitude) and args.frequency >= 0.5 * args.sample_rate:
+        raise SimulationError(f"--frequency {args.frequency:g} Hz is at or above the Nyquist "
+                              f"frequency ({0.5 * args.sample_rate:g} Hz)")
     if args.cam_amplitude:
         from blade_excitation.waveforms import Sine
         pitch = Sine(math.radians(args.cam_amplitude), args.frequency, phase=math.pi / 2)
@@ -151,8 +156,10 @@ def _parser() -> argparse.ArgumentParser:
 
     demo = sub.add_parser("demo", help="a short emulated test of model II (the main job for now)")
     demo.add_argument("--blade", default="model_II", help="blade file or shipped model name")
-    demo.add_argument("--duration", type=float, default=2.0, help="seconds per test point")
-    demo.add_argument("--speeds", type=float, nargs="+", default=[10.0, 18.0, 24.0, 27.0],
+    demo.add_argument("--duration", type=bounded_float(0.1, 600.0), default=2.0,
+                      help="seconds per test point")
+    demo.add_argument("--speeds", type=bounded_float(0.0, MAX_AIRSPEED), nargs="+",
+                      default=[10.0, 18.0, 24.0, 27.0],
                       help="airspeeds of the pluck ladder [m/s]")
     demo.set_defaults(func=_demo)
 
@@ -163,19 +170,29 @@ def _parser() -> argparse.ArgumentParser:
 
     sim = sub.add_parser("simulate", help="one time history as CSV")
     sim.add_argument("blade")
-    sim.add_argument("--airspeed", type=float, default=15.0, help="U [m/s]")
-    sim.add_argument("--theta0", type=float, default=0.0, help="setting angle [deg]")
+    sim.add_argument("--airspeed", type=bounded_float(0.0, MAX_AIRSPEED), default=15.0,
+                     help="U [m/s]")
+    sim.add_argument("--theta0", type=bounded_float(-28.0, 28.0), default=0.0,
+                     help="setting angle [deg]")
     sim.add_argument("--type", type=int, choices=(0, 1), default=1,
                      help="geometric nonlinearity: 1 on (default), 0 off")
     sim.add_argument("--attached", action="store_true", help="attached flow only (Case A)")
-    sim.add_argument("--freeplay", type=float, help="freeplay half-width [deg]")
-    sim.add_argument("--pluck", type=float, default=0.0, help="initial root pitch [deg]")
-    sim.add_argument("--cam-amplitude", type=float, default=0.0, help="theta_c [deg]")
-    sim.add_argument("--table-amplitude", type=float, default=0.0, help="v_bc [m]")
-    sim.add_argument("--frequency", type=float, default=5.0, help="excitation frequency [Hz]")
-    sim.add_argument("--duration", type=float, default=2.0, help="[s]")
-    sim.add_argument("--sample-rate", type=float, default=1000.0, help="[Hz]")
-    sim.add_argument("--output", default="-", help="CSV file, or - for standard output")
+    sim.add_argument("--freeplay", type=bounded_float(0.0, 28.0),
+                     help="freeplay half-width [deg]")
+    sim.add_argument("--pluck", type=bounded_float(-17.0, 17.0), default=0.0,
+                     help="initial root pitch [deg]")
+    sim.add_argument("--cam-amplitude", type=bounded_float(-5.0, 5.0), default=0.0,
+                     help="theta_c [deg] (the cam's travel: 5 deg)")
+    sim.add_argument("--table-amplitude", type=bounded_float(-0.01, 0.01), default=0.0,
+                     help="v_bc [m] (the table's travel: 10 mm)")
+    sim.add_argument("--frequency", type=bounded_float(0.0, 10000.0, open_low=True),
+                     default=5.0, help="excitation frequency [Hz] (below Nyquist)")
+    sim.add_argument("--duration", type=bounded_float(0.0, 600.0, open_low=True), default=2.0,
+                     help="[s], at most 600 (the samples are held in memory)")
+    sim.add_argument("--sample-rate", type=bounded_float(10.0, 20000.0), default=1000.0,
+                     help="[Hz]")
+    sim.add_argument("--output", default="-", type=lambda t: t if t == "-" else new_file(t),
+                     help="CSV file, or - for standard output")
     sim.set_defaults(func=_simulate)
 
     from .analyze_cli import add_parser

@@ -31,6 +31,7 @@ import numpy as np
 import yaml
 
 from .errors import ParameterError
+from .textfiles import InputFileError, load_yaml, read_text_file
 
 __all__ = [
     "AirfoilParameters",
@@ -74,11 +75,12 @@ SCHEMA: dict[str, dict[str, _Field]] = {
     "blade": {
         "span": _positive("m", "R, root to tip", high=1e3),
         "chord": _positive("m", "c", high=1e2),
-        "mass_per_length": _positive("kg/m", "m, uniform"),
-        "flap_bending_stiffness": _positive("N m^2", "EI_1, bending normal to the chord"),
-        "lag_bending_stiffness": _positive("N m^2", "EI_2, chordwise (lag) bending"),
-        "torsional_stiffness": _positive("N m^2", "GJ"),
-        "mass_radius_of_gyration": _positive("m", "K_m, section radius of gyration about the EA"),
+        "mass_per_length": _positive("kg/m", "m, uniform", high=1e4),
+        "flap_bending_stiffness": _positive("N m^2", "EI_1, bending normal to the chord", high=1e10),
+        "lag_bending_stiffness": _positive("N m^2", "EI_2, chordwise (lag) bending", high=1e10),
+        "torsional_stiffness": _positive("N m^2", "GJ", high=1e10),
+        "mass_radius_of_gyration": _positive("m", "K_m, section radius of gyration about the EA",
+                                             high=1e2),
         "mass_centroid_offset": _Field(
             "float", "m", doc="e, mass centroid ahead of the EA (negative = aft)"),
         "aerodynamic_centre_offset": _Field(
@@ -89,13 +91,14 @@ SCHEMA: dict[str, dict[str, _Field]] = {
     "root": {
         "condition": _Field("choice", "", choices=("clamped", "spring"), doc="root pitch condition"),
         "pitch_stiffness": _Field(
-            "float", "N m/rad", 0.0, low=0.0, doc="K_phi_s, required > 0 for a spring root"),
+            "float", "N m/rad", 0.0, low=0.0, high=1e9, doc="K_phi_s, required > 0 for a spring root"),
         "freeplay_half_width": _Field(
             "float", "rad", 0.0, low=0.0, high=0.5, doc="phi_a, half-width of the dead band (Eq. 4)"),
         "freeplay_centre": _Field(
             "float", "rad", 0.0, low=-0.5, high=0.5, doc="centre of the dead band in spring twist"),
         "preload_moment": _Field(
-            "float", "N m", 0.0, doc="spring moment inside the dead band (the preload of Eq. 4)"),
+            "float", "N m", 0.0, low=-1e6, high=1e6,
+            doc="spring moment inside the dead band (the preload of Eq. 4)"),
     },
     "environment": {
         "air_density": _Field("float", "kg/m^3", low=0.0, high=2.0, doc="rho"),
@@ -319,11 +322,9 @@ def load_blade(path: str | Path, overrides: Mapping[str, Any] | None = None) -> 
     if not p.exists() and p.suffix == "" and "/" not in str(path):
         p = shipped_blade_path(str(path))
     try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ParameterError("blade_file", f"cannot read {p}: {exc.strerror}") from exc
-    try:
-        data = yaml.safe_load(text)
+        data, _lines = load_yaml(read_text_file(p))
+    except InputFileError as exc:
+        raise ParameterError("blade_file", str(exc)) from exc
     except yaml.YAMLError as exc:
         raise ParameterError("blade_file", f"{p} is not valid YAML: {exc}") from exc
     if not isinstance(data, Mapping):
@@ -467,6 +468,10 @@ def _range(dotted: str, spec: _Field, v: float, unit: str) -> None:
         raise ParameterError(dotted, f"must be <= {spec.high:g}{unit}, got {v:g}{unit}")
 
 
+#: A static polar table is a few hundred rows; far more is not a polar.
+MAX_POLAR_BYTES = 1024 * 1024
+
+
 def _load_polar(dotted: str, value: Any, base_dir: Path | None) -> StaticPolar:
     if isinstance(value, str):
         path = Path(value)
@@ -475,9 +480,14 @@ def _load_polar(dotted: str, value: Any, base_dir: Path | None) -> StaticPolar:
                           Path(str(resources.files("blade_sim.data").joinpath(value)))]
             path = next((c for c in candidates if c.is_file()), candidates[0])
         try:
-            table = np.loadtxt(path, delimiter=",", comments="#", ndmin=2)
-        except (OSError, ValueError) as exc:
-            raise ParameterError(dotted, f"cannot read polar table {path}: {exc}") from exc
+            text = read_text_file(path, max_bytes=MAX_POLAR_BYTES)
+        except InputFileError as exc:
+            raise ParameterError(dotted, f"polar table: {exc}") from exc
+        try:
+            table = np.loadtxt(text.splitlines(), delimiter=",", comments="#", ndmin=2)
+        except ValueError:   # (numpy's message quotes the line: not echoed)
+            raise ParameterError(dotted, f"{path} is not a CSV table of numbers "
+                                 "alpha_deg,cl,cd,cm") from None
         if table.shape[1] != 4:
             raise ParameterError(dotted, f"{path} must have 4 columns alpha_deg,cl,cd,cm")
         columns = {"alpha_deg": table[:, 0], "cl": table[:, 1], "cd": table[:, 2],

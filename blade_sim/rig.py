@@ -50,7 +50,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .commands import CommandBuffer, GatedSignal
-from .errors import SimulationError
+from .errors import ParameterError, SimulationError
 from .excitation import Excitation
 from .integrate import DivergenceLimits, Integrator
 from .interface import (AIRSPEED_JOINT, CAM_JOINT, PLUCK_JOINT, RIG_CHANNELS,
@@ -588,8 +588,12 @@ def rig_config_from_parameters(parameters: Mapping[str, Any], *,
         import yaml
 
         from .params import _apply_overrides  # noqa: PLC2701  (the loader's own override rule)
+        from .textfiles import InputFileError, load_yaml
 
-        data = yaml.safe_load(blade_text)
+        try:
+            data, _lines = load_yaml(blade_text)
+        except (InputFileError, yaml.YAMLError) as exc:
+            raise ParameterError("blade_file", f"the stored blade file: {exc}") from exc
         if overrides:
             data = _apply_overrides(data, overrides)
         model = blade_from_dict(data, base_dir=Path(blade_dir) if blade_dir else None)

@@ -17,6 +17,7 @@ The right-hand side solves that dependence exactly with a 3N × 3N linear solve 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -125,6 +126,15 @@ OUTPUT_CHANNELS = (
     "tip_twist_rate",     # φ̇_t [rad/s]
     "root_pitch_rate",    # φ̇_r [rad/s]
 )
+
+
+def output_channel_names(instruments: Any) -> list[str]:
+    """The measured channels of a blade with these instruments, in :meth:`BladeSystem.outputs`
+    order: :data:`OUTPUT_CHANNELS`, then the flap, lag and torsion strain gauges by station."""
+    return [*OUTPUT_CHANNELS,
+            *(f"strain_flap_r{x:.2f}" for x in instruments.bending_gauge_stations),
+            *(f"strain_lag_r{x:.2f}" for x in instruments.bending_gauge_stations),
+            *(f"strain_torsion_r{x:.2f}" for x in instruments.torsion_gauge_stations)]
 
 
 class BladeSystem:
@@ -362,6 +372,7 @@ class BladeSystem:
             twist_rate = st.torsion.values(station, 1)[0] / R
             row(embed(2, 0.5 * inst.torsion_gauge_shear_arm * twist_rate))
             self.output_channels.append(f"strain_torsion_r{station:.2f}")
+        assert self.output_channels == output_channel_names(inst)
         return np.vstack(rows)
 
     def outputs(self, y: FloatArray) -> FloatArray:

@@ -276,6 +276,7 @@ class RecorderNode(Node):
         """Each row of a measurement block as a JointState at its own stamp."""
         try:
             names, rows = itf.block_rows(TYPESTORE.deserialize_cdr(raw, FLOAT64_MULTI_ARRAY))
+            itf.check_samples(names, rows)   # what the analyzer would drop is not expanded
         except Exception as exc:  # noqa: BLE001  (the block itself is recorded as it came)
             self.get_logger().warning(f"a measurement block not expanded: {exc}",
                                       throttle_duration_sec=5.0)

@@ -97,6 +97,9 @@ class ExcitationNode(Node):
                 ("lead_time", 2.0, "how far ahead of its clock the schedule is sent [s]", 0.01,
                  60.0),
                 ("point_spacing", 0.002, "time between trajectory points [s]", 1e-4, 0.1),
+                ("max_clock_jump", 30.0, "a clock that leaps further than this between two "
+                 "ticks (or goes back) once the programme runs is ignored, with a warning: a "
+                 "second /clock source must not end the programme [s]", 0.1, 1e6),
                 ("sample_rate", 1000.0, "simulator sample rate, for the Nyquist check [Hz]",
                  10.0, 20000.0)):
             node.declare_parameter(name, default, d(
@@ -132,6 +135,8 @@ class ExcitationNode(Node):
         self.sent_until_ns = 0          # the horizon published so far
         self.finished = False           # the whole programme has been sent
         self._ready_at = False
+        self._clock_ns: int | None = None   # the last plausible clock reading
+        self.clock_readings_ignored = 0
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.timer = self.create_timer(TICK_PERIOD, self._tick, clock=self._steady)
 
@@ -207,6 +212,8 @@ class ExcitationNode(Node):
         if self.finished or not self._ready():
             return
         now = self._now_ns()
+        if not self._plausible(now):
+            return
         if self.schedule is None:
             start = self._p("start_time")
             origin = now if start < 0 else itf.seconds_to_ns(start)
@@ -225,6 +232,26 @@ class ExcitationNode(Node):
             self.get_logger().info("programme sent to its end")
         self.sent_until_ns = target
         self._publish_horizon(target)
+
+    def _plausible(self, now_ns: int) -> bool:
+        """Whether a clock reading continues the clock this programme runs on: not backwards,
+        not a leap beyond ``max_clock_jump`` (nor past what the horizon lets a waiting rig
+        reach). Another node publishing /clock (a replay, a second simulator) would otherwise
+        send the programme to its end at once."""
+        last = self._clock_ns
+        if last is None or self.schedule is None:
+            self._clock_ns = now_ns
+            return True
+        leap = now_ns - last
+        if 0 <= leap <= itf.seconds_to_ns(self._p("max_clock_jump")):
+            self._clock_ns = now_ns
+            return True
+        self.clock_readings_ignored += 1
+        self.get_logger().warning(
+            f"ignored a clock reading of t = {now_ns * 1e-9:.3f} s after t = {last * 1e-9:.3f} s "
+            "(a second /clock source? the programme follows the first)",
+            throttle_duration_sec=5.0)
+        return False
 
     def _send(self, start_ns: int, end_ns: int) -> None:
         """Every item stamped in [start_ns, end_ns), in stamp order, then the programme marks."""
