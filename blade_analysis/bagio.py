@@ -412,7 +412,7 @@ def bag_info(path: str | Path) -> dict[str, Any]:
         raise BagError(f"cannot read bag {path}: {exc}") from exc
 
 
-def _read_error(path: str | Path, topic: str, exc: Exception) -> BagError:
+def read_error(path: str | Path, topic: str, exc: Exception) -> BagError:
     """The error for a bag that failed while being read, naming a damaged chunk if there is
     one (rosbags says only "Chunk checksum mismatch")."""
     try:
@@ -493,7 +493,7 @@ def iter_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC
     except BagError:
         raise
     except Exception as exc:
-        raise _read_error(path, topic, exc) from exc
+        raise read_error(path, topic, exc) from exc
 
 
 def _iter_blocks(path: str | Path, reader: Reader, conns: list
@@ -552,7 +552,7 @@ def read_status_records(path: str | Path, topic: str) -> list[StatusRecord]:
                 out += [StatusRecord(stamp, st.name, st.message,
                                      {kv.key: kv.value for kv in st.values}) for st in msg.status]
     except Exception as exc:
-        raise _read_error(path, topic, exc) from exc
+        raise read_error(path, topic, exc) from exc
     return out
 
 
@@ -572,7 +572,7 @@ def iter_messages(path: str | Path, topic: str) -> Iterator[tuple[int, Any]]:
             for conn, t, raw in reader.messages(connections=conns):
                 yield t, TYPESTORE.deserialize_cdr(raw, conn.msgtype)
     except Exception as exc:
-        raise _read_error(path, topic, exc) from exc
+        raise read_error(path, topic, exc) from exc
 
 
 def read_programme_marks(path: str | Path, topic: str = PROGRAMME_TOPIC

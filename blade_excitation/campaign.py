@@ -164,7 +164,8 @@ class Campaign:
 
     def analyzer_parameters(self) -> dict[str, Any]:
         """ROS parameters of the analyzer for this campaign."""
-        params: dict[str, Any] = {"sample_rate": self.sample_rate, "input": self.stream}
+        params: dict[str, Any] = {"sample_rate": self.sample_rate, "input": self.stream,
+                                  "follow_programme": True}
         params.update(self.analysis)
         return params
 

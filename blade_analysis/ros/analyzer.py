@@ -46,6 +46,10 @@ from ..rolling import RollingAnalyzer, format_metrics
 
 __all__ = ["AnalyzerNode", "main"]
 
+#: Samples an analyzer following the programme holds while it waits for the horizon (60 s at
+#: 1 kHz); beyond that it analyses without it, with a warning.
+MAX_HELD_SAMPLES = 60_000
+
 DEFAULT_CHANNELS = list(itf.DEFAULT_ANALYSIS_CHANNELS)
 _BLAS_THREADS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
@@ -75,6 +79,11 @@ class AnalyzerNode(Node):
             description="samples: blade/measurements (one JointState per sample); blocks: "
                         "blade/measurement_blocks (blocks of samples, for fast runs)",
             read_only=True))
+        node.declare_parameter("follow_programme", False, d(
+            description="hold each sample until the programme's horizon on "
+                        "excitation/programme has passed it, so that every point mark is in "
+                        "before the samples it cuts: live = offline whatever the delivery "
+                        "order (campaign runs set it)", read_only=True))
         node.declare_parameter("point_analysis", True, d(
             description="analyse each airspeed plateau (modes, LCO, flutter prediction)",
             read_only=True))
@@ -133,6 +142,11 @@ class AnalyzerNode(Node):
         self.pub_points = self.create_publisher(DiagnosticArray, itf.POINTS, itf.RESULT_QOS)
         self.pub_flutter = self.create_publisher(DiagnosticArray, itf.FLUTTER, itf.RESULT_QOS)
         self.point_analysis = bool(p("point_analysis"))
+        # (the horizon comes with the programme marks, which only point analysis reads)
+        self.follow_programme = bool(p("follow_programme")) and self.point_analysis
+        self._held: deque[tuple[float, list[str], list[float]]] = deque()
+        self._held_overflow = False
+        self._programme_horizon_ns = -1
         self.segmenter = PointSegmenter(self.channels, p("sample_rate"), self.point_settings)
         self.point_results: list[PointResult] = []
         self.flutter_summary: dict | None = None
@@ -234,7 +248,7 @@ class AnalyzerNode(Node):
         except ValueError as exc:
             self._reject("sample", exc)
             return
-        self._add(float(row[0, 0]), names, row[0, 1:].tolist())
+        self._ingest(float(row[0, 0]), names, row[0, 1:].tolist())
 
     def _on_block(self, msg: Float64MultiArray) -> None:
         try:
@@ -244,7 +258,26 @@ class AnalyzerNode(Node):
             self._reject("measurement block", exc)
             return
         for row in rows.tolist():
-            self._add(row[0], names, row[1:])
+            self._ingest(row[0], names, row[1:])
+
+    def _ingest(self, stamp: float, names: list[str], position: list[float]) -> None:
+        """A valid sample: analysed now, or held until the programme horizon passes it."""
+        if not self.follow_programme:
+            self._add(stamp, names, position)
+            return
+        self._held.append((stamp, names, position))
+        self._release()
+
+    def _release(self) -> None:
+        held = self._held
+        while held and (held[0][0] * 1e9 < self._programme_horizon_ns
+                        or len(held) > MAX_HELD_SAMPLES):
+            if len(held) > MAX_HELD_SAMPLES and not self._held_overflow:
+                self._held_overflow = True
+                self.get_logger().warning(
+                    f"no programme horizon beyond t = {self._programme_horizon_ns * 1e-9:.3f} s "
+                    f"for {MAX_HELD_SAMPLES} samples: analysing without it")
+            self._add(*held.popleft())
 
     def _add(self, stamp: float, names: list[str], position: list[float]) -> None:
         """One sample, from either input (the same code path, so the same numbers)."""
@@ -274,6 +307,15 @@ class AnalyzerNode(Node):
         """A programme point starts: its mark splits the stream (see PointSegmenter)."""
         for status in msg.status:
             keys = {kv.key: kv.value for kv in status.values}
+            if "horizon_ns" in keys:
+                try:
+                    horizon = int(keys["horizon_ns"])
+                except ValueError as exc:
+                    self._reject("programme horizon", exc)
+                    continue
+                self._programme_horizon_ns = max(self._programme_horizon_ns, horizon)
+                self._release()
+                continue
             try:
                 time, index = programme_mark(keys)
             except ValueError as exc:

@@ -21,7 +21,7 @@ from rosgraph_msgs.msg import Clock
 
 from blade_sim.ros import interfaces as itf
 
-from ..bagio import BagError
+from ..bagio import BagError, read_error
 
 __all__ = ["ReplayNode", "main"]
 
@@ -72,8 +72,10 @@ class ReplayNode(Node):
         self.loop = p("loop")
         try:
             self._load(path, wanted, p("start_offset"), p("stop_offset"))
+        except BagError:
+            raise
         except Exception as exc:  # rosbags raises its own types for truncated or corrupt bags
-            raise BagError(f"cannot replay {path}: {exc}") from exc
+            raise read_error(path, "the bag", exc) from exc
         self.pub_clock = (self.create_publisher(Clock, itf.CLOCK, itf.CLOCK_QOS)
                           if p("publish_clock") else None)
         self.published = 0

@@ -232,6 +232,7 @@ class ExcitationNode(Node):
             self.get_logger().info("programme sent to its end")
         self.sent_until_ns = target
         self._publish_horizon(target)
+        self._publish_programme_horizon(target)
 
     def _plausible(self, now_ns: int) -> bool:
         """Whether a clock reading continues the clock this programme runs on: not backwards,
@@ -276,6 +277,17 @@ class ExcitationNode(Node):
 
     def _publish_horizon(self, horizon_ns: int) -> None:
         self.pub_command.publish(horizon_message(horizon_ns))
+
+    def _publish_programme_horizon(self, horizon_ns: int) -> None:
+        """After the marks up to ``horizon_ns``, on the same topic (so after them in order): an
+        analyzer that follows the programme holds samples until they are below it."""
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=itf.PROGRAMME_STATUS_NAME,
+                                  hardware_id="excitation", message="horizon")
+        status.values = [KeyValue(key="horizon_ns", value=str(horizon_ns))]
+        array = DiagnosticArray(status=[status])
+        itf.ns_to_stamp(min(horizon_ns, itf.seconds_to_ns(itf.MAX_SAMPLE_TIME)),
+                        array.header.stamp)
+        self.pub_status.publish(array)
 
     def _publish_mark(self, mark: ProgrammeMark) -> None:
         status = DiagnosticStatus(level=DiagnosticStatus.OK, name=itf.PROGRAMME_STATUS_NAME,

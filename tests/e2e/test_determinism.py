@@ -120,6 +120,9 @@ def test_the_same_campaign_gives_bit_identical_bags_at_any_pace_and_process_layo
         assert _same_bits(_blocks(other / "bag"), reference), other.name
         assert _stable(summary) == _stable(summary_slow), other.name
     assert summary_procs["run"]["mode"] == "separate processes"
+    for summary in (summary_slow, summary_fast, summary_procs):   # live = offline: yes
+        assert summary["live_vs_offline"]["points_identical"], summary["live_vs_offline"]
+        assert summary["live_vs_offline"]["flutter_identical"], summary["live_vs_offline"]
 
     # every bag is a checkable experiment
     status, printed = _rerun(slow / "bag", capsys)
