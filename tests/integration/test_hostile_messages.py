@@ -225,3 +225,40 @@ def test_a_second_clock_source_does_not_end_the_programme(ros, tmp_path):
     for k in range(20, 140):        # the rig's own clock goes on to the programme's end
         tick(0.1 * k)
     assert ros.spin_until(lambda: excitation.finished, 10.0)
+
+
+def test_the_messages_that_used_to_kill_a_node_are_dropped_and_counted(ros):
+    """The cases of issue 17, one by one: each dropped, counted and logged; the nodes go on."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    analyzer = ros.add(AnalyzerNode, use_sim_time=True, input="samples")
+    blocks = ros.add(AnalyzerNode, namespace="/b", use_sim_time=True, input="blocks")
+    monitor = ros.add(lambda **kw: CampaignMonitor(parse_campaign(CAMPAIGN), lambda _l: None,
+                                                   **kw), use_sim_time=True)
+
+    def block(stamp: float) -> Float64MultiArray:
+        msg = Float64MultiArray(data=[stamp, 0.0, 0.0])
+        msg.layout.dim = [MultiArrayDimension(label="samples", size=1, stride=3),
+                          MultiArrayDimension(label="time|tip_twist|root_pitch", size=3, stride=3)]
+        return msg
+
+    def status(**keys: str) -> DiagnosticArray:
+        return DiagnosticArray(status=[DiagnosticStatus(
+            name=itf.PROGRAMME_STATUS_NAME, values=[KeyValue(key=k, value=v)
+                                                    for k, v in keys.items()])])
+
+    five_names = JointState(name=["tip_twist", "root_pitch", "tip_flap", "tip_lag", "x"],
+                            position=[0.0])
+    analyzer._on_sample(five_names)
+    for stamp in (math.nan, 1e300, -1.0):
+        blocks._on_block(block(stamp))
+    analyzer._on_programme(status(point="x", time="1.0"))
+    analyzer._on_programme(status(point="1", time="abc"))
+    assert analyzer.rejected == 3 and blocks.rejected == 3
+    monitor._on_programme(status(point="x", time="1.0"))
+    monitor._on_point(DiagnosticArray(status=[DiagnosticStatus(
+        name="analysis: point", values=[KeyValue(key="modes", value="3")])]))
+    blocks._on_block(block(0.001))                       # a good one still goes in
+    assert blocks.received == 1

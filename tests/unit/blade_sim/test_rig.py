@@ -210,3 +210,40 @@ def test_bad_commands_are_refused_and_nothing_is_queued(model_ii, command, match
     with pytest.raises(SimulationError, match=match):
         rig.schedule(command)
     assert rig.pending_commands == 0
+
+
+def test_an_excitation_beyond_the_rigs_travel_is_refused_and_the_next_one_honoured(model_ii):
+    """0.5 rad of cam is 5.7 times the cam's travel: refused (it used to latch the interlock
+    313 times in 5 s); the next legal command drives the cam, and nothing trips."""
+    from blade_sim.rig import CAM_LIMIT, TABLE_LIMIT
+
+    rig = Rig(_config(model_ii, noise=NoiseLevels()))
+    times = np.arange(0, S + 1, 2_000_000)
+    zeros = np.zeros(times.size)
+    with pytest.raises(SimulationError, match="beyond the rig's travel"):
+        rig.schedule(Segment("cam_pitch", times, np.full(times.size, 0.5), zeros, zeros))
+    with pytest.raises(SimulationError, match="beyond the rig's travel"):
+        rig.schedule(Segment("table_lateral", times, np.full(times.size, 0.02), zeros, zeros))
+    assert CAM_LIMIT == pytest.approx(math.radians(5.0)) and TABLE_LIMIT == 0.010
+    wave = 0.01 * np.sin(2 * np.pi * 5 * times * 1e-9)
+    rig.schedule(Segment("cam_pitch", times, wave, zeros, zeros))
+    out = rig.advance(1000)
+    assert rig.trips == 0 and np.max(np.abs(out.values[:, rig.channels.index("cam_pitch")])) \
+        > 0.009
+
+
+def test_command_floods_are_bounded(model_ii):
+    """200 000 points in one segment, or more plucks than MAX_PENDING queued: refused with the
+    bound named (an unbounded list once slowed the simulator to a third for good)."""
+    from blade_sim.rig import MAX_PENDING, MAX_POINTS
+
+    rig = Rig(_config(model_ii))
+    times = np.arange(200_000, dtype=np.int64) * 1_000_000
+    zeros = np.zeros(times.size)
+    with pytest.raises(SimulationError, match=f"at most {MAX_POINTS}"):
+        rig.schedule(Segment("cam_pitch", times, zeros, zeros, zeros))
+    for k in range(MAX_PENDING):
+        rig.schedule(Command(PLUCK_JOINT, 0.001, (k + 1) * 1_000_000_000))
+    with pytest.raises(SimulationError, match=f"at most {MAX_PENDING}"):
+        rig.schedule(Command(PLUCK_JOINT, 0.001, 10**15))
+    assert rig.pending_commands == MAX_PENDING
