@@ -55,9 +55,10 @@ class _Signals:
     """How ``run`` answers SIGINT / SIGTERM, phase by phase (one handler for the whole command,
     so that no moment of it ends in a traceback or a default-action death):
 
-    * before and while the nodes start, and during the run: :class:`CampaignInterrupted` (the
-      runner's own regions turn it into an orderly stop and a report; before the run there is
-      nothing to report and the command ends at once with one line);
+    * before the nodes start (loading, the theory reference): :class:`CampaignInterrupted`;
+      there is nothing to report and the command ends at once with one line;
+    * while the nodes start and during the run, ``run_campaign`` counts the signals itself and
+      turns the first into an orderly stop and a report (``blade_excitation.ros.campaign``);
     * while the report is written: the first signal is remembered and the report finished
       (it takes seconds), a second one ends the command at once.
     """

@@ -230,51 +230,39 @@ class RunOutcome:
 
 @dataclass
 class _SignalState:
-    """SIGINT / SIGTERM received outside the run's interruptible regions (while the nodes start,
-    between regions): remembered, and acted on when the run region begins (an immediate
-    orderly stop) or, after the run, reported (``RunOutcome.late_signal``)."""
+    """SIGINT / SIGTERM during ``run_campaign``, counted by a handler that only records them.
 
-    pending: int | None = None
+    Nothing is raised asynchronously: an exception thrown from a signal handler lands in
+    whatever runs at that moment (a node's callback half done, the executor between taking a
+    message and running it) and can leave the nodes or the executor stuck. Each wait of the
+    runner instead spins until its condition *or* a new signal holds, then acts in order.
+    """
 
-    def raise_pending(self) -> None:
-        if self.pending is not None:
-            signum, self.pending = self.pending, None
-            raise CampaignInterrupted(signum)
+    first: int | None = None     # the first signal of the run
+    count: int = 0
+
+    def __call__(self, signum: int, _frame: object) -> None:
+        if self.first is None:
+            self.first = signum
+        self.count += 1
+
+    def second(self) -> bool:
+        """Two signals (a user insisting): the runner's last waits are cut short."""
+        return self.count >= 2
 
 
 @contextmanager
-def _main_thread_handler(handler: Callable[[int, Any], None]) -> Iterator[None]:
+def _recording_signals(state: _SignalState) -> Iterator[None]:
+    """For the whole run (main thread only): SIGINT and SIGTERM are counted in ``state``."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    previous = {s: signal.signal(s, state) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield
     finally:
         for s, old in previous.items():
             signal.signal(s, old)
-
-
-@contextmanager
-def _deferring(state: _SignalState) -> Iterator[None]:
-    """For the whole run: a signal outside the interruptible regions is remembered."""
-    def handler(signum: int, _frame: object) -> None:
-        if state.pending is None:
-            state.pending = signum
-
-    with _main_thread_handler(handler):
-        yield
-
-
-@contextmanager
-def _interruptible() -> Iterator[None]:
-    """SIGINT and SIGTERM raise :class:`CampaignInterrupted` in the main thread while the run
-    goes on, so that the runner can stop it in order (no traceback, a report)."""
-    def handler(signum: int, _frame: object) -> None:
-        raise CampaignInterrupted(signum)
-
-    with _main_thread_handler(handler):
-        yield
 
 
 def _stop_command() -> Any:
@@ -292,13 +280,14 @@ def _expected_duration(campaign: Campaign) -> float:
         campaign.ramp_rate + 2.0
 
 
-def _interrupted(exc: CampaignInterrupted, monitor: CampaignMonitor,
+def _interrupted(signum: int, monitor: CampaignMonitor,
                  echo: Callable[[str], None]) -> dict[str, Any]:
+    name = signal.Signals(signum).name
     point = monitor.point_at(monitor.sim_time)
-    echo(f"[t = {monitor.sim_time:7.2f} s] interrupted ({exc}) at point "
+    echo(f"[t = {monitor.sim_time:7.2f} s] interrupted ({name}) at point "
          f"{'—' if point is None else point + 1}: stopping the excitation, ramping the tunnel "
          "down, closing the bag")
-    return {"signal": str(exc), "point": point, "time": monitor.sim_time}
+    return {"signal": name, "point": point, "time": monitor.sim_time}
 
 
 def _ramp_budget(campaign: Campaign) -> float:
@@ -350,13 +339,13 @@ def run_campaign(campaign: Campaign, run_dir: Path, *, processes: bool = False,
          f"{'real time' if campaign.mode == 'real_time' else f'fast mode, {campaign.pace:g}x'})")
     echo(f"run folder: {run_dir}")
     state = _SignalState()
-    with _deferring(state):
+    with _recording_signals(state):
         if processes:
             outcome = _run_processes(campaign, run_dir, bag, params, echo, state)
         else:
             outcome = _run_in_process(campaign, run_dir, bag, params, echo, state)
-    if state.pending is not None:
-        outcome.late_signal = signal.Signals(state.pending).name
+    if outcome.interrupted is None and state.first is not None:
+        outcome.late_signal = signal.Signals(state.first).name
     return outcome
 
 
@@ -384,38 +373,35 @@ def _run_in_process(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
         excitation = h.add(ExcitationNode, **params["excitation"])
         budget = _wall_budget(campaign)
 
-        with _interruptible():
-            try:
-                state.raise_pending()          # a signal while the nodes started
-                if not h.spin_until(lambda: sim.rig.finished, budget):
-                    echo(f"campaign did not finish within {budget:.0f} s of wall time; stopping")
-                    outcome.stopped_early = True
-            except CampaignInterrupted as exc:
-                outcome.interrupted = _interrupted(exc, monitor, echo)
-                sim.rig.schedule(Command(itf.STOP_JOINT, 0.0))   # at the next sample
-                try:
-                    h.spin_until(lambda: sim.rig.finished, _ramp_budget(campaign))
-                except CampaignInterrupted:
-                    echo("interrupted again: closing the bag without waiting for the tunnel")
+        # a signal while the nodes started stops the run at once, as one during it does
+        if not h.spin_until(lambda: sim.rig.finished or state.count > 0, budget):
+            echo(f"campaign did not finish within {budget:.0f} s of wall time; stopping")
+            outcome.stopped_early = True
+        if state.count > 0:
+            outcome.interrupted = _interrupted(state.first, monitor, echo)
+            sim.rig.schedule(Command(itf.STOP_JOINT, 0.0))   # at the next sample
+            h.spin_until(lambda: sim.rig.finished or state.count > 1, _ramp_budget(campaign))
+            if state.count > 1:
+                echo("interrupted again: closing the bag without waiting for the tunnel")
         outcome.simulated_time = sim.rig.time
         outcome.samples_published = sim.samples_published
         outcome.late_commands = sim.rig.late_commands
         outcome.stopped_early = outcome.stopped_early or sim.rig.trips > 0 and \
             campaign.safety.on_abort == "stop"
         # the run is over: everything published must reach the analyzer and the recorder
-        # (a further Ctrl-C now only shortens these waits; the bag is closed in any case)
-        with _interruptible():
-            try:
-                analyzer.close_at(sim.rig.time)
-                if not h.spin_until(lambda: analyzer.received >= sim.samples_published
-                                    and analyzer.wait_for_points(0.0), 120.0):
-                    echo("the analyzer did not finish its last point within 120 s")
-                h.spin_until(lambda: recorder.count(itf.MEASUREMENT_BLOCKS)
-                             >= sim.blocks_published
-                             and recorder.count(itf.POINTS) >= analyzer.points_published
-                             and recorder.count(itf.FLUTTER) >= analyzer.points_published, 30.0)
-            except CampaignInterrupted:
-                echo("interrupted again: closing the bag now")
+        # (a first signal now is remembered, a second one cuts these waits short; the bag is
+        # closed in any case)
+        cut = state.second
+        analyzer.close_at(sim.rig.time)
+        if not h.spin_until(lambda: cut() or analyzer.received >= sim.samples_published
+                            and analyzer.wait_for_points(0.0), 120.0):
+            echo("the analyzer did not finish its last point within 120 s")
+        h.spin_until(lambda: cut() or recorder.count(itf.MEASUREMENT_BLOCKS)
+                     >= sim.blocks_published
+                     and recorder.count(itf.POINTS) >= analyzer.points_published
+                     and recorder.count(itf.FLUTTER) >= analyzer.points_published, 30.0)
+        if cut():
+            echo("interrupted again: closing the bag now")
         h.remove(recorder)
         outcome.aborts = dict(monitor.aborts)
         outcome.events = list(monitor.events)
@@ -458,18 +444,15 @@ def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
         def done() -> bool:
             return monitor.finished or any(p.poll() is not None for p in procs.values())
 
-        with _interruptible():
-            try:
-                state.raise_pending()          # a signal while the nodes started
-                if not h.spin_until(done, budget):
-                    outcome.stopped_early = True
-            except CampaignInterrupted as exc:
-                outcome.interrupted = _interrupted(exc, monitor, echo)
-                monitor.pub_command.publish(_stop_command())
-                try:
-                    h.spin_until(done, _ramp_budget(campaign))
-                except CampaignInterrupted:
-                    echo("interrupted again: stopping the nodes without waiting for the tunnel")
+        # a signal while the nodes started stops the run at once, as one during it does
+        if not h.spin_until(lambda: done() or state.count > 0, budget):
+            outcome.stopped_early = True
+        if state.count > 0:
+            outcome.interrupted = _interrupted(state.first, monitor, echo)
+            monitor.pub_command.publish(_stop_command())
+            h.spin_until(lambda: done() or state.count > 1, _ramp_budget(campaign))
+            if state.count > 1:
+                echo("interrupted again: stopping the nodes without waiting for the tunnel")
         dead = [n for n, p in procs.items() if p.poll() is not None]
         if dead:
             echo(f"node process(es) {dead} exited early; see {logs}")
@@ -478,16 +461,16 @@ def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
             outcome.stopped_early = True
         # the analyzer closes its last point at the rig's finished event: wait for it to go
         # quiet, then for the recorder to write it
-        with _interruptible():
-            try:
-                quiet_since = time.monotonic()
-                seen = len(monitor.points)
-                while time.monotonic() - quiet_since < 3.0:
-                    h.spin_for(0.2)
-                    if len(monitor.points) != seen:
-                        seen, quiet_since = len(monitor.points), time.monotonic()
-            except CampaignInterrupted:
-                echo("interrupted again: stopping the nodes now")
+        # (a first signal now is remembered, a second one cuts the wait short)
+        cut = state.second
+        quiet_since = time.monotonic()
+        seen = len(monitor.points)
+        while time.monotonic() - quiet_since < 3.0 and not cut():
+            h.spin_until(cut, 0.2)
+            if len(monitor.points) != seen:
+                seen, quiet_since = len(monitor.points), time.monotonic()
+        if cut():
+            echo("interrupted again: stopping the nodes now")
         try:
             outcome.simulated_time = float(monitor.final.get("time", "nan"))
             outcome.samples_published = int(monitor.final.get("samples", ""))

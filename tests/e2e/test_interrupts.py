@@ -97,7 +97,12 @@ def test_an_interrupted_campaign_reports_and_leaves_nothing_behind(tmp_path, sig
         time.sleep(delay)
         descendants = _children(proc.pid)
         proc.send_signal(sig)
-        code = proc.wait(timeout=120)
+        try:
+            code = proc.wait(timeout=150)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            reader.join(timeout=10)
+            pytest.fail("the runner did not exit within 150 s of the signal:\n" + "".join(lines))
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -262,3 +262,23 @@ def test_the_messages_that_used_to_kill_a_node_are_dropped_and_counted(ros):
         name="analysis: point", values=[KeyValue(key="modes", value="3")])]))
     blocks._on_block(block(0.001))                       # a good one still goes in
     assert blocks.received == 1
+
+
+@pytest.mark.parametrize("node,parameter,value", [
+    ("recorder", "discovery_period", 0.0), ("recorder", "discovery_period", -1.0),
+    ("replay", "rate_factor", -1.0), ("excitation", "start", 1e308),
+    ("excitation", "max_clock_jump", 0.0), ("recorder", "chunk_duration", 0.0)])
+def test_out_of_range_parameters_are_refused_at_start(ros, tmp_path, node, parameter, value):
+    """The values issue 17 found accepted (a recorder spinning a core, a replay running for
+    ever, NaN segments): refused by the declared range, naming the parameter (run_node turns
+    it into one line and exit status 2)."""
+    from rclpy.exceptions import InvalidParameterValueException
+
+    from blade_analysis.ros.replay import ReplayNode
+
+    nodes = {"recorder": (RecorderNode, {"output": str(tmp_path / "bag")}),
+             "replay": (ReplayNode, {"bag": str(tmp_path)}),
+             "excitation": (ExcitationNode, {})}
+    cls, extra = nodes[node]
+    with pytest.raises(InvalidParameterValueException, match=parameter):
+        ros.add(cls, **extra, **{parameter: value})

@@ -178,10 +178,13 @@ def test_replaying_a_bag_into_a_live_analyzer_reproduces_its_metrics(ros, tmp_pa
 
 
 def test_split_by_duration_gives_complete_consecutive_bags(ros, tmp_path):
+    """Recorded as blocks, the lossless stream (per-sample messages at 3x beside another test
+    worker may overflow the subscription's history, which is not what this test is about)."""
     bag = tmp_path / "split"
     recorder = ros.add(RecorderNode, use_sim_time=True, output=str(bag), split_duration=1.0,
-                       topics=[itf.MEASUREMENTS], discovery_period=0.1)
-    sim = ros.add(SimulatorNode, airspeed=12.0, rate_factor=3.0, wait_for_subscribers=1)
+                       topics=[itf.MEASUREMENT_BLOCKS], discovery_period=0.1)
+    sim = ros.add(SimulatorNode, airspeed=12.0, rate_factor=3.0, wait_for_subscribers=1,
+                  publish_samples=False)
     assert ros.spin_until(lambda: sim.rig.time >= 3.5, 20.0)
     ros.pause(sim, 0.3)
     ros.remove(recorder)
