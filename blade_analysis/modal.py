@@ -20,12 +20,19 @@ Output-only (turbulence- or noise-driven response):
 
 Single mode, for cross-checks: :func:`log_decrement`, :func:`hilbert_damping`.
 
-Physical poles are picked by a stabilisation criterion (:func:`stabilised_poles`): a pole counts
-when it recurs over consecutive model orders within Δf/f < 2 % and |Δζ| < max(0.002, 10 % ζ)
-(looser than the 1 % / 5 % often quoted: heavily damped, weakly excited modes such as model
-II's flap mode at 24 m/s, ζ ≈ 0.14, wander more from order to order);
-its uncertainty is the spread over the orders where it is stable (a scatter, not a
-confidence interval; with one order it is the order-to-order change).
+Noise is refused before any pole is formed. All orders of one method share one SVD, so the
+orders are nested: a pole fitted to noise at order n is still there at n + 2, and on the
+stabilisation diagram alone it looks like a stable mode (white noise gave a "mode" stable over
+10 orders). So each model first finds its **signal rank** (:func:`signal_rank`): the number of
+singular values above the noise floor, by the optimal hard threshold of Gavish & Donoho (IEEE
+Trans. Inf. Theory 60(8), 2014) for an unknown noise level, τ = ω(β)·median(σᵢ). Pure noise has
+rank 0 and gives no mode. A mode must then be *anchored*: present at the signal rank itself,
+where the subspace holds no noise direction, and stable over 3 consecutive orders around it
+(Δf/f < 2 %, |Δζ| < max(0.002, 10 % ζ), shape MAC > 0.9 between orders when there are several
+channels).
+The tolerances are looser than the 1 % / 5 % often quoted: heavily damped, weakly excited modes
+such as model II's flap mode at 24 m/s, ζ ≈ 0.14, wander more from order to order.
+The reported spread is the scatter over the stable orders (not a confidence interval).
 
 Units: seconds, Hz; damping ratios ζ (fraction of critical; negative = growing).
 """
@@ -40,7 +47,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import signal as sps
 
-__all__ = ["Pole", "Mode", "matrix_pencil", "pencil_model", "era", "era_model", "ssi_cov",
+__all__ = ["Pole", "Mode", "SubspaceModel", "signal_rank", "matrix_pencil", "pencil_model", "era", "era_model", "ssi_cov",
            "ssi_model", "random_decrement",
            "log_decrement", "hilbert_damping", "stabilised_poles", "identify_free_decay",
            "identify_output_only", "mac", "prepare"]
@@ -125,6 +132,50 @@ def prepare(y: FloatArray, sample_rate: float, *, max_frequency: float | None = 
     return y, fs, scale
 
 
+#: Safety factor on the Gavish-Donoho threshold for Hankel matrices, whose entries repeat
+#: along the anti-diagonals and are not independent as the threshold assumes: over 100 white
+#: noise records of 1 and 4 s (4 channels, decimated as :func:`prepare` does), the largest
+#: singular value reached 1.04 (MP) and 1.08 (ERA) times the plain threshold.
+HANKEL_NOISE_MARGIN = 1.25
+
+
+def signal_rank(singular_values: FloatArray, matrix_shape: tuple[int, int], *,
+                margin: float = HANKEL_NOISE_MARGIN) -> int:
+    """Number of singular values above the noise floor: the optimal hard threshold of Gavish &
+    Donoho (2014) for an unknown noise level, τ = ω(β)·median(σ), β = m/n ≤ 1,
+    ω(β) ≈ 0.56β³ − 0.95β² + 1.82β + 1.43, times ``margin``.
+
+    White noise of any level gives 0; each damped oscillation in the data adds 2 (a remaining
+    mean adds 1). Valid while the signal rank is small against min(m, n), as in the Hankel
+    models here (a few tens of components against hundreds of rows).
+    """
+    s = np.asarray(singular_values, float)
+    m, n = sorted(matrix_shape)
+    if s.size == 0 or m == 0:
+        return 0
+    beta = m / n
+    omega = 0.56 * beta ** 3 - 0.95 * beta ** 2 + 1.82 * beta + 1.43
+    return int(np.count_nonzero(s > margin * omega * np.median(s)))
+
+
+class SubspaceModel:
+    """The poles of one record at any model order, from one subspace decomposition (MP, ERA or
+    SSI-cov), with the record's signal rank (:func:`signal_rank`)."""
+
+    def __init__(self, poles_at: Callable[[int], list[Pole]], singular_values: FloatArray,
+                 matrix_shape: tuple[int, int], max_order: int,
+                 noise_floor: float | None = None) -> None:
+        self._poles_at = poles_at
+        self.singular_values = np.asarray(singular_values, float)
+        self.matrix_shape = matrix_shape
+        self.max_order = int(max_order)
+        self.signal_rank = signal_rank(self.singular_values, matrix_shape) \
+            if noise_floor is None else int(np.count_nonzero(self.singular_values > noise_floor))
+
+    def __call__(self, order: int) -> list[Pole]:
+        return self._poles_at(order)
+
+
 def _poles_from_z(z: ComplexArray, shapes: ComplexArray, sample_rate: float, order: int,
                   fmax: float) -> list[Pole]:
     out = []
@@ -141,7 +192,7 @@ def _poles_from_z(z: ComplexArray, shapes: ComplexArray, sample_rate: float, ord
 
 
 def pencil_model(y: FloatArray, sample_rate: float, *, pencil: int | None = None,
-                 max_pencil: int = 200) -> Callable[[int], list[Pole]]:
+                 max_pencil: int = 200) -> SubspaceModel:
     """Matrix pencil (Hua & Sarkar 1990) with one SVD shared by every model order.
 
     y : (K,) or (K, channels) free decay, channels stacked as block rows of the Hankel matrix;
@@ -154,7 +205,9 @@ def pencil_model(y: FloatArray, sample_rate: float, *, pencil: int | None = None
     L = pencil or min(k // 3, max_pencil)
     hankel = np.vstack([np.lib.stride_tricks.sliding_window_view(y[:, c], L + 1)
                         for c in range(channels)])
-    _, _, vh = np.linalg.svd(hankel, full_matrices=False)
+    # (the Hankel is tall: its right singular vectors and values are those of the R of its QR,
+    # without forming the tall left factor)
+    _, sv, vh = np.linalg.svd(np.linalg.qr(hankel, mode="r"), full_matrices=False)
     steps = np.arange(k)
 
     def poles(order: int) -> list[Pole]:
@@ -170,7 +223,7 @@ def pencil_model(y: FloatArray, sample_rate: float, *, pencil: int | None = None
         amp = coef * np.exp(-shift)[:, None]
         return _poles_from_z(z, amp.T, sample_rate, order, sample_rate / 2)
 
-    return poles
+    return SubspaceModel(poles, sv, hankel.shape, L - 1)
 
 
 def matrix_pencil(y: FloatArray, sample_rate: float, order: int, *,
@@ -180,7 +233,7 @@ def matrix_pencil(y: FloatArray, sample_rate: float, order: int, *,
 
 
 def era_model(y: FloatArray, sample_rate: float, *, rows: int | None = None,
-              max_rows: int = 200) -> Callable[[int], list[Pole]]:
+              max_rows: int = 200) -> SubspaceModel:
     """Eigensystem realisation (Juang & Pappa 1985) with one SVD shared by every order.
 
     Each channel's free decay is one output of a single impulse: block Hankel H₀ of ``rows``
@@ -206,7 +259,7 @@ def era_model(y: FloatArray, sample_rate: float, *, rows: int | None = None,
         c = uu[:channels] * np.sqrt(ss)[None, :]
         return _poles_from_z(z, c @ psi, sample_rate, order, sample_rate / 2)
 
-    return poles
+    return SubspaceModel(poles, s, h0.shape, s.size)
 
 
 def era(y: FloatArray, sample_rate: float, order: int, *, rows: int | None = None) -> list[Pole]:
@@ -214,7 +267,7 @@ def era(y: FloatArray, sample_rate: float, order: int, *, rows: int | None = Non
     return era_model(y, sample_rate, rows=rows)(order)
 
 
-def ssi_model(y: FloatArray, sample_rate: float, *, lags: int = 40) -> Callable[[int], list[Pole]]:
+def ssi_model(y: FloatArray, sample_rate: float, *, lags: int = 40) -> SubspaceModel:
     """Output-only poles by covariance-driven SSI (Peeters & De Roeck 1999), one SVD for all
     orders.
 
@@ -226,10 +279,22 @@ def ssi_model(y: FloatArray, sample_rate: float, *, lags: int = 40) -> Callable[
     k, channels = y.shape
     n = 2 * lags + 1
     nfft = 1 << (k + n - 1).bit_length()
-    spec = np.fft.rfft(y, nfft, axis=0)
-    corr = np.fft.irfft(spec[:, :, None] * spec[:, None, :].conj(), nfft, axis=0)[:n] / k
-    toeplitz = np.block([[corr[lags + i - j] for j in range(lags)] for i in range(lags)])
+
+    def block_toeplitz(record: FloatArray) -> FloatArray:
+        spec = np.fft.rfft(record, nfft, axis=0)
+        corr = np.fft.irfft(spec[:, :, None] * spec[:, None, :].conj(), nfft, axis=0)[:n] / k
+        return np.block([[corr[lags + i - j] for j in range(lags)] for i in range(lags)])
+
+    toeplitz = block_toeplitz(y)
     u, s, _ = np.linalg.svd(toeplitz)
+    # noise floor: a permutation test. The same record shuffled in time (each channel on its
+    # own) is white noise of the same length and variances; the correlations it shows are
+    # estimation noise only. (The median-based threshold of :func:`signal_rank` does not hold
+    # for a Toeplitz of estimated correlations: on 1-s white noise records it is exceeded by
+    # up to 1.9 times.) Seeded: the same record gives the same floor.
+    rng = np.random.default_rng(SSI_NULL_SEED)
+    floor = max(float(np.linalg.svd(block_toeplitz(rng.permuted(y, axis=0)), compute_uv=False)[0])
+                for _ in range(SSI_NULL_DRAWS)) * SSI_NOISE_MARGIN
 
     def poles(order: int) -> list[Pole]:
         obs = u[:, :order] * np.sqrt(s[:order])[None, :]
@@ -237,7 +302,14 @@ def ssi_model(y: FloatArray, sample_rate: float, *, lags: int = 40) -> Callable[
         z, psi = np.linalg.eig(a)
         return _poles_from_z(z, obs[:channels] @ psi, sample_rate, order, sample_rate / 2)
 
-    return poles
+    return SubspaceModel(poles, s, toeplitz.shape, s.size - channels, noise_floor=floor)
+
+
+#: SSI-cov noise floor: the largest singular value over ``SSI_NULL_DRAWS`` time-shuffled copies
+#: of the record, times ``SSI_NOISE_MARGIN``
+SSI_NULL_DRAWS = 5
+SSI_NOISE_MARGIN = 1.5
+SSI_NULL_SEED = 15
 
 
 def ssi_cov(y: FloatArray, sample_rate: float, order: int, *, lags: int = 40) -> list[Pole]:
@@ -296,13 +368,17 @@ def stabilised_poles(identify: Callable[[int], list[Pole]], orders: Sequence[int
                      freq_tol: float = 0.02, damping_tol: float = 0.10,
                      damping_abs_tol: float = 0.002, min_stable: int | None = None,
                      damping_range: tuple[float, float] = (-0.3, 0.6),
-                     method: str = "", channels: Sequence[str] = ()) -> list[Mode]:
+                     method: str = "", channels: Sequence[str] = (),
+                     anchor: int | None = None, mac_tol: float = 0.0) -> list[Mode]:
     """Modes that recur over at least ``min_stable`` consecutive orders (stabilisation diagram).
 
     A pole at order n is stable when a pole at the previous order lies within Δf/f <
-    ``freq_tol`` and |Δζ| < max(``damping_abs_tol``, ``damping_tol``·|ζ|). Chains of stable
-    poles are clustered by frequency; each cluster gives the mean and the standard deviation.
-    ``min_stable`` defaults to half the orders tried (at least 3): noise poles wander.
+    ``freq_tol`` and |Δζ| < max(``damping_abs_tol``, ``damping_tol``·|ζ|) and, with several
+    channels, its shape has MAC > ``mac_tol`` with the previous one. Chains of stable poles are
+    clustered by frequency; each cluster gives the mean and the standard deviation.
+    ``min_stable`` defaults to half the orders tried (at least 3). ``anchor``: only chains
+    holding a pole of that order count (the signal rank: a pole there is the signal's, one
+    that first appears above it is fitted to noise).
     """
     orders = list(orders)
     if min_stable is None:
@@ -323,7 +399,8 @@ def stabilised_poles(identify: Callable[[int], list[Pole]], orders: Sequence[int
                 df = abs(p.frequency - last.frequency) / last.frequency
                 dz = abs(p.damping_ratio - last.damping_ratio)
                 if df < freq_tol and dz < max(damping_abs_tol, damping_tol * abs(last.damping_ratio)) \
-                        and df < best_df:
+                        and df < best_df and (mac_tol <= 0 or p.shape.size < 2
+                                              or mac(p.shape, last.shape) > mac_tol):
                     best, best_df = j, df
             if best is not None:
                 used.add(best)
@@ -338,15 +415,27 @@ def stabilised_poles(identify: Callable[[int], list[Pole]], orders: Sequence[int
     chains.extend(open_chains)
     modes = []
     for chain in chains:
-        if len(chain) < min_stable:
+        if len(chain) < min_stable or anchor is not None and \
+                all(p.order != anchor for p in chain):
             continue
         f = np.array([p.frequency for p in chain])
         z = np.array([p.damping_ratio for p in chain])
-        shape = chain[-1].shape
+        # the estimate: the mean over the chain; with an anchor, over its orders from the
+        # anchor up (the whole signal subspace; lower orders miss weak components, and orders
+        # a little above the signal rank average the noise down, as in Hua & Sarkar's pencil)
+        full = [p for p in chain if anchor is None or p.order >= anchor]
+        shape = full[-1].shape
         k = int(np.argmax(np.abs(shape)))
         shape = shape * np.exp(-1j * np.angle(shape[k])) / max(abs(shape[k]), 1e-300)
-        modes.append(Mode(float(np.mean(f)), float(np.mean(z)), float(np.std(f, ddof=1)),
-                          float(np.std(z, ddof=1)), shape, len(chain), method, tuple(channels)))
+        modes.append(Mode(float(np.mean([p.frequency for p in full])),
+                          float(np.mean([p.damping_ratio for p in full])),
+                          float(np.std(f, ddof=1)), float(np.std(z, ddof=1)), shape, len(chain),
+                          method, tuple(channels)))
+    if anchor is not None:
+        # each chain began at a distinct pole of the signal subspace: two close modes (a
+        # flutter coalescence: model II at 25 m/s has 13.7 Hz ζ 0.22 beside 14.0 Hz ζ 0.03)
+        # are both kept
+        return sorted(modes, key=lambda m: m.frequency)
     # one mode per frequency cluster: keep the longest chain
     modes.sort(key=lambda m: -m.orders)
     kept: list[Mode] = []
@@ -369,9 +458,31 @@ def identify_free_decay(y: FloatArray, sample_rate: float, *, method: str = "mp"
     if method not in ("mp", "era"):
         raise ValueError(f"method={method!r}: choose 'mp' (matrix pencil) or 'era'")
     model = pencil_model(yp, fs) if method == "mp" else era_model(yp, fs)
-    modes = stabilised_poles(model, range(4, max_order + 1, 2),
-                             method=method, channels=channels)
+    modes = _anchored_modes(model, max_order, method=method, channels=channels)
     return [_rescale(m, scale) for m in modes if m.frequency <= max_frequency]
+
+
+#: orders tried around the anchor r: r − 2·ORDERS_AROUND, …, r, …, r + 2·ORDERS_AROUND
+ORDERS_AROUND = 3
+
+
+def _anchored_modes(model: SubspaceModel, max_order: int, *, method: str,
+                    channels: Sequence[str]) -> list[Mode]:
+    """Modes present at the anchor order r = min(signal rank, ``max_order``) and stable over
+    at least 3 consecutive orders of r − 6, …, r + 6 (step 2) that include r: none when the
+    record is noise (signal rank < 2).
+
+    Below r every direction of the subspace is signal: a heavily damped mode that wanders once
+    weak components join above r is confirmed there. Above r a weak mode that needs all of the
+    signal subspace is confirmed. A noise pole appears only above the signal rank, never at r.
+    """
+    rank = min(model.signal_rank, max_order, model.max_order)
+    if rank < 2:
+        return []
+    orders = [n for n in range(rank - 2 * ORDERS_AROUND, rank + 2 * ORDERS_AROUND + 1, 2)
+              if 2 <= n <= model.max_order]
+    return stabilised_poles(model, orders, min_stable=min(3, len(orders)), anchor=rank,
+                            mac_tol=0.9, method=method, channels=channels)
 
 
 def identify_output_only(y: FloatArray, sample_rate: float, *, max_frequency: float = 40.0,
@@ -381,8 +492,8 @@ def identify_output_only(y: FloatArray, sample_rate: float, *, max_frequency: fl
     yp, fs, scale = prepare(y, sample_rate, max_frequency=max_frequency,
                             oversampling=oversampling)
     nlags = lags or max(max_order, int(round(fs / max(max_frequency, 1e-9) * 4)))
-    modes = stabilised_poles(ssi_model(yp, fs, lags=nlags),
-                             range(4, max_order + 1, 2), method="ssi-cov", channels=channels)
+    modes = _anchored_modes(ssi_model(yp, fs, lags=nlags), max_order, method="ssi-cov",
+                            channels=channels)
     return [_rescale(m, scale) for m in modes if m.frequency <= max_frequency]
 
 

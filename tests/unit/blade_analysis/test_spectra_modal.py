@@ -25,7 +25,8 @@ def test_at1_two_mode_decay_1s_20db(method):
         m = _near(modes, f)
         assert abs(m.frequency - f) < 0.02
         assert abs(m.damping_ratio - z) < 0.001
-        assert m.damping_std < 0.001 and m.orders >= 5
+        # stable over ≥ 4 of the orders around the signal rank (4: here r − 2 … r + 4)
+        assert m.damping_std < 0.001 and m.orders >= 4
 
 
 @pytest.mark.parametrize("method", ["mp", "era"])
