@@ -1,6 +1,6 @@
 """Motion classification: periodic (period-n), quasi-periodic, chaotic, random or indeterminate.
 
-Pure (no rclpy). The decision combines four independent features (analysis.md §3, §5 item 11),
+Pure (no rclpy). The decision combines five independent features (analysis.md §3, §5 item 11),
 because each one alone misleads:
 
 * **Poincaré section** — autonomous motion: the successive maxima of the channel (the section
@@ -11,13 +11,15 @@ because each one alone misleads:
   (correlation method, median over 100 random c ∈ (π/5, 4π/5)), on the section points.
   K ≈ 0 regular, K ≈ 1 chaotic — but also ≈ 1 for noise (Hu et al., PRE 72, 056207, 2005).
 * **Determinism check** — one-step nearest-neighbour prediction error of the delay-embedded
-  section sequence against 19 IAAFT surrogates (Schreiber & Schmitz, PRL 77, 1996), a one-sided
-  rank test at α = 0.05: a linear Gaussian (random) process is not rejected, so noise is never
-  called chaos.
+  section sequence against 19 IAAFT surrogates (Schreiber & Schmitz, PRL 77, 1996): better
+  than every surrogate and by ≥ 5 of their standard deviations, so that noise is never called
+  chaos.
+* **Line count** — how many spectral lines hold 99.5 % of the power above the noise floor: a
+  line spectrum (periodic, quasi-periodic) needs few, chaos and noise a continuum.
 
-Rule: period found (n ≤ ``max_period``) on a line spectrum → periodic; else K < 0.2 →
-quasi-periodic; K > 0.8 and deterministic → chaotic; not deterministic (and K > 0.5 or a
-broadband spectrum) → random; anything else → indeterminate (reported as "aperiodic").
+Rules: see :func:`classify_motion`. The section is taken on the record low-passed at 6 × the
+reference frequency, and the repeat tolerance widens with the noise left in it, so that 5 %
+sensor noise does not hide a period.
 """
 
 from __future__ import annotations
@@ -32,13 +34,16 @@ from scipy.spatial import cKDTree
 
 from .spectra import SpectrumSettings, power_spectrum, spectral_flatness
 
-__all__ = ["Classification", "poincare_maxima", "stroboscopic", "period_count",
+__all__ = ["Classification", "LineSpectrum", "line_spectrum", "noisy_period_count",
+           "poincare_maxima", "stroboscopic", "period_count",
            "zero_one_test", "iaaft_surrogate", "determinism", "classify_motion"]
 
 FloatArray = NDArray[np.float64]
 
-#: Fewest section points the 0-1 and determinism tests are run on.
-MIN_SECTION_POINTS = 48
+#: Fewest section points on which chaos is told from random motion (the 0-1 and determinism
+#: tests): with 50 stroboscopic points the forced Duffing-Ueda attractor is predicted no better
+#: than its surrogates; with 160-200 it is. Below this, a continuous spectrum is "indeterminate".
+MIN_SECTION_POINTS = 100
 
 
 @dataclass(frozen=True)
@@ -162,17 +167,106 @@ def _prediction_error(x: FloatArray, dim: int = 3, exclusion: int = 2) -> float:
 
 
 def determinism(points: FloatArray, *, surrogates: int = 19, seed: int = 0,
-                dim: int = 3) -> tuple[bool, float, float]:
-    """(deterministic, error of the data, smallest surrogate error).
+                dim: int = 3) -> tuple[bool, float, float, float]:
+    """(deterministic, error of the data, smallest surrogate error, z-score).
 
-    Deterministic when the data are predicted better than every one of ``surrogates`` IAAFT
-    surrogates (one-sided rank test, α = 1/(surrogates + 1)).
+    The one-step prediction error of the data against those of ``surrogates`` IAAFT
+    surrogates. Deterministic when the data are predicted better than every surrogate (the
+    rank test of Schreiber & Schmitz, α = 1/(surrogates + 1)) *and* by at least
+    :data:`DETERMINISM_Z` standard deviations of the surrogate errors: the rank test alone calls
+    one random record in twenty deterministic, by construction. On 20-40 s windows chaotic
+    sections (Rössler maxima, Duffing-Ueda stroboscopic points) reach z = 7.5-20, random ones
+    (lightly damped modes driven by noise) at most 2.8.
     """
     p = np.asarray(points, float)
     rng = np.random.default_rng(seed)
     e_data = _prediction_error(p, dim)
-    e_surr = min(_prediction_error(iaaft_surrogate(p, rng), dim) for _ in range(surrogates))
-    return e_data < e_surr, e_data, e_surr
+    e_surr = np.array([_prediction_error(iaaft_surrogate(p, rng), dim) for _ in range(surrogates)])
+    spread = float(np.std(e_surr, ddof=1)) if surrogates > 1 else 0.0
+    z = (float(np.mean(e_surr)) - e_data) / spread if spread > 0 else 0.0
+    return bool(e_data < e_surr.min() and z >= DETERMINISM_Z), e_data, float(e_surr.min()), z
+
+
+#: z-score of the data's prediction error below the surrogates' for "deterministic"
+DETERMINISM_Z = 5.0
+
+
+@dataclass(frozen=True)
+class LineSpectrum:
+    """How much of a record's power lies in spectral lines (a Hann periodogram of the whole
+    window, so that a line is as narrow as the record allows).
+
+    lines : frequencies [Hz] of the fewest peaks whose ±2 bins hold ``LINE_POWER`` of the
+        power above the noise floor, strongest first (at most ``MAX_LINES + 1``: more means
+        a continuous spectrum). floor : the median PSD level (the sensor noise floor).
+    """
+
+    lines: FloatArray
+    floor: float
+    resolution: float
+
+    @property
+    def is_line_spectrum(self) -> bool:
+        return 0 < self.lines.size <= MAX_LINES
+
+
+#: A line spectrum: at most MAX_LINES lines hold LINE_POWER of the power above the noise floor.
+#: Measured on 10-s windows: periodic, period-2 and 2-tone quasi-periodic signals need 1-5 lines
+#: with 0-5 % sensor noise; the Rössler attractor 22-47, white or narrowband random noise 17-65.
+MAX_LINES = 12
+LINE_POWER = 0.995
+
+
+def line_spectrum(x: FloatArray, sample_rate: float, *, halfwidth: int = 2) -> LineSpectrum:
+    """The lines of ``x`` (see :class:`LineSpectrum`)."""
+    x = np.asarray(x, float)
+    f, p = sps.periodogram(x - np.mean(x), fs=sample_rate, window="hann")
+    floor = float(np.median(p))
+    above = np.maximum(p - floor, 0.0)
+    total = float(np.sum(above))
+    peaks, _ = sps.find_peaks(p)
+    peaks = peaks[np.argsort(p[peaks])[::-1]][:MAX_LINES + 1]
+    used = np.zeros(p.size, bool)
+    held, lines = 0.0, []
+    for i in peaks:
+        if total <= 0 or held >= LINE_POWER * total:
+            break
+        band = slice(max(0, i - halfwidth), i + halfwidth + 1)
+        held += float(np.sum(above[band][~used[band]]))
+        used[band] = True
+        lines.append(f[i])
+    if total > 0 and held < LINE_POWER * total:
+        lines.append(math.nan)                      # (more than MAX_LINES: continuous)
+    return LineSpectrum(np.asarray(lines, float), floor, float(f[1] - f[0]) if f.size > 1 else 0.0)
+
+
+def _smoothed(x: FloatArray, sample_rate: float, cutoff: float) -> tuple[FloatArray, float]:
+    """(x low-passed at ``cutoff`` [Hz] with zero phase, the RMS of the noise left in it).
+
+    The residual noise is extrapolated from what the filter removed, as white noise: its RMS
+    scales with √bandwidth. Harmonics above the cutoff count as noise (a safe overestimate).
+    """
+    nyquist = 0.5 * sample_rate
+    if not 0 < cutoff < 0.9 * nyquist or x.size < 64:
+        return x, 0.0
+    sos = sps.butter(4, cutoff, fs=sample_rate, output="sos")
+    smooth = sps.sosfiltfilt(sos, x)
+    removed = float(np.std(x - smooth))
+    return smooth, removed * math.sqrt(cutoff / (nyquist - cutoff))
+
+
+def noisy_period_count(points: FloatArray, tolerance: float, *, max_period: int = 8,
+                       quantile: float = 0.95) -> int | None:
+    """Smallest n ≤ ``max_period`` with the ``quantile`` of |p[k+n] − p[k]| ≤ tolerance (None if
+    none); at least 3n points. A quantile rather than the largest difference: one section
+    point thrown by a noise spike does not hide the period."""
+    p = np.asarray(points, float)
+    for n in range(1, max_period + 1):
+        if p.size < 3 * n:
+            return None
+        if np.quantile(np.abs(p[n:] - p[:-n]), quantile) <= tolerance:
+            return n
+    return None
 
 
 def classify_motion(x: FloatArray, sample_rate: float, *, forcing_period: float | None = None,
@@ -183,38 +277,57 @@ def classify_motion(x: FloatArray, sample_rate: float, *, forcing_period: float 
 
     forcing_period : for forced motion, the section is stroboscopic at this period; otherwise
         the successive maxima. period_tolerance : repeat tolerance as a fraction of the
-        half peak-to-peak amplitude of x.
+        half peak-to-peak amplitude of x, widened to 4√2 × the noise left after smoothing.
+
+    Rules, in order (docs: msg_docs/analysis.md, "Motion classes"):
+
+    1. the section repeats with period n ≤ ``max_period`` (95 % of the differences within
+       tolerance) on a line spectrum → periodic, period n (needs ≥ 3n section points);
+    2. a line spectrum of ≥ 2 lines whose section does not repeat over ≥ 3·``max_period``
+       points → quasi-periodic (never chaotic: chaos needs a continuous spectrum);
+    3. fewer than ``MIN_SECTION_POINTS`` section points → indeterminate;
+    4. 0-1 K > 0.8, deterministic (:func:`determinism`) and a continuous spectrum →
+       chaotic; not deterministic → random; otherwise indeterminate.
     """
     x = np.asarray(x, float)
     f, p = power_spectrum(x, sample_rate, settings)
     flat = spectral_flatness(p)
-    scale = 0.5 * (float(np.max(x)) - float(np.min(x)))
+    lines = line_spectrum(x, sample_rate)
+    reference = 1.0 / forcing_period if forcing_period else (dominant_frequency or (
+        float(lines.lines[0]) if lines.lines.size and np.isfinite(lines.lines[0]) else None))
+    smooth, residual = _smoothed(x, sample_rate, 6.0 * reference) if reference else (x, 0.0)
+    scale = 0.5 * (float(np.max(smooth)) - float(np.min(smooth)))
     reasons: list[str] = []
     if forcing_period is not None:
-        section = stroboscopic(x, sample_rate, forcing_period, phase=0.25)
+        section = stroboscopic(smooth, sample_rate, forcing_period, phase=0.25)
         kind = "stroboscopic"
     else:
         spacing = 0.5 / dominant_frequency if dominant_frequency else 0.0
-        section = poincare_maxima(x, sample_rate, min_distance=spacing)[:, 1]
+        section = poincare_maxima(smooth, sample_rate, min_distance=spacing)[:, 1]
         kind = "maxima"
     n_points = int(section.size)
-    period = period_count(section, period_tolerance * scale, max_period=max_period) \
-        if scale > 0 else None
-    reasons.append(f"{n_points} {kind} section points; flatness {flat:.3g}")
-    if period is not None and flat < flatness_broadband:
-        reasons.append(f"section repeats with period {period}")
+    tolerance = max(period_tolerance * scale, 4.0 * math.sqrt(2.0) * residual)
+    period = noisy_period_count(section, tolerance, max_period=max_period) if scale > 0 else None
+    n_lines = "> %d" % MAX_LINES if not lines.is_line_spectrum else str(lines.lines.size)
+    reasons.append(f"{n_points} {kind} section points; {n_lines} spectral lines hold "
+                   f"{LINE_POWER:.1%} of the power above the noise floor; flatness {flat:.3g}")
+    if period is not None and lines.is_line_spectrum:
+        reasons.append(f"section repeats with period {period} (tolerance {tolerance:.3g})")
         return Classification("periodic", period, None, flat, None, n_points, reasons)
+    if lines.is_line_spectrum and lines.lines.size >= 2 and n_points >= 3 * max_period:
+        reasons.append("a line spectrum whose section does not repeat: incommensurate lines")
+        return Classification("quasi-periodic", None, None, flat, None, n_points, reasons)
     if n_points < MIN_SECTION_POINTS:
-        reasons.append(f"too few section points for the 0-1 test (< {MIN_SECTION_POINTS})")
+        reasons.append(f"too few section points to tell chaos from random motion "
+                       f"(< {MIN_SECTION_POINTS})")
         return Classification("indeterminate", None, None, flat, None, n_points, reasons)
     k = zero_one_test(section)
-    det, e_data, e_surr = determinism(section)
-    reasons.append(f"0-1 K = {k:.3f}; prediction error {e_data:.3g} vs surrogates ≥ {e_surr:.3g}")
-    if k < 0.2:
-        label = "quasi-periodic"
-    elif k > 0.8 and det:
+    det, e_data, e_surr, z = determinism(section)
+    reasons.append(f"0-1 K = {k:.3f}; prediction error {e_data:.3g} vs surrogates ≥ {e_surr:.3g}"
+                   f" (z = {z:.1f}; deterministic from {DETERMINISM_Z:g})")
+    if not lines.is_line_spectrum and k > 0.8 and det:
         label = "chaotic"
-    elif not det and (k > 0.5 or flat > flatness_broadband):
+    elif not det:
         label = "random"
     else:
         label = "indeterminate"

@@ -99,4 +99,4 @@ def test_classify_motion_of_continuous_signals():
     assert classify.classify_motion(rng.standard_normal(20000), FS).label == "random"
     short = qp[:400]          # four cycles: too few section points to judge
     c = classify.classify_motion(short, FS, dominant_frequency=10.0)
-    assert c.label == "indeterminate" and "too few" in c.reasons[-1]
+    assert c.label == "indeterminate" and "too few section points" in c.reasons[-1]
