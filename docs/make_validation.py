@@ -571,6 +571,70 @@ def identification_section(out: dict, lines: list[str]) -> None:
     ]
 
 
+def synthetic_section(out: dict, lines: list[str]) -> None:
+    """Analysis on synthetic records with known answers (issue 15): phantom modes and the
+    motion-class confusion matrix, from ``blade_analysis.synthetic`` (the tests' generators)."""
+    from blade_analysis import modal
+    from blade_analysis.synthetic import (FS, MOTION_CLASSES, NOISE_LEVELS, TRIALS,
+                                          modal_noise_statistics, motion_confusion, white_noise)
+
+    stats = [modal_noise_statistics("mp", 200), modal_noise_statistics("era", 50)]
+    ssi_modes = sum(len(modal.identify_output_only(white_noise(seed), FS)) for seed in range(200))
+    matrix = motion_confusion()
+    out["synthetic"] = {"modal": stats, "ssi_noise_modes": ssi_modes,
+                        "motion": {f"{k[0]} @ {k[1]:g}": dict(v) for k, v in matrix.items()}}
+    lines += [
+        "## 7. Analysis on synthetic records with known answers",
+        "",
+        "Cases unlike analysis.md §6, over many seeds (`blade_analysis.synthetic`; asserted by "
+        "`tests/unit/blade_analysis/test_phantom_modes.py` and `test_motion_confusion.py`).",
+        "",
+        "**Modal identification on noise.** White noise: 4 channels, 4 s at 1 kHz. Noisy decays: "
+        "3 modes (4.3, 11.6, 23 Hz ± 10 %, ζ 0.5-4 %, random shapes over 4 channels), 2 s, white "
+        "sensor noise 2-10 % of each channel's RMS. A phantom is an identified mode more than 2 % "
+        "from every true one. Before the signal-rank anchoring (`blade_analysis.modal`), 35 of 40 "
+        "white-noise records gave a \"mode\" by matrix pencil and 39 of 40 by ERA, and 7 (MP) and "
+        "11 (ERA) phantoms came out of 40 noisy decays.",
+        "",
+        "| method | white-noise records | modes found in them | noisy decays | phantoms | true modes missed | worst Δf/f | worst Δζ |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for st in stats:
+        lines.append(f"| {st['method']} | {st['noise_trials']} | {st['noise_modes']} | "
+                     f"{st['trials']} | {len(st['phantoms'])} | {len(st['missed'])} | "
+                     f"{100 * st['worst_frequency_error']:.3f} % | "
+                     f"{st['worst_damping_error']:.4f} |")
+    lines.append(f"| ssi-cov (output-only) | 200 | {ssi_modes} | — | — | — | — | — |")
+    lines += [
+        "",
+        "The tests assert 0 modes on noise, 0 phantoms, no missed mode, |Δf/f| < 0.5 % and "
+        "|Δζ| < 0.002.",
+        "",
+        "**Motion classes.** Each generator's record with white sensor noise of 0-5 % of its "
+        f"RMS, {TRIALS} seeds per cell; the cell counts the records given their own class "
+        "(periodic ones with the right period) and names any other answer. Windows: 10 s "
+        "(periodic, period-2, quasi-periodic), 20 s (Rössler, random) and 40 s (Duffing-Ueda at "
+        "5 Hz): telling chaos from random motion needs ≥ 100 section points, and a shorter "
+        "record is called indeterminate.",
+        "",
+        "| class | " + " | ".join(f"noise {100 * n:g} %" for n in NOISE_LEVELS) + " |",
+        "|---|" + "---|" * len(NOISE_LEVELS),
+    ]
+    for name in MOTION_CLASSES:
+        cells = []
+        for n in NOISE_LEVELS:
+            tally = matrix[(name, n)]
+            other = ", ".join(f"{v} {k}" for k, v in sorted(tally.items()) if k != "ok")
+            cells.append(f"{tally['ok']}/{TRIALS}" + (f" ({other})" if other else ""))
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "Before this classifier, a period-1 LCO with 1 % noise was called random, period-2 with "
+        "5 % chaotic, and two incommensurate tones chaotic.",
+        "",
+    ]
+
+
 def main() -> None:
     FIG.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
@@ -582,6 +646,7 @@ def main() -> None:
     freeplay_section(out, body)
     forced_section(out, body)
     identification_section(out, body)
+    synthetic_section(out, body)
     elapsed = time.perf_counter() - start
     head = [
         "# Validation against Tang & Dowell (1993)",

@@ -1,0 +1,188 @@
+"""Synthetic records with known answers, for the statistical acceptance of the analysis
+(issue 15): tests/unit/blade_analysis/test_phantom_modes.py, test_motion_confusion.py and
+docs/make_validation.py ("Analysis on synthetic records with known answers") use the same ones.
+
+Pure (numpy, scipy). Each generator takes a ``numpy.random.Generator``; the seeds used by the
+tests and the report are theirs, not analysis.md's (whose cases differ: two modes at 15.8 and
+41 Hz in one channel).
+
+Users rehearsing their own flutter-test software can use them the same way: every record comes
+with its truth.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from functools import lru_cache
+
+import numpy as np
+from scipy import signal as sps
+from scipy.integrate import solve_ivp
+
+from . import classify, modal
+
+__all__ = ["FS", "white_noise", "three_mode_decay", "MOTION_CLASSES", "NOISE_LEVELS",
+           "motion_confusion", "modal_noise_statistics"]
+
+FS = 1000.0
+CHANNELS = 4
+
+
+# ---------------------------------------------------------------------------------- modal
+
+def white_noise(seed: int, seconds: float = 4.0, channels: int = CHANNELS) -> np.ndarray:
+    """(samples, channels) of unit white noise: a record with no mode in it."""
+    return np.random.default_rng(seed).standard_normal((int(seconds * FS), channels))
+
+
+def three_mode_decay(seed: int, seconds: float = 2.0):
+    """(record, [(f, ζ)], noise level): a 3-mode free decay over 4 channels.
+
+    Frequencies 4.3, 11.6 and 23 Hz ± 10 %, ζ 0.5-4 %, random shapes and phases, white sensor
+    noise of 2-10 % of each channel's RMS.
+    """
+    rng = np.random.default_rng(10_000 + seed)
+    t = np.arange(int(seconds * FS)) / FS
+    truth = [(f * rng.uniform(0.9, 1.1), rng.uniform(0.005, 0.04)) for f in (4.3, 11.6, 23.0)]
+    y = np.zeros((t.size, CHANNELS))
+    for f, z in truth:
+        wn = 2 * math.pi * f / math.sqrt(1 - z * z)
+        y += np.outer(np.exp(-z * wn * t) * np.cos(2 * math.pi * f * t + rng.uniform(0, 2 * math.pi)),
+                      rng.uniform(0.3, 1.0, CHANNELS) * rng.choice([-1, 1], CHANNELS))
+    level = rng.uniform(0.02, 0.10)
+    y += level * np.sqrt(np.mean(y ** 2, axis=0)) * rng.standard_normal(y.shape)
+    return y, truth, level
+
+
+def modal_noise_statistics(method: str, trials: int, *,
+                           noise_trials: int | None = None) -> dict[str, object]:
+    """Modes found in ``noise_trials`` (default ``trials``) white-noise records and in
+    ``trials`` noisy 3-mode decays: phantoms (a mode more than 2 % from every true one), missed
+    modes, and the largest errors of the real ones."""
+    noise_trials = trials if noise_trials is None else noise_trials
+    noise_modes = sum(len(modal.identify_free_decay(white_noise(seed), FS, method=method))
+                      for seed in range(noise_trials))
+    phantoms, missed, worst_f, worst_z = [], [], 0.0, 0.0
+    for seed in range(trials):
+        y, truth, level = three_mode_decay(seed)
+        modes = modal.identify_free_decay(y, FS, method=method)
+        for m in modes:
+            if min(abs(m.frequency / f - 1) for f, _ in truth) > 0.02:
+                phantoms.append((seed, round(level, 3), round(m.frequency, 2),
+                                 round(m.damping_ratio, 4)))
+        for f, z in truth:
+            near = [m for m in modes if abs(m.frequency / f - 1) <= 0.02]
+            if not near:
+                missed.append((seed, round(f, 2)))
+                continue
+            worst_f = max(worst_f, abs(near[0].frequency / f - 1))
+            worst_z = max(worst_z, abs(near[0].damping_ratio - z))
+    return {"method": method, "trials": trials, "noise_trials": noise_trials,
+            "noise_modes": noise_modes,
+            "phantoms": phantoms, "missed": missed, "worst_frequency_error": worst_f,
+            "worst_damping_error": worst_z}
+
+
+# --------------------------------------------------------------------------- motion classes
+
+SECONDS = 10.0
+NOISE_LEVELS = (0.0, 0.01, 0.025, 0.05)
+TRIALS = 5                       # per class and noise level
+N = int(SECONDS * FS)
+N_IRREGULAR = 2 * N              # Rössler and random: 20 s (≥ 160 section points)
+N_FORCED = 4 * N                 # Duffing-Ueda at 5 Hz: 40 s (200 stroboscopic points)
+
+
+def _t() -> np.ndarray:
+    return np.arange(N) / FS
+
+
+def periodic(rng):
+    """An LCO-like fundamental 8-16 Hz with 2-5 harmonics (random amplitudes and phases)."""
+    f = rng.uniform(8, 16)
+    x = sum(rng.uniform(0.05, 0.5) ** k * np.sin(2 * np.pi * (k + 1) * f * _t() + rng.uniform(0, 6))
+            for k in range(rng.integers(2, 6)))
+    return x, {"dominant_frequency": f}, ("periodic", 1)
+
+
+def period_two(rng):
+    """A fundamental 8-16 Hz with a subharmonic of relative amplitude 0.2-0.5."""
+    f = rng.uniform(8, 16)
+    x = np.sin(2 * np.pi * f * _t()) + rng.uniform(0.2, 0.5) * np.sin(np.pi * f * _t() + rng.uniform(0, 6))
+    return x, {"dominant_frequency": f}, ("periodic", 2)
+
+
+def quasi_periodic(rng):
+    """Two incommensurate tones (golden ratio), the second at 0.1-1 of the first."""
+    f = rng.uniform(5, 9)
+    x = np.sin(2 * np.pi * f * _t()) + rng.uniform(0.1, 1.0) * np.sin(
+        2 * np.pi * f * (1 + math.sqrt(5)) / 2 * _t() + rng.uniform(0, 6))
+    return x, {"dominant_frequency": f}, ("quasi-periodic", None)
+
+
+@lru_cache(maxsize=None)
+def _rossler(seconds: float = 90.0) -> np.ndarray:
+    scale = 2 * np.pi * 8 / 1.07                     # the attractor's main line → 8 Hz
+    t = np.arange(int(seconds * FS)) / FS * scale
+    sol = solve_ivp(lambda _t, y: [-y[1] - y[2], y[0] + 0.2 * y[1], 0.2 + y[2] * (y[0] - 5.7)],
+                    (0, t[-1]), [1.0, 1.0, 0.0], t_eval=t, rtol=1e-8, atol=1e-8, method="DOP853")
+    return sol.y[0][int(10 * FS):]                   # transient dropped
+
+
+@lru_cache(maxsize=None)
+def _duffing_ueda(seconds: float = 130.0, forcing_hz: float = 5.0) -> np.ndarray:
+    scale = 2 * np.pi * forcing_hz                   # x'' + 0.05x' + x³ = 7.5 cos τ, τ = scale·t
+    t = np.arange(int(seconds * FS)) / FS * scale
+    sol = solve_ivp(lambda tau, y: [y[1], -0.05 * y[1] - y[0] ** 3 + 7.5 * math.cos(tau)],
+                    (0, t[-1]), [1.0, 0.0], t_eval=t, rtol=1e-8, atol=1e-8, method="DOP853")
+    return sol.y[0][int(10 * FS):]
+
+
+def chaotic(rng, n=None):
+    """The Rössler attractor's x (a = b = 0.2, c = 5.7), scaled to an ≈ 8 Hz main line (maxima
+    section), or the forced Duffing-Ueda oscillator (B = 7.5) at 5 Hz (stroboscopic)."""
+    if rng.random() < 0.5:
+        x, n = _rossler(), n or N_IRREGULAR
+        start = rng.integers(0, x.size - n)
+        return x[start:start + n], {"dominant_frequency": 8.0}, ("chaotic", None)
+    x, n = _duffing_ueda(), n or N_FORCED
+    start = rng.integers(0, x.size - n)
+    return x[start:start + n], {"forcing_period": 0.2}, ("chaotic", None)
+
+
+def random_response(rng, n=None):
+    """One or two lightly damped modes (8-22 Hz, ζ 0.005-0.03) driven by white noise."""
+    n = n or N_IRREGULAR
+    x = np.zeros(n)
+    for _ in range(rng.integers(1, 3)):
+        f, z = rng.uniform(8, 22), rng.uniform(0.005, 0.03)
+        wn = 2 * np.pi * f
+        p = np.exp(complex(-z * wn, wn * math.sqrt(1 - z * z)) / FS)
+        drive = rng.standard_normal(n + 5000)
+        x += sps.lfilter([1.0], [1.0, -2 * p.real, abs(p) ** 2], drive)[5000:]
+    return x, {}, ("random", None)
+
+
+MOTION_CLASSES = {"periodic": periodic, "period-2": period_two, "quasi-periodic": quasi_periodic,
+           "chaotic": chaotic, "random": random_response}
+
+
+def motion_confusion(trials: int = TRIALS) -> dict[tuple[str, float], Counter]:
+    """{(class, noise level): Counter of outcomes}: "ok" for the right class (and period),
+    otherwise the description given. Windows: 10 s for the regular classes, 20 s (Rössler,
+    random) and 40 s (Duffing-Ueda), so that the irregular ones hold the ≥ 100 section points
+    that telling chaos from random motion needs."""
+    out: dict[tuple[str, float], Counter] = {}
+    for c, (name, make) in enumerate(MOTION_CLASSES.items()):
+        for j, level in enumerate(NOISE_LEVELS):
+            tally: Counter = Counter()
+            for trial in range(trials):
+                rng = np.random.default_rng([1000 + c, j, trial])
+                x, kwargs, truth = make(rng)
+                x = x + level * np.std(x) * rng.standard_normal(x.size)
+                got = classify.classify_motion(x, FS, **kwargs)
+                ok = (got.label, got.period if truth[1] else None) == truth
+                tally[got.description if not ok else "ok"] += 1
+            out[(name, level)] = tally
+    return out
