@@ -32,7 +32,11 @@ where the subspace holds no noise direction, and stable over 3 consecutive order
 channels).
 The tolerances are looser than the 1 % / 5 % often quoted: heavily damped, weakly excited modes
 such as model II's flap mode at 24 m/s, ζ ≈ 0.14, wander more from order to order.
-The reported spread is the scatter over the stable orders (not a confidence interval).
+Uncertainty (free decays): a residual bootstrap at the anchor order gives each mode's standard
+error (the larger of it and the scatter over the stable orders); :meth:`Mode.interval` gives
+the normal-approximation interval. Its coverage is measured in
+tests/unit/blade_analysis/test_mode_intervals.py. Output-only (SSI-cov) modes carry the
+scatter over orders only.
 
 Units: seconds, Hz; damping ratios ζ (fraction of critical; negative = growing).
 """
@@ -73,7 +77,9 @@ class Pole:
 
 @dataclass(frozen=True)
 class Mode:
-    """A stabilised mode: mean frequency and damping over the stable orders, their spread."""
+    """An identified mode: frequency and damping (mean over its stable orders from the anchor
+    up) and their standard errors: the larger of the residual bootstrap's standard deviation
+    (free decays; ``bootstrap_replicas`` > 0) and the scatter over the stable orders."""
 
     frequency: float
     damping_ratio: float
@@ -83,11 +89,22 @@ class Mode:
     orders: int                           # number of orders it was stable over
     method: str = ""
     channels: tuple[str, ...] = field(default_factory=tuple)
+    bootstrap_replicas: int = 0           # replicas that reproduced it (0: no bootstrap)
+
+    def interval(self, level: float = 0.90) -> tuple[tuple[float, float], tuple[float, float]]:
+        """((f_lo, f_hi), (ζ_lo, ζ_hi)): the two-sided ``level`` interval, normal approximation."""
+        from scipy.stats import norm
+
+        k = float(norm.ppf(0.5 + level / 2))
+        return ((self.frequency - k * self.frequency_std, self.frequency + k * self.frequency_std),
+                (self.damping_ratio - k * self.damping_std,
+                 self.damping_ratio + k * self.damping_std))
 
     def as_dict(self) -> dict[str, object]:
         return {"frequency_hz": self.frequency, "damping_ratio": self.damping_ratio,
                 "frequency_std_hz": self.frequency_std, "damping_std": self.damping_std,
-                "stable_orders": self.orders, "method": self.method,
+                "stable_orders": self.orders, "bootstrap_replicas": self.bootstrap_replicas,
+                "method": self.method,
                 "shape_abs": [float(abs(v)) for v in self.shape],
                 "shape_phase_deg": [float(np.degrees(np.angle(v))) for v in self.shape]}
 
@@ -164,8 +181,10 @@ class SubspaceModel:
 
     def __init__(self, poles_at: Callable[[int], list[Pole]], singular_values: FloatArray,
                  matrix_shape: tuple[int, int], max_order: int,
-                 noise_floor: float | None = None) -> None:
+                 noise_floor: float | None = None,
+                 eigenvalues_at: Callable[[int], ComplexArray] | None = None) -> None:
         self._poles_at = poles_at
+        self.eigenvalues_at = eigenvalues_at     # every discrete eigenvalue z at an order
         self.singular_values = np.asarray(singular_values, float)
         self.matrix_shape = matrix_shape
         self.max_order = int(max_order)
@@ -192,13 +211,16 @@ def _poles_from_z(z: ComplexArray, shapes: ComplexArray, sample_rate: float, ord
 
 
 def pencil_model(y: FloatArray, sample_rate: float, *, pencil: int | None = None,
-                 max_pencil: int = 200) -> SubspaceModel:
+                 max_pencil: int = 200, gram: bool = False) -> SubspaceModel:
     """Matrix pencil (Hua & Sarkar 1990) with one SVD shared by every model order.
 
     y : (K,) or (K, channels) free decay, channels stacked as block rows of the Hankel matrix;
     pencil : L (default min(K/3, ``max_pencil``)). The returned function gives the poles for a
     model order (number of complex exponentials, 2 per oscillatory mode); shapes are the
     complex amplitudes per channel (least squares on the Vandermonde matrix).
+    gram : the right singular vectors from the eigenvectors of HᵀH (3× faster here; the
+    condition number squares, harmless for the dominant directions the poles come from): for
+    the bootstrap replicas.
     """
     y = _as_channels(y)
     k, channels = y.shape
@@ -207,23 +229,39 @@ def pencil_model(y: FloatArray, sample_rate: float, *, pencil: int | None = None
                         for c in range(channels)])
     # (the Hankel is tall: its right singular vectors and values are those of the R of its QR,
     # without forming the tall left factor)
-    _, sv, vh = np.linalg.svd(np.linalg.qr(hankel, mode="r"), full_matrices=False)
-    steps = np.arange(k)
+    if gram:
+        w, vecs = np.linalg.eigh(hankel.T @ hankel)
+        sv, vh = np.sqrt(np.maximum(w[::-1], 0.0)), vecs[:, ::-1].T
+    else:
+        _, sv, vh = np.linalg.svd(np.linalg.qr(hankel, mode="r"), full_matrices=False)
+
+    def eigenvalues(order: int) -> ComplexArray:
+        v = vh[:min(order, L - 1)].conj().T             # (L+1, order)
+        return np.linalg.eigvals(np.linalg.pinv(v[:-1]) @ v[1:])
 
     def poles(order: int) -> list[Pole]:
         order = min(order, L - 1)
-        v = vh[:order].conj().T                         # (L+1, order)
-        z = np.linalg.eigvals(np.linalg.pinv(v[:-1]) @ v[1:])
-        # Vandermonde columns z^k, each scaled by its largest magnitude so that growing
-        # (spurious or fluttering) poles neither overflow nor swamp the least squares.
-        logz = np.log(np.where(z == 0, 1e-300, z))
-        shift = np.maximum(logz.real, 0.0) * (k - 1)
-        vander = np.exp(np.outer(steps, logz) - shift[None, :])   # (K, order)
-        coef, *_ = np.linalg.lstsq(vander, y.astype(complex), rcond=None)
-        amp = coef * np.exp(-shift)[:, None]
+        z = eigenvalues(order)
+        amp, _ = exponential_fit(y, z)
         return _poles_from_z(z, amp.T, sample_rate, order, sample_rate / 2)
 
-    return SubspaceModel(poles, sv, hankel.shape, L - 1)
+    return SubspaceModel(poles, sv, hankel.shape, L - 1, eigenvalues_at=eigenvalues)
+
+
+def exponential_fit(y: FloatArray, z: ComplexArray) -> tuple[ComplexArray, FloatArray]:
+    """(amplitudes (len(z), channels), fitted record (K, channels)): least squares of
+    y_k = Σ a_i z_i^k over the record.
+
+    Vandermonde columns z^k are each scaled by their largest magnitude, so that growing
+    (spurious or fluttering) poles neither overflow nor swamp the least squares.
+    """
+    y = _as_channels(y)
+    steps = np.arange(y.shape[0])
+    logz = np.log(np.where(z == 0, 1e-300, z))
+    shift = np.maximum(logz.real, 0.0) * (y.shape[0] - 1)
+    vander = np.exp(np.outer(steps, logz) - shift[None, :])      # (K, order)
+    coef, *_ = np.linalg.lstsq(vander, y.astype(complex), rcond=None)
+    return coef * np.exp(-shift)[:, None], np.real(vander @ coef)
 
 
 def matrix_pencil(y: FloatArray, sample_rate: float, order: int, *,
@@ -250,16 +288,20 @@ def era_model(y: FloatArray, sample_rate: float, *, rows: int | None = None,
     h0, h1 = h[:, :-1], h[:, 1:]
     u, s, vh = np.linalg.svd(h0, full_matrices=False)
 
-    def poles(order: int) -> list[Pole]:
+    def state_matrix(order: int) -> tuple[FloatArray, FloatArray]:
         order = min(order, s.size)
         uu, ss, vv = u[:, :order], s[:order], vh[:order]
         root = 1.0 / np.sqrt(ss)
-        a = (root[:, None] * (uu.T @ h1 @ vv.T)) * root[None, :]
-        z, psi = np.linalg.eig(a)
-        c = uu[:channels] * np.sqrt(ss)[None, :]
-        return _poles_from_z(z, c @ psi, sample_rate, order, sample_rate / 2)
+        return (root[:, None] * (uu.T @ h1 @ vv.T)) * root[None, :], \
+            uu[:channels] * np.sqrt(ss)[None, :]
 
-    return SubspaceModel(poles, s, h0.shape, s.size)
+    def poles(order: int) -> list[Pole]:
+        a, c = state_matrix(order)
+        z, psi = np.linalg.eig(a)
+        return _poles_from_z(z, c @ psi, sample_rate, min(order, s.size), sample_rate / 2)
+
+    return SubspaceModel(poles, s, h0.shape, s.size,
+                         eigenvalues_at=lambda order: np.linalg.eigvals(state_matrix(order)[0]))
 
 
 def era(y: FloatArray, sample_rate: float, order: int, *, rows: int | None = None) -> list[Pole]:
@@ -447,8 +489,11 @@ def stabilised_poles(identify: Callable[[int], list[Pole]], orders: Sequence[int
 
 def identify_free_decay(y: FloatArray, sample_rate: float, *, method: str = "mp",
                         max_frequency: float = 40.0, max_order: int = 24,
-                        channels: Sequence[str] = (), oversampling: float = 8.0) -> list[Mode]:
-    """Stabilised modes of a free decay (MP or ERA over orders 4, 6, …, ``max_order``).
+                        channels: Sequence[str] = (), oversampling: float = 8.0,
+                        bootstrap: int = 20) -> list[Mode]:
+    """Modes of a free decay by MP or ERA, anchored at the signal rank (at most ``max_order``),
+    with standard errors from ``bootstrap`` residual-bootstrap replicas (0: the scatter over
+    the stable orders only).
 
     The record is centred, scaled per channel and decimated to ≈ ``oversampling`` ×
     ``max_frequency``; shapes are returned in the original channel units.
@@ -458,8 +503,50 @@ def identify_free_decay(y: FloatArray, sample_rate: float, *, method: str = "mp"
     if method not in ("mp", "era"):
         raise ValueError(f"method={method!r}: choose 'mp' (matrix pencil) or 'era'")
     model = pencil_model(yp, fs) if method == "mp" else era_model(yp, fs)
-    modes = _anchored_modes(model, max_order, method=method, channels=channels)
-    return [_rescale(m, scale) for m in modes if m.frequency <= max_frequency]
+    modes = [m for m in _anchored_modes(model, max_order, method=method, channels=channels)
+             if m.frequency <= max_frequency]
+    if modes and bootstrap > 0:
+        modes = _bootstrapped(yp, model, modes, lambda r: pencil_model(r, fs, gram=True),
+                              bootstrap)
+    return [_rescale(m, scale) for m in modes]
+
+
+#: Seed of the residual bootstrap (the same record gives the same intervals, live and offline)
+BOOTSTRAP_SEED = 15
+
+
+def _bootstrapped(y: FloatArray, model: SubspaceModel, modes: list[Mode],
+                  make: Callable[[FloatArray], SubspaceModel], replicas: int) -> list[Mode]:
+    """The modes with standard errors from a residual bootstrap (Efron & Tibshirani 1993,
+    §9.5): the record is refitted by the exponentials of the anchor order; each replica adds
+    the residual back circularly shifted (its spectrum kept) and with a random sign, and is
+    identified again at the same order, by matrix pencil whichever method gave the modes (ERA
+    replicas would cost 10× more; both are subspace estimators of the same poles). A mode's
+    standard error is the larger of the replicas' standard deviation and the scatter over the
+    stable orders."""
+    order = min(model.signal_rank, model.max_order)
+    if model.eigenvalues_at is None or order < 2:
+        return modes
+    _, fitted = exponential_fit(y, model.eigenvalues_at(order))
+    residual = y - fitted
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
+    draws: list[list[tuple[float, float]]] = [[] for _ in modes]
+    for _ in range(replicas):
+        shifted = np.roll(residual, int(rng.integers(residual.shape[0])), axis=0)
+        poles = make(fitted + float(rng.choice([-1.0, 1.0])) * shifted)(order)
+        for i, m in enumerate(modes):
+            near = min(poles, key=lambda p: abs(p.frequency - m.frequency), default=None)
+            if near is not None and abs(near.frequency / m.frequency - 1) < 0.02:
+                draws[i].append((near.frequency, near.damping_ratio))
+    out = []
+    for m, d in zip(modes, draws):
+        if len(d) >= 2:
+            f, z = np.array(d).T
+            m = Mode(m.frequency, m.damping_ratio, max(m.frequency_std, float(np.std(f, ddof=1))),
+                     max(m.damping_std, float(np.std(z, ddof=1))), m.shape, m.orders, m.method,
+                     m.channels, bootstrap_replicas=len(d))
+        out.append(m)
+    return out
 
 
 #: orders tried around the anchor r: r − 2·ORDERS_AROUND, …, r, …, r + 2·ORDERS_AROUND
@@ -500,4 +587,4 @@ def identify_output_only(y: FloatArray, sample_rate: float, *, max_frequency: fl
 def _rescale(m: Mode, scale: FloatArray) -> Mode:
     shape = m.shape * scale
     return Mode(m.frequency, m.damping_ratio, m.frequency_std, m.damping_std, shape, m.orders,
-                m.method, m.channels)
+                m.method, m.channels, m.bootstrap_replicas)

@@ -4,8 +4,9 @@ Three estimators, side by side (analysis.md §2; Dimitriadis & Cooper, J. Aircra
 
 * :func:`damping_extrapolation` — fit ζ of the critical mode against dynamic pressure q
   (linear and quadratic) and extrapolate to ζ = 0. Known to mislead on "hard" (hump-mode)
-  flutter (Kehoe, NASA TM-4720), so it reports its confidence as ``low`` when the two fits
-  disagree, and no speed when neither crosses zero ahead.
+  flutter (Kehoe, NASA TM-4720): it answers "not applicable" when the damping rises with
+  airspeed anywhere (a hump mode), reports ``low`` when the two fits disagree, and no speed
+  when neither crosses zero ahead.
 * :func:`zimmerman_weissenburger` — flutter margin of Zimmerman & Weissenburger (J. Aircraft
   1(4), 1964): from the four poles of the two coupling modes, the characteristic polynomial
   s⁴ + a₁s³ + a₂s² + a₃s + a₄ gives F = a₂(a₃/a₁) − (a₃/a₁)² − a₄ (Routh), ≈ quadratic in q.
@@ -18,6 +19,8 @@ Three estimators, side by side (analysis.md §2; Dimitriadis & Cooper, J. Aircra
 
 Every estimator refuses to predict from fewer than 3 points and gives a standard deviation
 of the predicted speed by Monte Carlo over the stated uncertainties of its inputs (fixed seed).
+Confidence ``high`` needs a spread < 3 % *and* a prediction within 10 % of the highest tested
+airspeed (``medium``: 10 %, 30 %): the spread covers the noise, not the extrapolation.
 :func:`flutter_alarm` flags a prediction within ``margin`` of the current speed.
 """
 
@@ -92,13 +95,27 @@ def _speed_where_fit_crosses_zero(q: FloatArray, values: FloatArray, degree: int
     return None if root is None else math.sqrt(2 * root / density)
 
 
-def _confidence(spread: float | None, speed: float, disagree: bool = False) -> str:
+#: How far beyond the highest tested airspeed a prediction may lie and still be "high"
+#: (resp. "medium") confidence: the Monte Carlo spread covers the measurement noise only, not
+#: the error of the extrapolated trend, which grows with the distance (the issue-15 case: a
+#: damping trend from three plucks extrapolated 41 % too far with a 3 % spread).
+HIGH_REACH = 0.10
+MEDIUM_REACH = 0.30
+
+
+def _confidence(spread: float | None, speed: float, disagree: bool = False, *,
+                highest: float | None = None) -> str:
+    """high: spread < 3 % and within HIGH_REACH of ``highest``; medium: < 10 % (or no input
+    uncertainty) and within MEDIUM_REACH; otherwise low."""
     if disagree:
         return "low"
+    reach = speed / highest - 1.0 if highest else 0.0
     if spread is None or not math.isfinite(spread):
-        return "medium"     # no input uncertainty given: cannot rank it higher
+        return "medium" if reach <= MEDIUM_REACH else "low"   # no input uncertainty given
     rel = spread / speed
-    return "high" if rel < 0.03 else "medium" if rel < 0.10 else "low"
+    if rel < 0.03 and reach <= HIGH_REACH:
+        return "high"
+    return "medium" if rel < 0.10 and reach <= MEDIUM_REACH else "low"
 
 
 def _monte_carlo(solve, draws: list[FloatArray]) -> tuple[float | None, float]:
@@ -131,18 +148,27 @@ def damping_extrapolation(speeds: Sequence[float], damping: Sequence[float],
     def solve(zz: FloatArray, degree: int = 1) -> float | None:
         return _speed_where_fit_crosses_zero(q, zz, degree, density)
 
+    sd = np.asarray(damping_std, float) if damping_std is not None else np.full(n, 1e-3)
+    order = np.argsort(q)
+    zq, sq = z[order], sd[order]
+    rise = np.flatnonzero(np.diff(zq) > 2.0 * np.hypot(sq[1:], sq[:-1]))
+    if rise.size:
+        i = int(rise[-1])
+        return Prediction(method, None, None, "not applicable", n,
+                          f"hump mode: the damping rises from {u[order][i]:g} to "
+                          f"{u[order][i + 1]:g} m/s; a damping trend misleads on such (hard) "
+                          "flutter (Kehoe 1995): use Zimmerman-Weissenburger")
     linear = solve(z, 1)
     quadratic = solve(z, 2) if n >= 4 else None
     if linear is None:
         return Prediction(method, None, None, "none", n,
                           "the damping trend does not cross zero ahead of the test points")
-    sd = np.asarray(damping_std, float) if damping_std is not None else np.full(n, 1e-3)
     rng = np.random.default_rng(0)
     spread, found = _monte_carlo(lambda zz: solve(zz, 1),
                                  [z[None, :] + sd[None, :] * rng.standard_normal((_DRAWS, n))])
     disagree = quadratic is None and n >= 4 or (
         quadratic is not None and abs(quadratic - linear) > 0.1 * linear)
-    conf = _confidence(spread, linear, disagree or found < 0.9)
+    conf = _confidence(spread, linear, disagree or found < 0.9, highest=float(np.max(u)))
     note = (f"linear fit; quadratic {'gives %.2f m/s' % quadratic if quadratic else 'finds no crossing'}"
             if n >= 4 else "linear fit")
     return Prediction(method, linear, spread, conf, n, note)
@@ -201,7 +227,7 @@ def zimmerman_weissenburger(speeds: Sequence[float], modes: Sequence[tuple[float
         rng = np.random.default_rng(0)
         draws = m[None] + s[None] * rng.standard_normal((_DRAWS,) + m.shape)
         spread, found = _monte_carlo(solve, [draws])
-    conf = _confidence(spread, speed, found < 0.9)
+    conf = _confidence(spread, speed, found < 0.9, highest=float(np.max(u)))
     return Prediction(method, speed, spread, conf, n, "quadratic F(q)"
                       + (" (exact through 3 points)" if n == 3 else " (least squares)"))
 
@@ -250,7 +276,8 @@ def envelope_prediction(speeds: Sequence[float], margins: Sequence[float]) -> Pr
         roots = [-b / a for a, b in draws if a < 0]
         roots = [r for r in roots if r > np.max(u)]
         spread = float(np.std(roots, ddof=1)) if len(roots) > 2 else None
-    return Prediction(method, float(root), spread, _confidence(spread, root), n, "linear in U")
+    return Prediction(method, float(root), spread,
+                      _confidence(spread, root, highest=float(np.max(u))), n, "linear in U")
 
 
 def flutter_alarm(predictions: Sequence[Prediction], current_speed: float, margin: float

@@ -23,7 +23,7 @@ from scipy.integrate import solve_ivp
 from . import classify, modal
 
 __all__ = ["FS", "white_noise", "three_mode_decay", "MOTION_CLASSES", "NOISE_LEVELS",
-           "motion_confusion", "modal_noise_statistics"]
+           "motion_confusion", "modal_noise_statistics", "mode_interval_coverage"]
 
 FS = 1000.0
 CHANNELS = 4
@@ -82,6 +82,25 @@ def modal_noise_statistics(method: str, trials: int, *,
             "noise_modes": noise_modes,
             "phantoms": phantoms, "missed": missed, "worst_frequency_error": worst_f,
             "worst_damping_error": worst_z}
+
+
+def mode_interval_coverage(method: str, trials: int, *, level: float = 0.90,
+                           bootstrap: int = 20, first_seed: int = 500) -> dict[str, float]:
+    """How often the ``level`` intervals of :meth:`blade_analysis.modal.Mode.interval` hold the
+    true frequency and damping, over the 3 modes of ``trials`` noisy decays (seeds from
+    ``first_seed``, not those of :func:`modal_noise_statistics`)."""
+    hits_f = hits_z = total = 0
+    for seed in range(first_seed, first_seed + trials):
+        y, truth, _ = three_mode_decay(seed)
+        modes = modal.identify_free_decay(y, FS, method=method, bootstrap=bootstrap)
+        for f, z in truth:
+            m = min(modes, key=lambda m: abs(m.frequency - f))
+            (f_lo, f_hi), (z_lo, z_hi) = m.interval(level)
+            total += 1
+            hits_f += f_lo <= f <= f_hi
+            hits_z += z_lo <= z <= z_hi
+    return {"method": method, "modes": total, "level": level, "bootstrap": bootstrap,
+            "frequency": hits_f / total, "damping": hits_z / total}
 
 
 # --------------------------------------------------------------------------- motion classes

@@ -561,8 +561,9 @@ def identification_section(out: dict, lines: list[str]) -> None:
         f"against the eigen flutter speed {eig.flutter_speed:.2f} m/s "
         f"({pct(zw['speed'], eig.flutter_speed)}; the requirement is 5 %).** Model II's flutter is "
         "a hump mode: the torsion damping rises up to 24 m/s and collapses only near 25 m/s, so the "
-        "damping trend and the envelope function (which follows the least damped decay) find no "
-        "crossing ahead of 24 m/s, and say so, while the Z-W margin, built on the frequency "
+        "damping extrapolation declines (\"not applicable\": the damping rises with airspeed) and the "
+        "envelope function (which follows the least damped decay) finds no crossing ahead of "
+        "24 m/s, and says so, while the Z-W margin, built on the frequency "
         "coalescence of flap 1 and torsion 1, sees it coming. This is Dimitriadis & Cooper's "
         "(2001) finding on hard flutter.",
         "",
@@ -576,12 +577,15 @@ def synthetic_section(out: dict, lines: list[str]) -> None:
     motion-class confusion matrix, from ``blade_analysis.synthetic`` (the tests' generators)."""
     from blade_analysis import modal
     from blade_analysis.synthetic import (FS, MOTION_CLASSES, NOISE_LEVELS, TRIALS,
-                                          modal_noise_statistics, motion_confusion, white_noise)
+                                          modal_noise_statistics, mode_interval_coverage,
+                                          motion_confusion, white_noise)
 
     stats = [modal_noise_statistics("mp", 200), modal_noise_statistics("era", 50)]
+    coverage = [mode_interval_coverage("mp", 60), mode_interval_coverage("era", 20),
+                mode_interval_coverage("mp", 60, bootstrap=0)]
     ssi_modes = sum(len(modal.identify_output_only(white_noise(seed), FS)) for seed in range(200))
     matrix = motion_confusion()
-    out["synthetic"] = {"modal": stats, "ssi_noise_modes": ssi_modes,
+    out["synthetic"] = {"modal": stats, "ssi_noise_modes": ssi_modes, "coverage": coverage,
                         "motion": {f"{k[0]} @ {k[1]:g}": dict(v) for k, v in matrix.items()}}
     lines += [
         "## 7. Analysis on synthetic records with known answers",
@@ -609,6 +613,20 @@ def synthetic_section(out: dict, lines: list[str]) -> None:
         "",
         "The tests assert 0 modes on noise, 0 phantoms, no missed mode, |Δf/f| < 0.5 % and "
         "|Δζ| < 0.002.",
+        "",
+        "**Mode intervals.** How often the 90 % interval (±1.645 standard errors) of each "
+        "identified mode holds the true frequency and damping, over the 3 modes of noisy decays "
+        "of other seeds (500 on). The test allows 0.84-0.97 (binomial σ ≈ 0.022 over 180).",
+        "",
+        "| method | uncertainty | modes | f covered | ζ covered |",
+        "|---|---|---|---|---|",
+    ]
+    for c in coverage:
+        how = (f"residual bootstrap ({c['bootstrap']} replicas) or order scatter"
+               if c["bootstrap"] else "scatter over model orders only (as before)")
+        lines.append(f"| {c['method']} | {how} | {c['modes']} | {c['frequency']:.3f} | "
+                     f"{c['damping']:.3f} |")
+    lines += [
         "",
         "**Motion classes.** Each generator's record with white sensor noise of 0-5 % of its "
         f"RMS, {TRIALS} seeds per cell; the cell counts the records given their own class "

@@ -84,3 +84,31 @@ def test_envelope_margin_falls_with_damping():
               for z in (0.05, 0.02, 0.005, 0.0)]
     assert values[0] > values[1] > values[2] > values[3]
     assert abs(values[3]) < 0.1
+
+
+def test_damping_extrapolation_is_not_applicable_to_a_hump_mode():
+    """Issue 15: on a hump mode (the damping rises, then falls towards flutter) a damping trend
+    from three plucks predicted +41 % with confidence "high"; it now declines."""
+    from blade_analysis.prediction import damping_extrapolation
+
+    p = damping_extrapolation([14.0, 18.0, 21.0], [0.040, 0.060, 0.045], [0.001, 0.001, 0.001])
+    assert p.speed is None and p.confidence == "not applicable" and "hump" in p.message
+    # a rise within the noise is no hump
+    p = damping_extrapolation([14.0, 18.0, 21.0], [0.040, 0.0405, 0.02], [0.001, 0.001, 0.001])
+    assert p.speed is not None
+
+
+@pytest.mark.parametrize("tested, reach_ok", [((10.0, 12.0, 14.0), False),
+                                               ((20.0, 21.0, 22.0), True)])
+def test_high_confidence_only_close_to_the_tested_airspeeds(tested, reach_ok):
+    """A linear ζ(q) crossing at 23 m/s, noise-free: from 10-14 m/s (64 % beyond) the spread is
+    small but the confidence is low; from 20-22 m/s (5 % beyond) it is high."""
+    from blade_analysis.prediction import damping_extrapolation
+
+    q = lambda u: 0.5 * 1.225 * u * u   # noqa: E731
+    zeta = [0.05 * (1 - q(u) / q(23.0)) for u in tested]
+    p = damping_extrapolation(tested, zeta, [1e-5] * 3)
+    assert p.speed == pytest.approx(23.0, rel=1e-6)
+    assert (p.confidence == "high") == reach_ok, p
+    if not reach_ok:
+        assert p.confidence == "low"
