@@ -19,7 +19,7 @@ Three estimators, side by side (analysis.md §2; Dimitriadis & Cooper, J. Aircra
 
 Every estimator refuses to predict from fewer than 3 points and gives a standard deviation
 of the predicted speed by Monte Carlo over the stated uncertainties of its inputs (fixed seed).
-Confidence ``high`` needs a spread < 3 % *and* a prediction within 10 % of the highest tested
+Confidence ``high`` needs a spread < 2 % *and* a prediction within 10 % of the highest tested
 airspeed (``medium``: 10 %, 30 %): the spread covers the noise, not the extrapolation.
 :func:`flutter_alarm` flags a prediction within ``margin`` of the current speed.
 """
@@ -105,15 +105,16 @@ MEDIUM_REACH = 0.30
 
 def _confidence(spread: float | None, speed: float, disagree: bool = False, *,
                 highest: float | None = None) -> str:
-    """high: spread < 3 % and within HIGH_REACH of ``highest``; medium: < 10 % (or no input
-    uncertainty) and within MEDIUM_REACH; otherwise low."""
+    """high: spread < 2 % (its 90 % interval within ± 3.3 %) and within HIGH_REACH of
+    ``highest``; medium: < 10 % (or no input uncertainty) and within MEDIUM_REACH; otherwise
+    low."""
     if disagree:
         return "low"
     reach = speed / highest - 1.0 if highest else 0.0
     if spread is None or not math.isfinite(spread):
         return "medium" if reach <= MEDIUM_REACH else "low"   # no input uncertainty given
     rel = spread / speed
-    if rel < 0.03 and reach <= HIGH_REACH:
+    if rel < 0.02 and reach <= HIGH_REACH:
         return "high"
     return "medium" if rel < 0.10 and reach <= MEDIUM_REACH else "low"
 
@@ -166,11 +167,19 @@ def damping_extrapolation(speeds: Sequence[float], damping: Sequence[float],
     rng = np.random.default_rng(0)
     spread, found = _monte_carlo(lambda zz: solve(zz, 1),
                                  [z[None, :] + sd[None, :] * rng.standard_normal((_DRAWS, n))])
+    # the trend's form is not known: ζ linear in U is the other common reading; half the gap
+    # between the two extrapolations joins the noise spread (measured coverage:
+    # tests/unit/blade_analysis/test_prediction_coverage.py)
+    in_u = _first_root_above(np.polyfit(u, z, 1), float(np.max(u)) * (1 - 1e-9))
+    form = 0.5 * abs(in_u - linear) if in_u is not None else 0.5 * (linear - float(np.max(u)))
+    if spread is not None:
+        spread = math.hypot(spread, form)
     disagree = quadratic is None and n >= 4 or (
         quadratic is not None and abs(quadratic - linear) > 0.1 * linear)
     conf = _confidence(spread, linear, disagree or found < 0.9, highest=float(np.max(u)))
-    note = (f"linear fit; quadratic {'gives %.2f m/s' % quadratic if quadratic else 'finds no crossing'}"
-            if n >= 4 else "linear fit")
+    note = (f"linear fit in q; in U {'%.2f m/s' % in_u if in_u else 'no crossing'}; quadratic "
+            f"{'gives %.2f m/s' % quadratic if quadratic else 'finds no crossing'}"
+            if n >= 4 else f"linear fit in q; in U {'%.2f m/s' % in_u if in_u else 'no crossing'}")
     return Prediction(method, linear, spread, conf, n, note)
 
 

@@ -20,10 +20,11 @@ import numpy as np
 from scipy import signal as sps
 from scipy.integrate import solve_ivp
 
-from . import classify, modal
+from . import classify, modal, prediction
 
 __all__ = ["FS", "white_noise", "three_mode_decay", "MOTION_CLASSES", "NOISE_LEVELS",
-           "motion_confusion", "modal_noise_statistics", "mode_interval_coverage"]
+           "motion_confusion", "modal_noise_statistics", "mode_interval_coverage",
+           "binary_flutter_poles", "flutter_sequence", "prediction_coverage"]
 
 FS = 1000.0
 CHANNELS = 4
@@ -205,3 +206,102 @@ def motion_confusion(trials: int = TRIALS) -> dict[tuple[str, float], Counter]:
                 tally[got.description if not ok else "ok"] += 1
             out[(name, level)] = tally
     return out
+
+
+# ------------------------------------------------------------------------ flutter prediction
+
+#: flutter speed of :func:`binary_flutter_poles` at ρ = 1.2 (where mode 2's ζ crosses zero)
+BINARY_FLUTTER_SPEED = 8.528
+
+
+def binary_flutter_poles(speed: float, density: float = 1.2):
+    """A 2-DOF typical section (analysis.md AT-6): K = diag(ω₁², ω₂²) + q·60·[[0, 1], [−1, −0.3]],
+    C = diag(2ζω) + U·diag(0.6, 0.3), ω = 2π·(10, 15.8), ζ = 0.02; [(f, ζ)] of its two modes,
+    lowest first. Coalescence ("hard") flutter at 8.528 m/s."""
+    w = 2 * math.pi * np.array([10.0, 15.8])
+    q = 0.5 * density * speed ** 2
+    K = np.diag(w ** 2) + q * 60 * np.array([[0.0, 1.0], [-1.0, -0.3]])
+    C = np.diag(2 * 0.02 * w) + speed * np.diag([0.6, 0.3])
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-K, -C]])
+    lam = np.linalg.eigvals(A)
+    lam = sorted(lam[lam.imag > 0], key=lambda v: v.imag)
+    return [(v.imag / (2 * math.pi), -v.real / abs(v)) for v in lam]
+
+
+@lru_cache(maxsize=None)
+def _blade_modes():
+    """Model II's flap 1 and torsion 1 against airspeed (the core's eigenvalues)."""
+    from blade_sim import load_blade
+    from blade_sim.stability import flutter_search
+
+    eig = flutter_search(load_blade("model_II"), np.arange(8.0, 27.01, 0.25))
+    col = int(eig.flutter_mode)
+    other = eig.mode_labels.index("flap 1")
+    return (eig.airspeeds, eig.frequency[:, other], eig.damping[:, other],
+            eig.frequency[:, col], eig.damping[:, col], float(eig.flutter_speed))
+
+
+def flutter_sequence(kind: str, rng, points: int, damping_noise: float,
+                     frequency_noise: float = 0.02):
+    """(speeds, [(f₁, ζ₁, f₂, ζ₂)], stds, true flutter speed, density): a subcritical test
+    sequence of ``points`` airspeeds from 40-60 % to 80-95 % of the flutter speed, with white
+    measurement noise of the given standard deviations (also returned as the stated stds).
+
+    kind: "binary" (the 2-DOF section), "blade" (model II's flap 1 and torsion 1, from the
+    core's eigenvalues), or "soft" (one mode, ζ = ζ₀(1 − (q/q_F)^p), p 0.7-1.5, ζ₀ 2-6 %,
+    V_F 15-30 m/s: a gradual, "soft" flutter, the case damping extrapolation is made for; f₁,
+    ζ₁ repeat it).
+    """
+    lo, hi = rng.uniform(0.4, 0.6), rng.uniform(0.8, 0.95)
+    if kind == "binary":
+        vf, density = BINARY_FLUTTER_SPEED, 1.2
+        speeds = np.linspace(lo, hi, points) * vf
+        clean = [tuple(v for pole in binary_flutter_poles(u) for v in pole) for u in speeds]
+    elif kind == "blade":
+        grid, f1, z1, f2, z2, vf = _blade_modes()
+        density = 1.225
+        speeds = np.linspace(lo, hi, points) * vf
+        clean = [tuple(float(np.interp(u, grid, c)) for c in (f1, z1, f2, z2)) for u in speeds]
+    elif kind == "soft":
+        vf, density = rng.uniform(15, 30), 1.225
+        p, z0 = rng.uniform(0.7, 1.5), rng.uniform(0.02, 0.06)
+        speeds = np.linspace(lo, hi, points) * vf
+        clean = [(10.0, z0 * (1 - (u / vf) ** (2 * p)), 10.0, z0 * (1 - (u / vf) ** (2 * p)))
+                 for u in speeds]
+    else:
+        raise ValueError(f"kind={kind!r}: binary, blade or soft")
+    std = (frequency_noise, damping_noise, frequency_noise, damping_noise)
+    rows = [tuple(v + s * rng.standard_normal() for v, s in zip(row, std)) for row in clean]
+    return speeds, rows, [std] * points, vf, density
+
+
+def prediction_coverage(kind: str, method: str, points: int, damping_noise: float,
+                        trials: int, *, level: float = 0.90, first_seed: int = 0) -> dict:
+    """How often ``method`` ("zw" or "damping")'s ``level`` interval (speed ± z·speed_std) held
+    the true flutter speed over ``trials`` sequences, and the largest error of a prediction
+    given confidence "high"."""
+    from scipy.stats import norm
+
+    k = float(norm.ppf(0.5 + level / 2))
+    covered, predicted, declined, high, worst_high = 0, 0, Counter(), 0, 0.0
+    for trial in range(first_seed, first_seed + trials):
+        rng = np.random.default_rng([points, int(damping_noise * 1e5), trial])
+        speeds, rows, stds, vf, density = flutter_sequence(kind, rng, points, damping_noise)
+        if method == "zw":
+            p = prediction.zimmerman_weissenburger(speeds, rows, stds, density=density)
+        else:
+            crit = [r[3] for r in rows]
+            p = prediction.damping_extrapolation(speeds, crit, [s[3] for s in stds],
+                                                 density=density)
+        if p.speed is None or p.speed_std is None:
+            declined[p.confidence] += 1
+            continue
+        predicted += 1
+        covered += abs(p.speed - vf) <= k * p.speed_std
+        if p.confidence == "high":
+            high += 1
+            worst_high = max(worst_high, abs(p.speed / vf - 1))
+    return {"kind": kind, "method": method, "points": points, "damping_noise": damping_noise,
+            "trials": trials, "predicted": predicted, "declined": dict(declined),
+            "coverage": covered / predicted if predicted else None, "high": high,
+            "worst_high_error": worst_high}

@@ -578,13 +578,19 @@ def synthetic_section(out: dict, lines: list[str]) -> None:
     from blade_analysis import modal
     from blade_analysis.synthetic import (FS, MOTION_CLASSES, NOISE_LEVELS, TRIALS,
                                           modal_noise_statistics, mode_interval_coverage,
-                                          motion_confusion, white_noise)
+                                          motion_confusion, prediction_coverage, white_noise)
 
     stats = [modal_noise_statistics("mp", 200), modal_noise_statistics("era", 50)]
     coverage = [mode_interval_coverage("mp", 60), mode_interval_coverage("era", 20),
                 mode_interval_coverage("mp", 60, bootstrap=0)]
     ssi_modes = sum(len(modal.identify_output_only(white_noise(seed), FS)) for seed in range(200))
     matrix = motion_confusion()
+    predictors = {(kind, method): [prediction_coverage(kind, method, n, z, trials=40)
+                                   for n in (3, 5, 8) for z in (0.001, 0.003)]
+                  for kind, method in (("binary", "zw"), ("blade", "zw"), ("soft", "damping"))}
+    declined = {kind: prediction_coverage(kind, "damping", 5, 0.001, trials=20)
+                for kind in ("binary", "blade")}
+    out["synthetic_predictors"] = {f"{k[0]}/{k[1]}": v for k, v in predictors.items()}
     out["synthetic"] = {"modal": stats, "ssi_noise_modes": ssi_modes, "coverage": coverage,
                         "motion": {f"{k[0]} @ {k[1]:g}": dict(v) for k, v in matrix.items()}}
     lines += [
@@ -649,6 +655,36 @@ def synthetic_section(out: dict, lines: list[str]) -> None:
         "",
         "Before this classifier, a period-1 LCO with 1 % noise was called random, period-2 with "
         "5 % chaotic, and two incommensurate tones chaotic.",
+        "",
+        "**Flutter prediction intervals.** Subcritical sequences of 3, 5 or 8 airspeeds from "
+        "40-60 % to 80-95 % of V_F, damping noise σ_ζ = 0.001 or 0.003 and frequency noise "
+        "0.02 Hz (stated to the predictors as the inputs' uncertainty), 40 trials per cell: the "
+        "2-DOF typical section of AT-6 (coalescence flutter at 8.528 m/s), model II's flap 1 and "
+        "torsion 1 from the core's eigenvalues (25.69 m/s), and a soft single-mode flutter "
+        "ζ = ζ₀(1 − (q/q_F)^p), p 0.7-1.5. Coverage: how often speed ± 1.645 σ held the true "
+        "V_F (the test requires ≥ 0.85 over each row's 240 trials); high: predictions labelled "
+        "high confidence, and the largest error among them (the test requires ≤ 5 %).",
+        "",
+        "| sequence | predictor | coverage per cell (n = 3, 5, 8 × σ_ζ = 0.001, 0.003) | pooled | high | worst high error |",
+        "|---|---|---|---|---|---|",
+    ]
+    for (kind, method), cells in predictors.items():
+        pred = sum(c["predicted"] for c in cells)
+        pooled = sum(c["coverage"] * c["predicted"] for c in cells) / pred
+        per = ", ".join(f"{c['coverage']:.2f}" for c in cells)
+        name = {"zw": "Zimmerman-Weissenburger", "damping": "damping extrapolation"}[method]
+        lines.append(f"| {kind} | {name} | {per} | {pooled:.3f} ({pred}) | "
+                     f"{sum(c['high'] for c in cells)} | "
+                     f"{100 * max(c['worst_high_error'] for c in cells):.1f} % |")
+    lines += [
+        "",
+        "Damping extrapolation on the two coalescence cases (5 points, σ_ζ = 0.001, 20 trials): "
+        + "; ".join(f"{k}: " + ", ".join(f"{v} {why}" for why, v in sorted(c["declined"].items()))
+                    for k, c in declined.items())
+        + " (a hump mode: the damping rises before it falls). Z-W is slightly overconfident "
+        "with 3 points and little noise, where the quadratic F(q) passes exactly through the "
+        "points (the first cells). The envelope function is not in this table: it predicts "
+        "from time records, not from pole sequences.",
         "",
     ]
 
