@@ -7,6 +7,8 @@ import math
 import numpy as np
 from scipy import signal as sps
 
+from blade_analysis.synthetic import binary_flutter_poles  # noqa: F401  (AT-6, one definition)
+
 MODES = ((15.8, 0.02, 1.0), (41.0, 0.01, 0.5))
 
 
@@ -36,16 +38,3 @@ def random_response(duration: float, *, fs: float = 500.0, seed: int = 1,
         q.append(sps.lfilter([1.0], [1.0, -2 * p.real, abs(p) ** 2], rng.standard_normal(n)))
     y = np.column_stack(q) @ np.array([[1.0, 0.6], [0.5, -1.0]]).T
     return y + sensor_noise * np.std(y, axis=0) * rng.standard_normal(y.shape)
-
-
-def binary_flutter_poles(speed: float, density: float = 1.2):
-    """AT-6 binary model: K = diag(ω₁², ω₂²) + q·60·[[0, 1], [−1, −0.3]],
-    C = diag(2ζω) + U·diag(0.6, 0.3); returns [(f, ζ)] of its two modes, lowest first."""
-    w = 2 * math.pi * np.array([10.0, 15.8])
-    q = 0.5 * density * speed ** 2
-    K = np.diag(w ** 2) + q * 60 * np.array([[0.0, 1.0], [-1.0, -0.3]])
-    C = np.diag(2 * 0.02 * w) + speed * np.diag([0.6, 0.3])
-    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-K, -C]])
-    lam = np.linalg.eigvals(A)
-    lam = sorted(lam[lam.imag > 0], key=lambda v: v.imag)
-    return [(v.imag / (2 * math.pi), -v.real / abs(v)) for v in lam]
