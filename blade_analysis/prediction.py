@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from scipy import signal as sps
 
 __all__ = ["Prediction", "damping_extrapolation", "zimmerman_weissenburger",
-           "flutter_margin", "envelope_margin", "envelope_prediction", "flutter_alarm",
+           "flutter_margin", "flutter_margins", "envelope_margin", "envelope_prediction", "flutter_alarm",
            "MIN_POINTS"]
 
 FloatArray = NDArray[np.float64]
@@ -185,18 +185,24 @@ def damping_extrapolation(speeds: Sequence[float], damping: Sequence[float],
 
 def flutter_margin(freq1: float, zeta1: float, freq2: float, zeta2: float) -> float:
     """Zimmerman–Weissenburger F of two modes (Hz, ζ), by Routh on their quartic [s⁻⁴ units]."""
-    poles = []
-    for f, z in ((freq1, zeta1), (freq2, zeta2)):
-        wd = 2 * math.pi * f
-        wn = wd / math.sqrt(max(1.0 - z * z, 1e-12))
-        lam = complex(-z * wn, wd)
-        poles += [lam, lam.conjugate()]
-    a = np.real(np.poly(poles))
-    a1, a2, a3, a4 = a[1:]
-    if a1 == 0:
-        return -math.inf
-    r = a3 / a1
-    return float(a2 * r - r * r - a4)
+    return float(flutter_margins(np.array([[freq1, zeta1, freq2, zeta2]], float))[0])
+
+
+def flutter_margins(rows: FloatArray) -> FloatArray:
+    """:func:`flutter_margin` of every row (..., 4) of (f₁, ζ₁, f₂, ζ₂) at once.
+
+    Each mode's poles are the roots of s² + 2ζω_n s + ω_n² (ω_n = 2πf/√(1 − ζ²)); the quartic
+    is the product of the two: a₁ = b₁ + b₂, a₂ = c₁ + c₂ + b₁b₂, a₃ = b₁c₂ + b₂c₁, a₄ = c₁c₂.
+    """
+    rows = np.asarray(rows, float)
+    f1, z1, f2, z2 = (rows[..., i] for i in range(4))
+    wn1 = 2 * math.pi * f1 / np.sqrt(np.maximum(1.0 - z1 * z1, 1e-12))
+    wn2 = 2 * math.pi * f2 / np.sqrt(np.maximum(1.0 - z2 * z2, 1e-12))
+    b1, c1, b2, c2 = 2 * z1 * wn1, wn1 * wn1, 2 * z2 * wn2, wn2 * wn2
+    a1, a2, a3, a4 = b1 + b2, c1 + c2 + b1 * b2, b1 * c2 + b2 * c1, c1 * c2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = a3 / a1
+        return np.where(a1 == 0, -np.inf, a2 * r - r * r - a4)
 
 
 def zimmerman_weissenburger(speeds: Sequence[float], modes: Sequence[tuple[float, float, float, float]],
@@ -217,7 +223,7 @@ def zimmerman_weissenburger(speeds: Sequence[float], modes: Sequence[tuple[float
     q = _dynamic_pressure(u, density)
 
     def solve(mm: FloatArray) -> float | None:
-        F = np.array([flutter_margin(*row) for row in mm])
+        F = flutter_margins(mm)
         if not np.all(np.isfinite(F)) or F[0] == 0:
             return None
         return _speed_where_fit_crosses_zero(q, F / abs(F[0]), 2, density)
@@ -235,10 +241,37 @@ def zimmerman_weissenburger(speeds: Sequence[float], modes: Sequence[tuple[float
     if np.any(s > 0):
         rng = np.random.default_rng(0)
         draws = m[None] + s[None] * rng.standard_normal((_DRAWS,) + m.shape)
-        spread, found = _monte_carlo(solve, [draws])
+        spread, found = _zw_spread(q, draws, density)
     conf = _confidence(spread, speed, found < 0.9, highest=float(np.max(u)))
     return Prediction(method, speed, spread, conf, n, "quadratic F(q)"
                       + (" (exact through 3 points)" if n == 3 else " (least squares)"))
+
+
+def _zw_spread(q: FloatArray, draws: FloatArray, density: float) -> tuple[float | None, float]:
+    """(std of the flutter speeds, fraction found) over Monte Carlo ``draws`` (D, n, 4) of the
+    modes: :func:`zimmerman_weissenburger`'s solve for every draw at once (a quadratic F(q)
+    per draw, its first real root beyond the highest q)."""
+    F = flutter_margins(draws)                                   # (D, n)
+    good = np.all(np.isfinite(F), axis=1) & (F[:, 0] != 0)
+    if not np.any(good):
+        return None, 0.0
+    F = F[good] / np.abs(F[good, :1])
+    a, b, c = np.polyfit(q, F.T, 2)                              # each (D,)
+    qmax = float(np.max(q)) * (1 - 1e-9)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        disc = b * b - 4 * a * c
+        root = np.sqrt(np.where(disc >= 0, disc, np.nan))
+        r1, r2 = (-b - root) / (2 * a), (-b + root) / (2 * a)
+        linear = -c / b
+    r1 = np.where(a == 0, linear, r1)
+    r2 = np.where(a == 0, np.nan, r2)
+    lo, hi = np.fmin(r1, r2), np.fmax(r1, r2)
+    first = np.where(lo > qmax, lo, np.where(hi > qmax, hi, np.nan))
+    speeds = np.sqrt(2 * first[np.isfinite(first)] / density)
+    fraction = speeds.size / draws.shape[0]
+    if speeds.size < 2:
+        return None, fraction
+    return float(np.std(speeds, ddof=1)), fraction
 
 
 def envelope_margin(y: FloatArray, sample_rate: float, *, trim: float = 0.05) -> float:

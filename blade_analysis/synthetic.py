@@ -62,12 +62,15 @@ def modal_noise_statistics(method: str, trials: int, *,
     ``trials`` noisy 3-mode decays: phantoms (a mode more than 2 % from every true one), missed
     modes, and the largest errors of the real ones."""
     noise_trials = trials if noise_trials is None else noise_trials
-    noise_modes = sum(len(modal.identify_free_decay(white_noise(seed), FS, method=method))
+    # (bootstrap=0: which modes are found, and their estimates, do not depend on the bootstrap,
+    # which only sets the standard errors; mode_interval_coverage tests those)
+    noise_modes = sum(len(modal.identify_free_decay(white_noise(seed), FS, method=method,
+                                                    bootstrap=0))
                       for seed in range(noise_trials))
     phantoms, missed, worst_f, worst_z = [], [], 0.0, 0.0
     for seed in range(trials):
         y, truth, level = three_mode_decay(seed)
-        modes = modal.identify_free_decay(y, FS, method=method)
+        modes = modal.identify_free_decay(y, FS, method=method, bootstrap=0)
         for m in modes:
             if min(abs(m.frequency / f - 1) for f, _ in truth) > 0.02:
                 phantoms.append((seed, round(level, 3), round(m.frequency, 2),
