@@ -14,6 +14,10 @@ import pytest
 
 from blade_analysis.synthetic import mode_interval_coverage
 
+# CPU-bound for tens of seconds: on the ros2 CLI tests' worker (pytest-xdist --dist loadgroup),
+# never beside their `ros2 topic hz` measurement of a real-time rig, which needs a free core
+pytestmark = pytest.mark.xdist_group("ros2cli")
+
 
 @pytest.mark.parametrize("method, trials", [("mp", 60), ("era", 20)])
 def test_ninety_percent_intervals_cover_about_ninety_percent(method, trials):

@@ -28,6 +28,10 @@ from scipy import signal as sps
 from blade_analysis import classify
 from blade_analysis.synthetic import FS, N, TRIALS, chaotic, motion_confusion
 
+# CPU-bound for tens of seconds: on the ros2 CLI tests' worker (pytest-xdist --dist loadgroup),
+# never beside their `ros2 topic hz` measurement of a real-time rig, which needs a free core
+pytestmark = pytest.mark.xdist_group("ros2cli")
+
 
 @pytest.fixture(scope="module")
 def matrix():

@@ -19,6 +19,10 @@ import pytest
 from blade_analysis import modal
 from blade_analysis.synthetic import FS, modal_noise_statistics, white_noise
 
+# CPU-bound for tens of seconds: on the ros2 CLI tests' worker (pytest-xdist --dist loadgroup),
+# never beside their `ros2 topic hz` measurement of a real-time rig, which needs a free core
+pytestmark = pytest.mark.xdist_group("ros2cli")
+
 
 @pytest.mark.parametrize("method, trials", [("mp", 200), ("era", 50)])
 def test_white_noise_gives_no_mode(method, trials):

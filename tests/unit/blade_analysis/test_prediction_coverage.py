@@ -18,6 +18,10 @@ import pytest
 
 from blade_analysis.synthetic import prediction_coverage
 
+# CPU-bound for tens of seconds: on the ros2 CLI tests' worker (pytest-xdist --dist loadgroup),
+# never beside their `ros2 topic hz` measurement of a real-time rig, which needs a free core
+pytestmark = pytest.mark.xdist_group("ros2cli")
+
 CASES = [("binary", "zw"), ("blade", "zw"), ("soft", "damping")]
 
 
