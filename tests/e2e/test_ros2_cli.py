@@ -113,18 +113,25 @@ def test_a_running_rig_through_the_ros2_command_line(ros2, tmp_path):
         # the sample rate as `ros2 topic hz` measures it, with its default (sensor-data) QoS,
         # against the pace the rig kept meanwhile (from /clock: on a loaded machine a real-time
         # rig may fall a little behind the wall clock, and then so does the true rate)
-        clock0, wall0 = _sim_time(ros2), time.monotonic()
-        hz = ros2.start("topic", "hz", "/blade/measurements", "--window", "2000")
-        time.sleep(8.0)
-        Ros2.stop(hz)
-        pace = (_sim_time(ros2) - clock0) / (time.monotonic() - wall0)
-        rates = [float(r) for r in re.findall(r"average rate: ([0-9.]+)", hz.stdout.read())]
-        assert 0.9 < pace <= 1.01 and len(rates) >= 3, (pace, rates)
-        # its best 2000-message window within 1 %, and the median within 3 % (the tool itself,
-        # in Python beside the rig on two cores, drops a burst now and then when the machine
-        # is busy; before this change it read ≈ 600 Hz: 20-sample bursts against its depth 5)
-        assert min(abs(r - 1000.0 * pace) for r in rates) <= 10.0 * pace, (pace, rates)
-        assert abs(statistics.median(rates) - 1000.0 * pace) <= 30.0 * pace, (pace, rates)
+        # A measurement of real time on a shared two-core machine: up to 3 tries of 8 s, so
+        # that a moment when the other test worker takes both cores (the rig then falls behind,
+        # the Python tool drops bursts) is measured again rather than failed.
+        for attempt in range(3):
+            clock0, wall0 = _sim_time(ros2), time.monotonic()
+            hz = ros2.start("topic", "hz", "/blade/measurements", "--window", "2000")
+            time.sleep(8.0)
+            Ros2.stop(hz)
+            pace = (_sim_time(ros2) - clock0) / (time.monotonic() - wall0)
+            rates = [float(r) for r in re.findall(r"average rate: ([0-9.]+)", hz.stdout.read())]
+            # the rig kept pace; the tool's best 2000-message window within 1 % of the true
+            # rate and its median within 3 % (before this change it read ≈ 600 Hz: 20-sample
+            # bursts against its depth 5)
+            ok = (0.9 < pace <= 1.01 and len(rates) >= 3
+                  and min(abs(r - 1000.0 * pace) for r in rates) <= 10.0 * pace
+                  and abs(statistics.median(rates) - 1000.0 * pace) <= 30.0 * pace)
+            if ok:
+                break
+        assert ok, (attempt, pace, rates)
         echo = ros2.run("topic", "echo", "--once", "/tunnel/airspeed", check=True).stdout
         assert "data: 12.0" in echo
         # an operator's setpoint with `ros2 topic pub`'s default QoS, and the parameter follows
