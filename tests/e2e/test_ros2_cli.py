@@ -227,7 +227,10 @@ def test_a_namespace_moves_the_whole_rig_and_late_subscribers_get_the_results(ro
         time.sleep(10.0)
         point = ros2.run("topic", "echo", "--once", "/rig7/analysis/points", timeout=60)
         assert point.returncode == 0 and "airspeed_m_s" in point.stdout, point
-        assert re.search(r"key: airspeed_m_s\s+value: '15(\.0)?'", point.stdout), point.stdout
+        # the 15 m/s point (its mean airspeed over the plateau: a few samples of the final
+        # ramp-down within the airspeed tolerance can move it by 0.01 m/s)
+        found = re.search(r"key: airspeed_m_s\s+value: '([0-9.]+)'", point.stdout)
+        assert found and abs(float(found.group(1)) - 15.0) <= 0.05, point.stdout
         assert "decaying" in point.stdout
     finally:
         for node in nodes:
