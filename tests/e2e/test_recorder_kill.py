@@ -34,7 +34,10 @@ from std_msgs.msg import Float64MultiArray
 from blade_analysis.bagio import BagError, bag_info, read_measurements, recover
 from blade_sim.ros import interfaces as itf
 
-pytestmark = [pytest.mark.timeout(420), pytest.mark.xdist_group("realtime")]
+# A real-time measurement: on the worker of the ros2 CLI tests and the CPU-bound statistical
+# tests (pytest-xdist --dist loadgroup), so that none of them runs beside it; with a statistical
+# test at 100 % of the other core the recorder fell 1.8 s behind its subscription once
+pytestmark = [pytest.mark.timeout(420), pytest.mark.xdist_group("ros2cli")]
 
 KILLS = int(os.environ.get("BLADE_TUNNEL_KILLS", "20"))
 #: what a kill may lose, as the README states it: the chunk being filled (the recorder's

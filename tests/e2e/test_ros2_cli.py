@@ -126,8 +126,7 @@ def test_a_running_rig_through_the_ros2_command_line(ros2, tmp_path):
             # the rig kept pace; the tool's best 2000-message window within 2 % of the true
             # rate and its median within 5 % (before the 200 Hz ticks it read ≈ 600 Hz:
             # 20-sample bursts against its depth 5). The tool is Python taking 1000 messages a
-            # second: beside the other test worker it loses a few (medians 3-7 % low seen), on
-            # an idle machine it reads within 1 % (README)
+            # second: beside the other test worker it loses a few (medians 3-7 % low seen)
             ok = (0.9 < pace <= 1.01 and len(rates) >= 3
                   and min(abs(r - 1000.0 * pace) for r in rates) <= 20.0 * pace
                   and abs(statistics.median(rates) - 1000.0 * pace) <= 50.0 * pace)
