@@ -23,6 +23,7 @@ from pathlib import Path
 import pytest
 
 from blade_analysis.bagio import bag_info, read_measurements
+from procs import alive, descendants as _descendants
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -39,31 +40,6 @@ points:
     dwell: 2.5
     excitation: {type: pluck, amplitude_deg: 1.0, start: 0.4}
 """
-
-
-def _children(pid: int) -> set[int]:
-    """Every live descendant of ``pid`` (from /proc: parent links)."""
-    parents: dict[int, int] = {}
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                stat = (entry / "stat").read_text()
-            except OSError:
-                continue
-            parents[int(entry.name)] = int(stat.rsplit(")", 1)[1].split()[1])
-    found, frontier = set(), {pid}
-    while frontier:
-        frontier = {p for p, parent in parents.items() if parent in frontier} - found
-        found |= frontier
-    return found
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
 
 
 @pytest.mark.parametrize("processes", [False, True], ids=["one_process", "processes"])
@@ -95,7 +71,7 @@ def test_an_interrupted_campaign_reports_and_leaves_nothing_behind(tmp_path, sig
     try:
         assert started.wait(timeout=120), "".join(lines)
         time.sleep(delay)
-        descendants = _children(proc.pid)
+        descendants = _descendants(proc.pid)
         proc.send_signal(sig)
         try:
             code = proc.wait(timeout=150)
@@ -138,7 +114,7 @@ def test_an_interrupted_campaign_reports_and_leaves_nothing_behind(tmp_path, sig
         assert summary["run"]["mode"] == "separate processes"
     # nothing outlives the runner: nodes, analyzer workers, their children
     deadline = time.monotonic() + 10
-    while any(_alive(p) for p in descendants) and time.monotonic() < deadline:
+    while any(alive(p) for p in descendants) and time.monotonic() < deadline:
         time.sleep(0.2)
-    left = [p for p in descendants if _alive(p)]
-    assert not left, [Path(f"/proc/{p}/cmdline").read_text() for p in left if _alive(p)]
+    left = [p for p in descendants if alive(p)]
+    assert not left, [Path(f"/proc/{p}/cmdline").read_text() for p in left if alive(p)]

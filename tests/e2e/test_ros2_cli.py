@@ -13,10 +13,10 @@ import re
 import signal
 import statistics
 import time
-from pathlib import Path
 
 import pytest
 
+from procs import alive, children
 from ros2cli import REPO, ROS2CLI, Ros2, make_ros2_venv
 
 pytestmark = [pytest.mark.timeout(400),
@@ -170,34 +170,14 @@ def test_a_running_rig_through_the_ros2_command_line(ros2, tmp_path):
     assert _numba_caches() == before     # nothing of the checkout was imported or compiled
 
 
-def _children(pid: int) -> list[int]:
-    out = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == pid:
-            out.append(int(stat.parent.name))
-    return out
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
-
-
 def test_sigterm_to_ros2_run_does_not_orphan_the_node(ros2):
     run = ros2.start("run", "blade_sim", "simulator")
     try:
-        assert ros2.wait_for(lambda: _children(run.pid), 20.0)
-        node = _children(run.pid)[0]
+        assert ros2.wait_for(lambda: children(run.pid), 20.0)
+        node = children(run.pid)[0]
         time.sleep(2.0)                            # the node is up
         os.kill(run.pid, signal.SIGTERM)           # to ros2 run only, not its process group
-        assert ros2.wait_for(lambda: not _alive(node), 20.0)   # the node follows its parent
+        assert ros2.wait_for(lambda: not alive(node), 20.0)   # the node follows its parent
     finally:
         Ros2.stop(run, signal.SIGKILL)
 

@@ -18,16 +18,11 @@ from blade_excitation.programme import MAX_CAM_AMPLITUDE, ProgrammeError, parse_
 from blade_sim.errors import BladeSimError
 from blade_sim.params import ParameterError, load_blade
 from blade_sim.tunnel import MAX_AIRSPEED
+from strategies import anything
 
 SETTINGS = settings(max_examples=60, deadline=None, derandomize=True,  # reproducible in CI
                     suppress_health_check=[HealthCheck.too_slow])
 
-anything = st.recursive(
-    st.none() | st.booleans() | st.integers(-10**6, 10**6) | st.floats(allow_nan=True)
-    | st.text(max_size=12),
-    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=10), inner,
-                                                                 max_size=4),
-    max_leaves=12)
 
 
 @SETTINGS

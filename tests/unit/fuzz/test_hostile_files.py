@@ -15,6 +15,7 @@ from blade_excitation.campaign import CampaignError, load_campaign, parse_campai
 from blade_excitation.programme import ProgrammeError, load_programme
 from blade_sim.params import ParameterError, load_blade, shipped_blade_path
 from blade_sim.textfiles import MAX_YAML_NODES, InputFileError, load_yaml
+from strategies import anything
 
 SETTINGS = settings(max_examples=60, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
@@ -143,12 +144,6 @@ def test_random_bytes_as_any_file_give_only_the_documented_errors(tmp_path, data
             pass
 
 
-anything = st.recursive(
-    st.none() | st.booleans() | st.integers(-10**6, 10**6) | st.floats(allow_nan=True)
-    | st.text(max_size=12),
-    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=10), inner,
-                                                                max_size=4),
-    max_leaves=12)
 
 
 @SETTINGS
