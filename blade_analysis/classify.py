@@ -34,8 +34,7 @@ from scipy.spatial import cKDTree
 
 from .spectra import SpectrumSettings, power_spectrum, spectral_flatness
 
-__all__ = ["Classification", "LineSpectrum", "line_spectrum", "noisy_period_count",
-           "poincare_maxima", "stroboscopic", "period_count",
+__all__ = ["Classification", "LineSpectrum", "line_spectrum", "poincare_maxima", "stroboscopic", "period_count",
            "zero_one_test", "iaaft_surrogate", "determinism", "classify_motion"]
 
 FloatArray = NDArray[np.float64]
@@ -94,16 +93,19 @@ def stroboscopic(x: FloatArray, sample_rate: float, period: float, *, phase: flo
     return np.interp(t, np.arange(x.size) / sample_rate, x)
 
 
-def period_count(points: FloatArray, tolerance: float, *, max_period: int = 8) -> int | None:
-    """Smallest n ≤ ``max_period`` with |p[k+n] − p[k]| ≤ tolerance for all k (None if none).
+def period_count(points: FloatArray, tolerance: float, *, max_period: int = 8,
+                 quantile: float = 1.0) -> int | None:
+    """Smallest n ≤ ``max_period`` with the ``quantile`` of |p[k+n] − p[k]| ≤ tolerance (None
+    if none); 1.0: every difference.
 
-    Needs at least 3 n points so that the repetition is seen twice.
+    Needs at least 3 n points so that the repetition is seen twice. A quantile below 1 (the
+    classifier uses 0.95): one section point thrown by a noise spike does not hide the period.
     """
     p = np.asarray(points, float)
     for n in range(1, max_period + 1):
         if p.size < 3 * n:
             return None
-        if np.max(np.abs(p[n:] - p[:-n])) <= tolerance:
+        if np.quantile(np.abs(p[n:] - p[:-n]), quantile) <= tolerance:
             return n
     return None
 
@@ -255,23 +257,9 @@ def _smoothed(x: FloatArray, sample_rate: float, cutoff: float) -> tuple[FloatAr
     return smooth, removed * math.sqrt(cutoff / (nyquist - cutoff))
 
 
-def noisy_period_count(points: FloatArray, tolerance: float, *, max_period: int = 8,
-                       quantile: float = 0.95) -> int | None:
-    """Smallest n ≤ ``max_period`` with the ``quantile`` of |p[k+n] − p[k]| ≤ tolerance (None if
-    none); at least 3n points. A quantile rather than the largest difference: one section
-    point thrown by a noise spike does not hide the period."""
-    p = np.asarray(points, float)
-    for n in range(1, max_period + 1):
-        if p.size < 3 * n:
-            return None
-        if np.quantile(np.abs(p[n:] - p[:-n]), quantile) <= tolerance:
-            return n
-    return None
-
-
 def classify_motion(x: FloatArray, sample_rate: float, *, forcing_period: float | None = None,
                     dominant_frequency: float | None = None, period_tolerance: float = 0.02,
-                    max_period: int = 8, flatness_broadband: float = 0.3,
+                    max_period: int = 8,
                     settings: SpectrumSettings = SpectrumSettings()) -> Classification:
     """Classify a stationary window of one channel (transients already cut).
 
@@ -307,7 +295,8 @@ def classify_motion(x: FloatArray, sample_rate: float, *, forcing_period: float 
         kind = "maxima"
     n_points = int(section.size)
     tolerance = max(period_tolerance * scale, 4.0 * math.sqrt(2.0) * residual)
-    period = noisy_period_count(section, tolerance, max_period=max_period) if scale > 0 else None
+    period = period_count(section, tolerance, max_period=max_period, quantile=0.95) \
+        if scale > 0 else None
     n_lines = "> %d" % MAX_LINES if not lines.is_line_spectrum else str(lines.lines.size)
     reasons.append(f"{n_points} {kind} section points; {n_lines} spectral lines hold "
                    f"{LINE_POWER:.1%} of the power above the noise floor; flatness {flat:.3g}")
