@@ -267,7 +267,7 @@ def classify_motion(x: FloatArray, sample_rate: float, *, forcing_period: float 
         the successive maxima. period_tolerance : repeat tolerance as a fraction of the
         half peak-to-peak amplitude of x, widened to 4√2 × the noise left after smoothing.
 
-    Rules, in order (docs: msg_docs/analysis.md, "Motion classes"):
+    Rules, in order (docs: msg_docs/nodes/analyzer.md, "Motion classes"):
 
     1. the section repeats with period n ≤ ``max_period`` (95 % of the differences within
        tolerance) on a line spectrum → periodic, period n (needs ≥ 3n section points);
