@@ -99,6 +99,7 @@ class Campaign:
     ramp_rate: float = 10.0
     initial_airspeed: float = 0.0     # the tunnel runs at this speed when the blade starts at rest
     noise: dict[str, float] = field(default_factory=dict)
+    turbulence: dict[str, Any] = field(default_factory=dict)  # intensity, length_scale, seed
     safety: SafetyLimits = field(default_factory=SafetyLimits)
     analysis: dict[str, Any] = field(default_factory=dict)
     programme: TestProgramme = field(default_factory=lambda: TestProgramme(()))
@@ -160,6 +161,7 @@ class Campaign:
         if self.freeplay_half_width is not None:
             params["freeplay_half_width"] = self.freeplay_half_width
         params.update({f"noise_{k}": v for k, v in self.noise.items()})
+        params.update({f"turbulence_{k}": v for k, v in self.turbulence.items()})
         return params
 
     def analyzer_parameters(self) -> dict[str, Any]:
@@ -320,10 +322,23 @@ def parse_campaign(text: str, path: str | Path = "<campaign>") -> Campaign:
     stream = top.get("stream", "blocks")
     if stream not in ("blocks", "samples"):
         raise ctx.error("stream", f"must be blocks or samples, got {stream!r}")
-    tunnel = _mapping(ctx, top.get("tunnel"), "tunnel", {"ramp_rate", "initial_airspeed"})
+    tunnel = _mapping(ctx, top.get("tunnel"), "tunnel",
+                      {"ramp_rate", "initial_airspeed", "turbulence"})
     ramp = _number(ctx, tunnel.get("ramp_rate", 10.0), "tunnel.ramp_rate", low=0.01, high=50.0)
     initial_airspeed = _number(ctx, tunnel.get("initial_airspeed", 0.0), "tunnel.initial_airspeed",
                                low=0.0, high=MAX_AIRSPEED)
+    gusts = _mapping(ctx, tunnel.get("turbulence"), "tunnel.turbulence",
+                     {"intensity", "length_scale", "seed"})
+    turbulence = {
+        "intensity": _number(ctx, gusts.get("intensity", 0.0), "tunnel.turbulence.intensity",
+                             low=0.0, high=0.2),
+        "length_scale": _number(ctx, gusts.get("length_scale", 0.2),
+                                "tunnel.turbulence.length_scale", low=0.001, high=100.0),
+        "seed": gusts.get("seed", 0)}
+    if isinstance(turbulence["seed"], bool) or not isinstance(turbulence["seed"], int) \
+            or not 0 <= turbulence["seed"] < 2**31:
+        raise ctx.error("tunnel.turbulence.seed", f"must be an integer 0 … 2147483647, "
+                        f"got {turbulence['seed']!r}")
     sensors = _mapping(ctx, top.get("sensors"), "sensors",
                        {"noise_angle", "noise_deflection", "noise_strain"})
     noise = {k.removeprefix("noise_"): _number(ctx, v, f"sensors.{k}", low=0.0, high=0.1)
@@ -412,7 +427,7 @@ def parse_campaign(text: str, path: str | Path = "<campaign>") -> Campaign:
                     sample_rate=sample_rate, mode=mode, rate_factor=rate, stream=stream,
                     ramp_rate=ramp,
                     initial_airspeed=initial_airspeed,
-                    noise=noise, safety=safety, analysis=analysis, programme=programme,
+                    noise=noise, turbulence=turbulence, safety=safety, analysis=analysis, programme=programme,
                     labels=tuple(labels), paper=dict(paper),
                     theory=theory)
 

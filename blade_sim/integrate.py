@@ -134,15 +134,17 @@ def _evaluate(signal: object, times: FloatArray) -> tuple[FloatArray, FloatArray
 
 def _stage_excitation(system: BladeSystem, start_time: float, first_step: int, steps: int,
                       h: float) -> FloatArray:
-    """(θ, v̇_b, v̈_b) at the RK4 stage times (t, t + h/2, t + h) of ``steps`` substeps from
-    substep ``first_step``: array (steps, 3 stages, 3 channels), for the compiled kernels."""
+    """(θ, v̇_b, v̈_b, w_g) at the RK4 stage times (t, t + h/2, t + h) of ``steps`` substeps
+    from substep ``first_step``: array (steps, 3 stages, 4 channels), for the compiled kernels
+    (w_g: the vertical gust of the tunnel turbulence, :mod:`blade_sim.turbulence`)."""
     index = first_step + np.arange(steps, dtype=float)
     flat = (np.stack([index, index + 0.5, index + 1.0], axis=1) * h + start_time).ravel()
-    exc = np.empty((steps, 3, 3))
+    exc = np.empty((steps, 3, 4))
     exc[:, :, 0] = _evaluate(system.excitation.pitch, flat)[0].reshape(-1, 3)
     _vb, vb_dot, vb_ddot = _evaluate(system.excitation.lateral, flat)
     exc[:, :, 1] = vb_dot.reshape(-1, 3)
     exc[:, :, 2] = vb_ddot.reshape(-1, 3)
+    exc[:, :, 3] = _evaluate(system.excitation.gust, flat)[0].reshape(-1, 3)
     return exc
 
 
@@ -222,7 +224,7 @@ class Integrator:
         exc = self.system.excitation
         _vb, vb_dot, vb_ddot = exc.lateral_at(t)
         return kernel.rhs(self._kernel_model(), self.system.airspeed, y, exc.pitch_at(t),
-                          vb_dot, vb_ddot)
+                          vb_dot, vb_ddot, exc.gust_at(t))
 
     @property
     def time(self) -> float:
@@ -235,10 +237,10 @@ class Integrator:
             from . import kernel
 
             exc = self.system.excitation
-            stages = np.empty((3, 3))
+            stages = np.empty((3, 4))
             for row, ts in enumerate((t, t + 0.5 * h, t + h)):
                 _vb, vb_dot, vb_ddot = exc.lateral_at(ts)
-                stages[row] = exc.pitch_at(ts), vb_dot, vb_ddot
+                stages[row] = exc.pitch_at(ts), vb_dot, vb_ddot, exc.gust_at(ts)
             return kernel.rk4_step(self._kernel_model(), float(self.system.airspeed), y, h, stages)
         f = self._rhs
         k1 = f(t, y)

@@ -200,11 +200,12 @@ def new_workspace(km: KernelModel) -> FloatArray:
 
 @njit(**_JIT)
 def rhs(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
-        table_velocity: float, table_acceleration: float) -> FloatArray:
-    """ẏ for state ``y`` with the excitation values (θ, v̇_b, v̈_b) at that instant."""
+        table_velocity: float, table_acceleration: float, gust: float = 0.0) -> FloatArray:
+    """ẏ for state ``y`` with the excitation values (θ, v̇_b, v̈_b) and the vertical gust
+    w_g [m/s] at that instant."""
     ydot = np.empty(y.size)
     rhs_into(km, airspeed, y, cam_pitch, table_velocity, table_acceleration, ydot,
-             new_workspace(km))
+             new_workspace(km), gust)
     return ydot
 
 
@@ -245,8 +246,10 @@ def _solve_in_place(m: FloatArray, x: FloatArray) -> None:
 @njit(**_INLINE)
 def rhs_into(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
              table_velocity: float, table_acceleration: float, ydot: FloatArray,
-             work: FloatArray) -> None:
-    """:func:`rhs` written into ``ydot``, with ``work`` (:func:`new_workspace`) as scratch."""
+             work: FloatArray, gust: float) -> None:
+    """:func:`rhs` written into ``ydot``, with ``work`` (:func:`new_workspace`) as scratch.
+    ``gust`` is the vertical gust w_g [m/s] (upward), uniform over the span: it enters the
+    inflow as a downward blade velocity (BladeSystem._affine_parts)."""
     n = km.n
     n3 = 3 * n
     nn = km.nn
@@ -316,7 +319,7 @@ def rhs_into(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
     R = km.span
     for l in range(nn):
         vdot = table_velocity
-        wdot = 0.0
+        wdot = -gust
         phi = 0.0
         phi_dot = 0.0
         for j in range(n):
@@ -428,23 +431,23 @@ def _rk4_into(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArra
     """One RK4 step into ``out``; ``stages`` is (5, size) scratch, ``exc`` as in :func:`rk4_step`."""
     size = y.size
     k1, k2, k3, k4, tmp = stages[0], stages[1], stages[2], stages[3], stages[4]
-    rhs_into(km, U, y, exc[0, 0], exc[0, 1], exc[0, 2], k1, work)
+    rhs_into(km, U, y, exc[0, 0], exc[0, 1], exc[0, 2], k1, work, exc[0, 3])
     for i in range(size):
         tmp[i] = y[i] + 0.5 * h * k1[i]
-    rhs_into(km, U, tmp, exc[1, 0], exc[1, 1], exc[1, 2], k2, work)
+    rhs_into(km, U, tmp, exc[1, 0], exc[1, 1], exc[1, 2], k2, work, exc[1, 3])
     for i in range(size):
         tmp[i] = y[i] + 0.5 * h * k2[i]
-    rhs_into(km, U, tmp, exc[1, 0], exc[1, 1], exc[1, 2], k3, work)
+    rhs_into(km, U, tmp, exc[1, 0], exc[1, 1], exc[1, 2], k3, work, exc[1, 3])
     for i in range(size):
         tmp[i] = y[i] + h * k3[i]
-    rhs_into(km, U, tmp, exc[2, 0], exc[2, 1], exc[2, 2], k4, work)
+    rhs_into(km, U, tmp, exc[2, 0], exc[2, 1], exc[2, 2], k4, work, exc[2, 3])
     for i in range(size):
         out[i] = y[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
 
 
 @njit(**_JIT)
 def rk4_step(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArray) -> FloatArray:
-    """One RK4 step; ``exc`` is (3 stages: t, t+h/2, t+h) × (θ, v̇_b, v̈_b)."""
+    """One RK4 step; ``exc`` is (3 stages: t, t+h/2, t+h) × (θ, v̇_b, v̈_b, w_g)."""
     work = new_workspace(km)
     stages = np.empty((5, y.size))
     out = np.empty(y.size)
@@ -533,7 +536,7 @@ def _sub_excitation(exc: FloatArray, start: float, end: float, out: FloatArray) 
         l0 = 2.0 * (s - 0.5) * (s - 1.0)
         l1 = -4.0 * s * (s - 1.0)
         l2 = 2.0 * s * (s - 0.5)
-        for ch in range(3):
+        for ch in range(exc.shape[1]):
             out[row, ch] = l0 * exc[0, ch] + l1 * exc[1, ch] + l2 * exc[2, ch]
 
 
@@ -594,7 +597,7 @@ def new_step_scratch(km: KernelModel, size: int
     """Scratch of :func:`_rk4_into` and :func:`_substep_with_events` for one trajectory:
     (trial state, RK4 stages, right-hand-side workspace, partial-step excitation, band offsets
     at the start, band offsets at the end)."""
-    return (np.empty(size), np.empty((5, size)), new_workspace(km), np.empty((3, 3)),
+    return (np.empty(size), np.empty((5, size)), new_workspace(km), np.empty((3, 4)),
             np.empty(2), np.empty(2))
 
 

@@ -21,7 +21,10 @@ with their stamps, never of when :meth:`advance` is called or how a run is cut i
 * the cam and table commands are interpolated from their points only
   (:class:`~blade_sim.commands.CommandBuffer`);
 * sensor noise comes from a generator seeded by (seed, sample index // 1024), so sample k gets
-  the same noise whatever came before it.
+  the same noise whatever came before it;
+* the tunnel turbulence (optional, :mod:`blade_sim.turbulence`) is filtered sample by sample
+  from its own seeded stream, at each period's airspeed; when a run stops short of a chunk (a
+  trip) its generator is taken back to the last sample integrated.
 
 Instruments (the paper, "Experiments"): the strain gauges and the tip channels of
 :attr:`BladeSystem.output_channels <blade_sim.system.BladeSystem.output_channels>`, the RVDT on
@@ -60,6 +63,7 @@ from .interface import (AIRSPEED_JOINT, CAM_JOINT, PLUCK_JOINT, RIG_CHANNELS,
 from .params import BladeModel, blade_from_dict, load_blade
 from .system import BladeSystem, OperatingPoint
 from .tunnel import Tunnel, check_airspeed
+from .turbulence import GustGenerator, SampledGust, Turbulence
 
 __all__ = ["Command", "NoiseLevels", "Rig", "RigConfig", "RigEvent", "RigSamples", "Segment",
            "RAMP_RATE", "NOISE", "rig_config_from_parameters", "MAX_SETTING_ANGLE",
@@ -129,6 +133,7 @@ class RigConfig:
     initial_root_pitch: float = 0.0
     on_trip: str = "continue"
     substeps: int | None = None
+    turbulence: Turbulence = field(default_factory=Turbulence)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.sample_rate) and 10.0 <= self.sample_rate <= 20000.0):
@@ -234,11 +239,15 @@ class Rig:
         self.has_spring = model.root.condition == "spring"
         self._cam = GatedSignal(CommandBuffer(CAM_JOINT))
         self._table = GatedSignal(CommandBuffer(TABLE_JOINT))
+        turbulent = config.turbulence.enabled
+        self._gusts = GustGenerator(config.turbulence, self.fs) if turbulent else None
+        self._gust_signal = SampledGust(self.fs) if turbulent else None
         self.system = BladeSystem(
             model, OperatingPoint(airspeed=config.airspeed, setting_angle=config.setting_angle,
                                   geometric_nonlinearity=config.geometric_nonlinearity,
                                   stall=config.stall),
-            Excitation(pitch=self._cam if self.has_spring else None, lateral=self._table))
+            Excitation(pitch=self._cam if self.has_spring else None, lateral=self._table,
+                       gust=self._gust_signal))
         initial = None
         if config.initial_root_pitch:
             if not self.has_spring:
@@ -439,7 +448,15 @@ class Rig:
                 chunk = min(chunk, rest - self.index)
             start = self.index
             speeds = self.tunnel.speeds(start, chunk)
-            t, outputs, exc, _ = self.integrator.advance(chunk, airspeeds=speeds)
+            if self._gusts is not None:
+                snapshot = self._gusts.snapshot()
+                t, outputs, exc, _ = self.integrator.advance(
+                    chunk, airspeeds=speeds + self._gust_samples(start, speeds))
+                if t.size < chunk:                  # stopped short: regenerate what was used
+                    self._gusts.restore(snapshot)
+                    self._gust_samples(start, speeds[:t.size])
+            else:
+                t, outputs, exc, _ = self.integrator.advance(chunk, airspeeds=speeds)
             count = t.size
             if count:
                 indices = np.arange(start + 1, start + 1 + count)
@@ -454,6 +471,16 @@ class Rig:
         width = len(self.channels)
         return RigSamples(np.concatenate(stamps) if stamps else np.zeros(0, dtype=np.int64),
                           np.concatenate(rows) if rows else np.zeros((0, width)))
+
+    def _gust_samples(self, start: int, speeds: FloatArray) -> FloatArray:
+        """Advance the turbulence over the periods from sample ``start`` with mean airspeeds
+        ``speeds``: stores w_g at samples start … start + n for the integrator and returns u_g
+        at the start of each period (added to its airspeed)."""
+        n = speeds.size
+        normalised = np.vstack([self._gusts.last[None, :], self._gusts.extend(speeds)])
+        level = self.config.turbulence.intensity * self.tunnel.speeds(start, n + 1)
+        self._gust_signal.set(start, level * normalised[:, 1])
+        return level[:n] * normalised[:n, 0]
 
     def _measure(self, first: int, outputs: FloatArray, excitation: FloatArray,
                  speeds: FloatArray) -> FloatArray:
@@ -611,7 +638,10 @@ def rig_config_from_parameters(parameters: Mapping[str, Any], *,
         limits=DivergenceLimits(float(p.get("limit_tip_deflection", 0.25)),
                                 float(p.get("limit_twist", 0.7))),
         initial_root_pitch=float(p.get("initial_root_pitch", 0.0)),
-        on_trip=str(p.get("on_trip", "continue")))
+        on_trip=str(p.get("on_trip", "continue")),
+        turbulence=Turbulence(float(p.get("turbulence_intensity", 0.0)),
+                              float(p.get("turbulence_length_scale", 0.2)),
+                              int(p.get("turbulence_seed", 0))))
 
 
 # ------------------------------------------------------------------------ from the wire

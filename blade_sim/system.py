@@ -239,7 +239,7 @@ class BladeSystem:
         _vb, vb_dot, vb_ddot = self.excitation.lateral_at(t)
 
         vdot = R * (psi @ qdot[:n]) + vb_dot
-        wdot = R * (psi @ qdot[n:2 * n])
+        wdot = R * (psi @ qdot[n:2 * n]) - self.excitation.gust_at(t)
         phi = th @ q[2 * n:]
         phi_dot = th @ qdot[2 * n:]
         inflow, d_inflow_dw, d_inflow_dv = inflow_angle(self._inflow, wdot, vdot, U, theta0)

@@ -168,6 +168,11 @@ class SimulatorNode(Node):
                 _float("noise_deflection", 0.0, "sensor noise std of deflections [m] (live)",
                        0.0, 0.1),
                 _float("noise_strain", 0.0, "sensor noise std of strains [-] (live)", 0.0, 0.01),
+                _float("turbulence_intensity", 0.0, "tunnel turbulence sigma/U of the "
+                       "longitudinal and vertical Dryden gusts; 0 = off", 0.0, 0.2,
+                       read_only=True),
+                _float("turbulence_length_scale", 0.2, "longitudinal integral scale L_u of the "
+                       "turbulence [m] (vertical: L_u/2)", 0.001, 100.0, read_only=True),
                 _float("limit_twist", 0.7, "safety limit on the absolute tip or root twist [rad]",
                        0.01, 1.5, read_only=True),
                 _float("limit_tip_deflection", 0.25, "safety limit on the tip deflection [m]",
@@ -196,6 +201,8 @@ class SimulatorNode(Node):
                 _int("strips", 0, "NN aerodynamic strips; 0 keeps the blade file's", 0, 64),
                 _int("noise_seed", 0, "sensor noise seed (the noise of sample k depends only on "
                      "the seed and k)", 0, 2**31 - 1),
+                _int("turbulence_seed", 0, "seed of the turbulence's white-noise stream",
+                     0, 2**31 - 1),
                 _int("block_samples", 100, "samples per measurement block; blocks hold the "
                      "samples k·n+1 … (k+1)·n, whatever the pace (100: lossless to ~24x; "
                      "5 for 5 ms latency in real time)", 1, MAX_BLOCK_SAMPLES_PER_TICK),
@@ -209,7 +216,8 @@ class SimulatorNode(Node):
                        "sample_rate", "setting_angle", "geometric_nonlinearity", "stall",
                        "airspeed", "airspeed_ramp_rate", "noise_angle", "noise_deflection",
                        "noise_strain", "noise_seed", "limit_twist", "limit_tip_deflection",
-                       "initial_root_pitch", "on_trip")
+                       "initial_root_pitch", "on_trip", "turbulence_intensity",
+                       "turbulence_length_scale", "turbulence_seed")
 
     def _param(self, name: str):  # noqa: ANN202
         return self.get_parameter(name).value

@@ -38,8 +38,10 @@ CONFIGS = {
 def test_rhs_matches_reference_on_random_states(name, rng):
     blade, overrides, op = CONFIGS[name]
     model = load_blade(blade, overrides)
-    excitation = (Excitation(lateral=Sine(0.003, 7.0)) if model.root.condition == "clamped"
-                  else Excitation(pitch=Sine(0.01, 4.0), lateral=Sine(0.003, 7.0)))
+    gust = Sine(0.4, 3.0)            # a vertical gust of 0.4 m/s (2 % of U)
+    excitation = (Excitation(lateral=Sine(0.003, 7.0), gust=gust)
+                  if model.root.condition == "clamped"
+                  else Excitation(pitch=Sine(0.01, 4.0), lateral=Sine(0.003, 7.0), gust=gust))
     system = BladeSystem(model, OperatingPoint(airspeed=21.0, setting_angle=math.radians(9), **op),
                          excitation)
     packed = kernel.pack(system)
@@ -49,9 +51,10 @@ def test_rhs_matches_reference_on_random_states(name, rng):
         y[:n3] *= 0.05          # displacements: a few cm, a few degrees
         y[n3:2 * n3] *= 0.5     # rates
         y[2 * n3:] *= 0.3       # aero states (stall deficits up to ~1)
-        t = 0.01 * trial
+        t = 0.01 * trial + 0.05
         _vb, vb_dot, vb_ddot = system.excitation.lateral_at(t)
-        fast = kernel.rhs(packed, system.airspeed, y, system.excitation.pitch_at(t), vb_dot, vb_ddot)
+        fast = kernel.rhs(packed, system.airspeed, y, system.excitation.pitch_at(t), vb_dot,
+                          vb_ddot, system.excitation.gust_at(t))
         reference = system.rhs(t, y)
         np.testing.assert_allclose(fast, reference, rtol=1e-11, atol=1e-11 * np.max(np.abs(reference)))
 
