@@ -11,6 +11,8 @@ One code path serves the live analyzer node and the offline analysis of a bag:
     margin;
   - a steady or growing one: LCO bounds, frequency and phases over the last
     ``lco_window`` seconds, and the motion class;
+  - a steady *random* one (the blade buffeted by tunnel turbulence, no pluck): output-only
+    modal identification (SSI-cov) over the whole plateau after ``settle_time``;
   - a sine command (``cam_pitch`` or ``table_acceleration`` oscillating): the first-harmonic
     response against the command and a stroboscopic classification.
 * :class:`FlutterMonitor` — tracks modes over the points (V-g, V-f) and predicts the flutter
@@ -19,6 +21,7 @@ One code path serves the live analyzer node and the offline analysis of a bag:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -35,6 +38,11 @@ __all__ = ["PointSettings", "TestPoint", "PointResult", "PointSegmenter", "analy
            "prediction_keys"]
 
 FloatArray = NDArray[np.float64]
+
+#: Crest factor (largest half peak-to-peak after the largest deviation, over the standard
+#: deviation of the last fifth of the point) above which a point holds a transient (a pluck)
+#: and not only a stationary random response.
+TRANSIENT_CREST = 6.0
 
 #: The command channels that can carry a sine excitation (measurement names).
 COMMAND_CHANNELS = ("cam_pitch", "table_acceleration")
@@ -65,6 +73,12 @@ class PointSettings:
     # no damping at all at θ₀ = 0 (no structural damping, Eq. 5 loads); 0.015 = MIL-A-8870C
     min_damping: float = 0.0
     spectrum: spectra.SpectrumSettings = spectra.SpectrumSettings(lines=800)
+    # output-only identification of a random (turbulence-driven) response
+    output_only: bool = True                  # SSI-cov on a steady random response
+    settle_time: float = 2.0                  # s skipped at the start of the plateau
+    ssi_lag_time: float = 0.25                # s of correlation lags (≈ 3 decay times at ζ 0.1)
+    ssi_oversampling: float = 4.0             # decimated to this × max_frequency
+    min_output_only_duration: float = 20.0    # s of random response needed
 
     def __post_init__(self) -> None:
         if self.reference not in self.channels:
@@ -362,17 +376,33 @@ def analyze_point(point: TestPoint, settings: PointSettings = PointSettings()) -
         return result
     command = _command_frequency(point, settings)
     settled = False
-    if growth.state == "steady" and command is None:
+    if growth.state in ("steady", "decaying") and command is None:
         # A disturbance that dies out to a small residual motion (a rest position by a
         # freeplay edge, paper Fig. 8) is a decay even if the tail is a steady wiggle.
         start = int(np.argmax(np.abs(ref - np.median(ref))))
         head = ref[start:start + int(fs)]
         tail = ref[-max(int(min(2.0, 0.2 * point.duration) * fs), 2):]
         a0, a1 = 0.5 * np.ptp(head), 0.5 * np.ptp(tail)
-        if start < ref.size - tail.size and a1 < settings.settle_ratio * a0:
-            settled = True
+        settled = bool(start < ref.size - tail.size and a1 < settings.settle_ratio * a0)
+        if settled and growth.state == "steady":
             notes.append(f"settles: amplitude {a0:.4g} → {a1:.4g} "
                          f"(< {settings.settle_ratio:g} of the initial)")
+        # A random (turbulence-driven) response is not a free decay, whatever its envelope
+        # does by chance: no transient stands out (crest a0 / σ_tail below TRANSIENT_CREST,
+        # where a Gaussian response over 10⁴ cycles reaches ≈ 4.3) and the class is random.
+        sigma_tail = float(np.std(ref[-max(2, ref.size // 5):]))
+        transient = a0 > TRANSIENT_CREST * sigma_tail
+        if not transient and settings.output_only:
+            n = min(ref.size, int(settings.lco_window * fs))
+            if classify.classify_motion(ref[-n:], fs, settings=settings.spectrum
+                                        ).label == "random":
+                settled = False
+                if growth.state != "steady":
+                    notes.append(f"random response: the {growth.state} envelope is not a "
+                                 f"free decay (crest {a0 / sigma_tail:.2g} σ)")
+                growth = dataclasses.replace(growth, state="steady")
+                result.growth = growth
+                result.motion = "steady"
     if (growth.state == "decaying" or settled) and command is None:
         start = int(np.argmax(np.abs(ref - np.mean(ref[-max(1, ref.size // 5):]))))
         decay = ref[start:]
@@ -414,6 +444,9 @@ def analyze_point(point: TestPoint, settings: PointSettings = PointSettings()) -
         result.classification = classify.classify_motion(
             window[settings.reference], fs, dominant_frequency=result.lco.frequency or None,
             settings=settings.spectrum)
+        if growth.state == "steady" and result.classification.label == "random" \
+                and settings.output_only:
+            _output_only_modes(point, channels, settings, result)
     if growth.state == "growing":
         result.motion = "growing"
     elif result.classification.label == "periodic":
@@ -423,6 +456,39 @@ def analyze_point(point: TestPoint, settings: PointSettings = PointSettings()) -
     else:
         result.motion = result.classification.label
     return result
+
+
+def _output_only_modes(point: TestPoint, channels: list[str], settings: PointSettings,
+                       result: PointResult) -> None:
+    """SSI-cov modes of a random response (turbulence between plucks) into ``result``."""
+    fs = point.sample_rate
+    start = int(settings.settle_time * fs)
+    length = point.times.size - start
+    if length < settings.min_output_only_duration * fs:
+        result.notes.append(f"random response: {length / fs:.1f} s after settling is shorter "
+                            f"than the {settings.min_output_only_duration:g} s output-only "
+                            f"identification needs")
+        return
+    block = np.column_stack([point.data[c][start:] for c in channels])
+    rate = settings.ssi_oversampling * settings.max_frequency
+    lags = max(8, int(round(settings.ssi_lag_time * fs / max(1, int(fs // rate)))))
+    try:
+        modes = modal.identify_output_only(
+            block, fs, max_frequency=settings.max_frequency, lags=lags, channels=channels,
+            oversampling=settings.ssi_oversampling)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        result.notes.append(f"output-only identification failed: {exc}")
+        return
+    # A stationary response has no unstable mode (it would grow): a pole with ζ < 0 here is
+    # estimation noise, and must not start a critical track or an alarm.
+    unstable = [m for m in modes if m.damping_ratio < 0.0]
+    if unstable:
+        result.notes.append("output-only: dropped poles with negative damping in a stationary "
+                            "response: " + ", ".join(f"{m.frequency:.4g} Hz ζ "
+                                                     f"{m.damping_ratio:.3g}" for m in unstable))
+    result.modes = [m for m in modes if m.damping_ratio >= 0.0]
+    result.notes.append(f"output-only (SSI-cov, {lags} lags) over {length / fs:.1f} s of "
+                        f"random response")
 
 
 class FlutterMonitor:
