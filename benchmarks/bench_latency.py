@@ -48,7 +48,7 @@ def run(tick_rate: float, seconds: float) -> tuple[np.ndarray, int, int]:
         latency = data[:, 0] - due
         grid = np.round(data[:, 1] * 1000).astype(int)
         lost = int(grid[-1] - grid[0] + 1 - np.unique(grid).size)
-        return latency[data[:, 1] > origin_sim], lost, analyzer.analyzer.gaps
+        return latency[data[:, 1] > origin_sim], lost, analyzer.stream.rolling.gaps
     finally:
         h.close()
 

@@ -76,7 +76,7 @@ def run(rate: float, stream: str, block_samples: int = 20) -> tuple[float, int, 
         if blocks:   # the block in progress at the pause is not published yet
             published = sim.block_samples_published
         lost = (grid[-1] - grid[0]) // 1_000_000 + 1 - len(grid) if grid else published
-        return rtf, published, lost, analyzer.analyzer.gaps
+        return rtf, published, lost, analyzer.stream.rolling.gaps
     finally:
         h.close()
 

@@ -99,7 +99,7 @@ def main() -> None:
               f"(real-time factor {sim.rig.time / wall:.4f})")
         print(f"published {published}, recorded {data.stamps.size}, bag grid gaps "
               f"{int(np.sum(diffs != 1))}, duplicates {int(np.sum(diffs == 0))}, "
-              f"analyzer missing {analyzer.analyzer.gaps}")
+              f"analyzer missing {analyzer.stream.rolling.gaps}")
         print(f"RSS start {rss0:.1f} MB, end {rss1:.1f} MB")
         got = arrivals[:count[0]]
         walls, sims = np.array(origins).T

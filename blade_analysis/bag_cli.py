@@ -4,7 +4,8 @@
 * ``recover BAG [--output DIR]`` — rebuild a bag whose recorder was killed.
 * ``rerun BAG`` — re-simulate the run from the bag alone and compare with the recorded samples:
   "identical", or the first sample that differs (exit status 0, or 1).
-* ``analyze BAG [--report FILE.json] [--plot FILE.png] [--window S] [--update-period S]`` —
+* ``analyze BAG [--report FILE.json] [--plot FILE.png] [--window S] [--update-period S]
+  [--channels A,B,…] [--reference C] [--modal-method mp|era] [--sample-rate HZ]`` —
   the analyzer's pipeline over the bag (same windows, same numbers as live); report schema in
   msg_docs/offline_report.md.
 """
@@ -69,8 +70,14 @@ def _analyze(args: argparse.Namespace) -> int:
     elif measured and abs(measured / args.sample_rate - 1.0) > 0.01:
         raise BagError(f"--sample-rate {args.sample_rate:g} Hz, but the bag's samples are "
                        f"{measured:.6g} Hz apart; leave --sample-rate out to use the bag's")
+    channels = [c.strip() for c in args.channels.split(",") if c.strip()]
+    if not channels:
+        raise BagError("--channels: name at least one channel")
+    if args.reference is not None and args.reference not in channels:
+        raise BagError(f"--reference {args.reference!r} is not among --channels {channels}")
     report = analyze_bag(args.bag, window=args.window, update_period=args.update_period,
-                         sample_rate=args.sample_rate)
+                         sample_rate=args.sample_rate, channels=channels,
+                         reference=args.reference, modal_method=args.modal_method)
     if args.report:
         write_report(report, args.report)
     last = report["updates"][-1]["channels"] if report["updates"] else {}
@@ -130,6 +137,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
                      help="seconds of data between updates")
     ana.add_argument("--sample-rate", type=bounded_float(10.0, 20000.0), default=None,
                      help="the rig's sample rate [Hz] (default: the bag's sample spacing)")
+    ana.add_argument("--channels", default="root_pitch,tip_twist,tip_flap,tip_lag",
+                     help="comma-separated channels to analyse (as the analyzer's channels)")
+    ana.add_argument("--reference", default=None,
+                     help="the channel whose growth, spectrum and class decide a point's "
+                          "motion (default: tip_twist if analysed, else the first channel)")
+    ana.add_argument("--modal-method", choices=("mp", "era"), default="mp",
+                     help="free-decay identification: matrix pencil or ERA (a random "
+                          "response always uses SSI-cov)")
     ana.set_defaults(func=_guard(_analyze))
 
 

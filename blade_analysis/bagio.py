@@ -33,9 +33,10 @@ from rosbags.typesys import Stores, get_typestore
 from blade_sim.interface import (MEASUREMENT_BLOCKS, MEASUREMENTS, PROGRAMME_STATUS, block_rows,
                                  check_samples, matches_topic)
 
-from .points import (FlutterMonitor, PointSegmenter, PointSettings, TestPoint, analyze_point,
+from .points import (PointSettings, TestPoint,
                      point_keys, prediction_keys, programme_mark)
-from .rolling import RollingAnalyzer, format_metrics
+from .rolling import format_metrics
+from .stream import StreamAnalyzer, StreamSettings
 
 __all__ = ["BagError", "BagWriter", "DamagedChunk", "StatusRecord", "analyze_bag", "bag_info",
            "check_chunks", "iter_messages",
@@ -592,15 +593,20 @@ def analyze_bag(path: str | Path, *, channels: Iterable[str] = ("root_pitch", "t
                                                                  "tip_flap", "tip_lag"),
                 window: float = 2.0, update_period: float = 0.5, sample_rate: float = 1000.0,
                 noise_floor: float = 1e-7, growth_threshold: float = 0.2,
-                point_settings: PointSettings | None = None,
-                keep_monitor: bool = False) -> dict[str, Any]:
-    """The analyzer node's pipeline over a bag; the same numbers the live node published.
+                point_settings: PointSettings | None = None, reference: str | None = None,
+                modal_method: str = "mp", keep_monitor: bool = False) -> dict[str, Any]:
+    """The analyzer node's pipeline (:class:`~blade_analysis.stream.StreamAnalyzer`) over a
+    bag; the same numbers the live node published.
 
+    ``point_settings`` (default: ``channels``, ``reference`` — default ``tip_twist`` if among
+    them, else the first — ``modal_method`` and ``noise_floor``) are the per-point settings.
     Returns a report: ``updates`` (one per analyzer update: ``stamp`` and, per channel, the
     same keys and string formats as ``/analysis/metrics``), ``points`` (per airspeed plateau,
     the keys of ``/analysis/points``), ``flutter`` (after each point, the keys of
     ``/analysis/flutter``), ``point_results`` (the full per-point results, JSON-ready), plus
-    ``received`` and ``missing``.
+    ``received`` and ``missing``. With ``keep_monitor``, also the typed objects: ``monitor``
+    (the :class:`~blade_analysis.points.FlutterMonitor`) and ``summaries`` (a
+    :class:`~blade_analysis.points.FlutterSummary` after each point).
     """
     damaged = check_chunks(path) if Path(path).exists() else []
     if damaged:
@@ -608,50 +614,51 @@ def analyze_bag(path: str | Path, *, channels: Iterable[str] = ("root_pitch", "t
                        + "; ".join(d.describe() for d in damaged[:3])
                        + ". `blade-tunnel bag recover` keeps the sound chunks")
     chans = list(channels)
-    settings = point_settings or PointSettings(
-        channels=tuple(chans), noise_floor=noise_floor,
-        reference="tip_twist" if "tip_twist" in chans else chans[0])
-    segmenter = PointSegmenter(chans, sample_rate, settings)
-    monitor = FlutterMonitor(settings)
-    points, flutter, results = [], [], []
+    if point_settings is None:
+        ref = reference or ("tip_twist" if "tip_twist" in chans else chans[0])
+        try:
+            point_settings = PointSettings(channels=tuple(chans), noise_floor=noise_floor,
+                                           reference=ref, modal_method=modal_method)
+        except ValueError as exc:
+            raise BagError(str(exc)) from exc
+    stream = StreamAnalyzer(StreamSettings(
+        sample_rate=sample_rate, window=window, update_period=update_period,
+        growth_threshold=growth_threshold, points=point_settings, rolling_channels=tuple(chans)))
+    points, flutter, results, summaries = [], [], [], []
 
     def analyse(closed: list[TestPoint]) -> None:
         for point in closed:
-            result = analyze_point(point, settings)
-            monitor.add(result)
+            result, summary = stream.analyze(point)
             points.append(point_keys(result))
-            flutter.append(prediction_keys(monitor.predictions()))
+            flutter.append(prediction_keys(summary))
             results.append(result.as_dict())
+            summaries.append(summary)
 
     for time, index in read_programme_marks(path):
-        segmenter.mark(time, index)
+        stream.mark(time, index)
 
-    analyzer = RollingAnalyzer(chans, sample_rate, window,
-                               noise_floor={c: noise_floor for c in chans},
-                               growth_threshold=growth_threshold)
     updates = []
-    index: dict[str, int] = {}
     seen_names: list[str] | None = None
     for stamp, names, row in iter_measurements(path):      # streamed: bounded memory
         if names is not seen_names:
             missing = [c for c in chans if c not in names]
             if missing:
                 raise BagError(f"{path}: channels {missing} are not in the measurements")
-            index = {c: names.index(c) for c in chans}
             seen_names = names
-        analyzer.add(float(stamp), {c: row[i] for c, i in index.items()})
-        if analyzer.update_due(float(stamp), update_period):
-            if analyzer.full:
-                metrics, _f, _p = analyzer.compute()
-                updates.append({"stamp": float(stamp),
-                                "channels": {m.channel: format_metrics(m, analyzer) for m in metrics}})
-        analyse(segmenter.add(float(stamp), dict(zip(names, row.tolist()))))
-    analyse(segmenter.close())
+        step = stream.add(float(stamp), names, row.tolist())
+        if step.update is not None:
+            updates.append({"stamp": step.update.stamp,
+                            "channels": {m.channel: format_metrics(m, stream.rolling)
+                                         for m in step.update.metrics}})
+        analyse(step.points)
+    analyse(stream.close())
     report = {"bag": str(path), "window_s": window, "update_period_s": update_period,
-              "received": analyzer.received, "missing": analyzer.gaps, "updates": updates,
-              "points": points, "flutter": flutter, "point_results": results}
+              "received": stream.rolling.received, "missing": stream.rolling.gaps,
+              "updates": updates, "points": points, "flutter": flutter,
+              "point_results": results}
     if keep_monitor:
-        report["monitor"] = monitor
+        report["monitor"] = stream.monitor
+        report["summaries"] = summaries
     return report
 
 

@@ -34,7 +34,7 @@ from . import classify, forced, lco, modal, prediction, spectra, tracking
 
 __all__ = ["PointSettings", "TestPoint", "PointResult", "PointSegmenter", "analyze_point",
            "programme_mark",
-           "FlutterMonitor", "analyze_stream", "analyze_and_predict", "point_keys",
+           "FlutterMonitor", "FlutterSummary", "analyze_stream", "analyze_and_predict", "point_keys",
            "prediction_keys"]
 
 FloatArray = NDArray[np.float64]
@@ -508,26 +508,22 @@ class FlutterMonitor:
     def tracks(self) -> list[tracking.Track]:
         return tracking.track_modes([(r.airspeed, r.modes) for r in self.modal_points])
 
-    def predictions(self) -> dict[str, Any]:
-        """The three estimators, the critical mode, the alarm (JSON-ready)."""
+    def summary(self) -> FlutterSummary:
+        """The three estimators, the critical mode, the alarm."""
         s = self.settings
         tracks = self.tracks()
         crit = tracking.critical_track(tracks)
-        out: dict[str, Any] = {"points": len(self.modal_points), "predictions": [],
-                               "alarm": [], "critical_track": None, "partner_track": None}
         current = max((r.airspeed for r in self.results), default=0.0)
         if crit is None:
-            out["predictions"] = [prediction._refuse(m, 0, "no identified modes").as_dict()
-                                  for m in ("damping extrapolation", "Zimmerman-Weissenburger",
-                                            "envelope function")]
-            return out
-        out["critical_track"] = crit.index
+            return FlutterSummary(len(self.modal_points), [
+                prediction._refuse(m, 0, "no identified modes")
+                for m in ("damping extrapolation", "Zimmerman-Weissenburger",
+                          "envelope function")], [], None, None, current)
         preds = [prediction.damping_extrapolation(crit.speeds, crit.damping, crit.damping_std,
                                                   density=s.air_density)]
         pair = tracking.coupling_pair(tracks)
         partner = pair[1] if pair is not None else None
         if partner is not None:
-            out["partner_track"] = partner.index
             common = [u for u in crit.speeds if u in partner.speeds]
             rows, stds = [], []
             for u in common:
@@ -542,32 +538,58 @@ class FlutterMonitor:
         env = [(r.airspeed, r.envelope_margin) for r in self.results
                if r.envelope_margin is not None]
         preds.append(prediction.envelope_prediction([u for u, _ in env], [g for _, g in env]))
-        out["predictions"] = [p.as_dict() for p in preds]
         alarm = prediction.flutter_alarm(preds, current, s.flutter_margin)
         if s.min_damping > 0 and crit.modes[-1].damping_ratio < s.min_damping:
             alarm.append(f"critical damping {crit.modes[-1].damping_ratio:.4f} < {s.min_damping}")
-        out["alarm"] = alarm
-        out["current_airspeed_m_s"] = current
-        return out
+        return FlutterSummary(len(self.modal_points), preds, alarm, crit.index,
+                              None if partner is None else partner.index, current)
+
+    def predictions(self) -> dict[str, Any]:
+        """:meth:`summary` as JSON-ready dicts."""
+        return self.summary().as_dict()
+
+
+@dataclass(frozen=True)
+class FlutterSummary:
+    """The flutter monitor after a point: the three predictions, the alarm (the methods whose
+    V_F is below U (1 + margin), and a low critical damping) and the tracks they used."""
+
+    points: int                                   # points with identified modes
+    predictions: list[prediction.Prediction]
+    alarm: list[str]
+    critical_track: int | None
+    partner_track: int | None
+    current_airspeed: float                       # m/s, the highest point so far
+
+    def prediction(self, method: str) -> prediction.Prediction:
+        return next(p for p in self.predictions if p.method == method)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"points": self.points, "predictions": [p.as_dict() for p in self.predictions],
+                "alarm": list(self.alarm), "critical_track": self.critical_track,
+                "partner_track": self.partner_track,
+                "current_airspeed_m_s": self.current_airspeed}
 
 
 def analyze_stream(times: FloatArray, data: Mapping[str, FloatArray], sample_rate: float,
                    settings: PointSettings = PointSettings(),
                    marks: Sequence[tuple[float, int | None]] = ()) -> FlutterMonitor:
-    """Offline: segment a whole recorded stream (with programme ``marks`` (time, index) if
-    known), analyse every point, return the monitor."""
-    seg = PointSegmenter(settings.channels, sample_rate, settings)
-    monitor = FlutterMonitor(settings)
+    """Offline: a whole recorded stream (with programme ``marks`` (time, index) if known)
+    through :class:`~blade_analysis.stream.StreamAnalyzer`; returns its flutter monitor."""
+    from .stream import StreamAnalyzer, StreamSettings   # (stream imports this module)
+
+    stream = StreamAnalyzer(StreamSettings(sample_rate=sample_rate, points=settings,
+                                           rolling_analysis=False))
     names = list(data)
-    columns = [np.asarray(data[c]) for c in names]
+    columns = np.column_stack([np.asarray(data[c], dtype=float) for c in names])
     for time, index in marks:
-        seg.mark(time, index)
-    for k, stamp in enumerate(times):
-        for point in seg.add(float(stamp), {c: float(col[k]) for c, col in zip(names, columns)}):
-            monitor.add(analyze_point(point, settings))
-    for point in seg.close():
-        monitor.add(analyze_point(point, settings))
-    return monitor
+        stream.mark(time, index)
+    for stamp, row in zip(times, columns.tolist()):
+        for point in stream.add(float(stamp), names, row).points:
+            stream.analyze(point)
+    for point in stream.close():
+        stream.analyze(point)
+    return stream.monitor
 
 
 def _g(value: float | None, digits: int = 9) -> str:
@@ -617,27 +639,27 @@ def point_keys(result: PointResult) -> dict[str, str]:
     return keys
 
 
-def prediction_keys(summary: Mapping[str, Any]) -> dict[str, str]:
-    """The key/value strings of ``/analysis/flutter`` for a :meth:`FlutterMonitor.predictions`
-    summary (live and offline)."""
-    keys = {"points": str(summary["points"]),
-            "current_airspeed_m_s": _g(summary.get("current_airspeed_m_s")),
-            "critical_track": "" if summary["critical_track"] is None
-            else str(summary["critical_track"]),
-            "alarm": "; ".join(summary["alarm"])}
+def prediction_keys(summary: FlutterSummary) -> dict[str, str]:
+    """The key/value strings of ``/analysis/flutter`` for a :class:`FlutterSummary` (live and
+    offline)."""
+    keys = {"points": str(summary.points),
+            "current_airspeed_m_s": _g(summary.current_airspeed),
+            "critical_track": "" if summary.critical_track is None
+            else str(summary.critical_track),
+            "alarm": "; ".join(summary.alarm)}
     slug = {"damping extrapolation": "damping", "Zimmerman-Weissenburger": "zw",
             "envelope function": "envelope"}
-    for p in summary["predictions"]:
-        s = slug[p["method"]]
-        keys[f"{s}.speed_m_s"] = _g(p["speed"], 6)
-        keys[f"{s}.speed_std_m_s"] = _g(p["speed_std"], 3)
-        keys[f"{s}.confidence"] = p["confidence"]
-        keys[f"{s}.message"] = p["message"]
+    for p in summary.predictions:
+        s = slug[p.method]
+        keys[f"{s}.speed_m_s"] = _g(p.speed, 6)
+        keys[f"{s}.speed_std_m_s"] = _g(p.speed_std, 3)
+        keys[f"{s}.confidence"] = p.confidence
+        keys[f"{s}.message"] = p.message
     return keys
 
 
 def analyze_and_predict(point: TestPoint, settings: PointSettings,
-                        previous: Sequence[PointResult]) -> tuple[PointResult, dict[str, Any]]:
+                        previous: Sequence[PointResult]) -> tuple[PointResult, FlutterSummary]:
     """One point's result and the flutter summary over ``previous`` + it (for a worker
     process: everything it needs comes in the arguments)."""
     monitor = FlutterMonitor(settings)
@@ -645,4 +667,4 @@ def analyze_and_predict(point: TestPoint, settings: PointSettings,
         monitor.add(r)
     result = analyze_point(point, settings)
     monitor.add(result)
-    return result, monitor.predictions()
+    return result, monitor.summary()

@@ -40,23 +40,6 @@ def live_statuses(bag: str | Path, topic: str) -> list[dict[str, str]]:
     return [keys for _message, keys in read_statuses(bag, topic)]
 
 
-def _float(keys: Mapping[str, str], key: str) -> float | None:
-    value = keys.get(key, "")
-    try:
-        return float(value) if value != "" else None
-    except ValueError:
-        return None
-
-
-def _least_damped(keys: Mapping[str, str]) -> tuple[float, float, float, float] | None:
-    n = int(keys.get("modes", "0") or 0)
-    if not n:
-        return None
-    i = min(range(1, n + 1), key=lambda k: float(keys[f"mode{k}_damping_ratio"]))
-    return (float(keys[f"mode{i}_frequency_hz"]), float(keys[f"mode{i}_frequency_std_hz"]),
-            float(keys[f"mode{i}_damping_ratio"]), float(keys[f"mode{i}_damping_std"]))
-
-
 def _critical_mode(result: Mapping[str, Any], f_ref: float | None) -> dict[str, float] | None:
     """The identified mode nearest the theory's critical frequency, else the least damped."""
     modes = result.get("modes") or []
@@ -144,7 +127,8 @@ def build_report(run_dir: str | Path, *, campaign: Mapping[str, Any], bag: str |
             k = ks[-1]
             r = results[k]
             keys = offline["points"][k]
-            pred = offline["flutter"][k]
+            pred = offline["summaries"][k]
+            zw = pred.prediction("Zimmerman-Weissenburger")
             ref = settings.reference
             bounds = (r.get("lco") or {}).get("bounds", {}).get(ref, {})
             crit = _critical_mode(r, critical_f[i] if i < len(critical_f) else None)
@@ -162,11 +146,11 @@ def build_report(run_dir: str | Path, *, campaign: Mapping[str, Any], bag: str |
                 "theory_damping": (theory.get("critical_damping") or [None] * (i + 1))[i]
                 if i < len(theory.get("critical_damping") or []) else None,
                 "abort_message": aborts.get(i),
-                "zw_speed_m_s": _float(pred, "zw.speed_m_s"),
-                "zw_confidence": pred.get("zw.confidence"),
-                "damping_speed_m_s": _float(pred, "damping.speed_m_s"),
-                "envelope_speed_m_s": _float(pred, "envelope.speed_m_s"),
-                "alarm": pred.get("alarm", ""),
+                "zw_speed_m_s": zw.speed,
+                "zw_confidence": zw.confidence,
+                "damping_speed_m_s": pred.prediction("damping extrapolation").speed,
+                "envelope_speed_m_s": pred.prediction("envelope function").speed,
+                "alarm": "; ".join(pred.alarm),
                 "psd_peaks_hz": {c: peaks(r, c) for c in dict.fromkeys([ref, "tip_flap"])},
                 "analysis_keys": keys})
         else:
@@ -250,10 +234,10 @@ def _plots(run_dir: Path, campaign: Mapping[str, Any], data: Any, offline: Mappi
         if theory.get("speeds") is not None:
             th = (np.asarray(theory["speeds"]), np.asarray(theory["frequency"]),
                   np.asarray(theory["damping"]))
-        final = offline["flutter"][-1]
-        preds = {"Z-W": _float(final, "zw.speed_m_s"),
-                 "damping": _float(final, "damping.speed_m_s"),
-                 "envelope": _float(final, "envelope.speed_m_s")}
+        final = offline["summaries"][-1]
+        preds = {"Z-W": final.prediction("Zimmerman-Weissenburger").speed,
+                 "damping": final.prediction("damping extrapolation").speed,
+                 "envelope": final.prediction("envelope function").speed}
         figures.append(("V-g / V-f", plots.plot_vg_vf_measured(
             monitor.tracks(), run_dir / "vg_vf.png", theory=th, predictions=preds,
             title="identified modes (markers ±1σ), theory (grey)").name))

@@ -1,7 +1,9 @@
 """The ``analyzer`` node: the signal analyzer of the rig, live on the measurement stream.
 
-Two tiers, both driven by the message stamps (not by timers), so that the same samples give the
-same numbers live and offline (:func:`blade_analysis.bagio.analyze_bag`):
+A thin adapter around :class:`blade_analysis.stream.StreamAnalyzer`, the pipeline that
+``blade-tunnel bag analyze`` (:func:`blade_analysis.bagio.analyze_bag`) runs too. Two tiers, both
+driven by the message stamps (not by timers), so that the same samples give the same numbers live
+and offline:
 
 * **rolling** — the last ``window`` seconds of each chosen channel; at every sample whose stamp
   is a multiple of ``update_period``, per-channel metrics on ``/analysis/metrics`` and the Welch
@@ -40,9 +42,10 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from blade_sim.ros import interfaces as itf
 
-from ..points import (PointResult, PointSegmenter, PointSettings, TestPoint,
+from ..points import (FlutterSummary, PointResult, PointSettings, TestPoint,
                       analyze_and_predict, point_keys, prediction_keys, programme_mark)
-from ..rolling import RollingAnalyzer, format_metrics
+from ..rolling import format_metrics
+from ..stream import MetricsUpdate, StreamAnalyzer, StreamSettings
 
 __all__ = ["AnalyzerNode", "main"]
 
@@ -124,10 +127,11 @@ class AnalyzerNode(Node):
             min_damping=p("min_damping"), air_density=p("air_density"),
             noise_floor=p("noise_floor"))
         self.update_period = p("update_period")
-        self._rolling_settings = (self.channels, p("sample_rate"), p("window"),
-                                  {c: p("noise_floor") for c in self.channels},
-                                  p("growth_threshold"))
-        self.analyzer = self._new_rolling()
+        self.stream_settings = StreamSettings(
+            sample_rate=p("sample_rate"), window=p("window"), update_period=self.update_period,
+            growth_threshold=p("growth_threshold"), point_analysis=bool(p("point_analysis")),
+            points=self.point_settings)
+        self.stream = StreamAnalyzer(self.stream_settings)
         self._index: dict[str, int] | None = None
         self._last_stamp = -float("inf")
         self._close_at: float | None = None
@@ -147,9 +151,6 @@ class AnalyzerNode(Node):
         self._held: deque[tuple[float, list[str], list[float]]] = deque()
         self._held_overflow = False
         self._programme_horizon_ns = -1
-        self.segmenter = PointSegmenter(self.channels, p("sample_rate"), self.point_settings)
-        self.point_results: list[PointResult] = []
-        self.flutter_summary: dict | None = None
         self._queue: deque[TestPoint] = deque()
         self._running: Future | None = None
         self._idle = threading.Event()
@@ -190,10 +191,14 @@ class AnalyzerNode(Node):
             f"{p('window'):g} s windows every {self.update_period:g} s"
             + (", per test point" if self.point_analysis else ""))
 
-    def _new_rolling(self) -> RollingAnalyzer:
-        channels, rate, window, floor, growth = self._rolling_settings
-        return RollingAnalyzer(channels, rate, window, noise_floor=floor,
-                               growth_threshold=growth)
+    @property
+    def point_results(self) -> list[PointResult]:
+        """The points analysed and published so far (in order)."""
+        return self.stream.results
+
+    @property
+    def flutter_summary(self) -> FlutterSummary | None:
+        return self.stream.summary
 
     def _reset(self, stamp: float) -> None:
         """Simulated time went backwards: start afresh (the old run's windows, points and
@@ -203,11 +208,7 @@ class AnalyzerNode(Node):
                                   f"{stamp:.6f} s: the analysis starts afresh")
         with self._lock:
             self._queue.clear()
-            self.segmenter = PointSegmenter(self.channels, self._rolling_settings[1],
-                                            self.point_settings)
-            self.point_results = []
-            self.flutter_summary = None
-        self.analyzer = self._new_rolling()
+            self.stream = StreamAnalyzer(self.stream_settings)
         self._index = None
         self._close_at = None
         self.stream_closed = False
@@ -290,16 +291,12 @@ class AnalyzerNode(Node):
             missing = [c for c in self.channels if c not in self._index]
             if missing:
                 self.get_logger().error(f"channels {missing} are not in the measurements")
-        values = {c: position[i] for c, i in self._index.items() if c in self.channels}
-        self.analyzer.add(stamp, values)
-        if self.analyzer.update_due(stamp, self.update_period) and self.analyzer.full:
-            self._publish(stamp)
-        if self.point_analysis:
-            with self._lock:
-                closed = self.segmenter.add(stamp, {c: position[i]
-                                                    for c, i in self._index.items()})
-            for point in closed:
-                self._submit(point)
+        with self._lock:
+            step = self.stream.add(stamp, names, position)
+        if step.update is not None:
+            self._publish(step.update)
+        for point in step.points:
+            self._submit(point)
         if self._close_at is not None and stamp >= self._close_at:
             self._close_stream()
 
@@ -322,14 +319,14 @@ class AnalyzerNode(Node):
                 self._reject("programme status", exc)
                 continue
             with self._lock:
-                closed = self.segmenter.mark(time, index)
+                closed = self.stream.mark(time, index)
             for point in closed:
                 self._submit(point)
 
     def close_point(self) -> None:
         """Analyse the point in progress now (end of a run: the stream has stopped)."""
         with self._lock:
-            closed = self.segmenter.close()
+            closed = self.stream.close()
         for point in closed:
             self._submit(point)
 
@@ -373,8 +370,7 @@ class AnalyzerNode(Node):
             result = None                     # a point of the run before a reset
         if result is not None:
             with self._lock:
-                self.point_results.append(result)
-                self.flutter_summary = summary
+                self.stream.record(result, summary)
             try:
                 self._publish_point(result, summary, float(point.times[-1]))
             except Exception as exc:  # noqa: BLE001 - e.g. the context shut down meanwhile
@@ -383,7 +379,8 @@ class AnalyzerNode(Node):
             self._running = None
             self._kick()
 
-    def _publish_point(self, result: PointResult, summary: dict, stamp: float) -> None:
+    def _publish_point(self, result: PointResult, summary: FlutterSummary, stamp: float
+                       ) -> None:
         status = DiagnosticStatus(level=DiagnosticStatus.WARN if result.motion == "growing"
                                   else DiagnosticStatus.OK,
                                   name=f"blade_analysis: point {result.index}",
@@ -396,12 +393,12 @@ class AnalyzerNode(Node):
         array.status.append(status)
         self.pub_points.publish(array)
         keys = prediction_keys(summary)
-        flutter = DiagnosticStatus(level=DiagnosticStatus.ERROR if summary["alarm"]
+        flutter = DiagnosticStatus(level=DiagnosticStatus.ERROR if summary.alarm
                                    else DiagnosticStatus.OK,
                                    name="blade_analysis: flutter prediction",
                                    hardware_id="analyzer",
-                                   message=("ALARM: " + keys["alarm"]) if summary["alarm"] else
-                                   f"{summary['points']} modal points")
+                                   message=("ALARM: " + keys["alarm"]) if summary.alarm else
+                                   f"{summary.points} modal points")
         flutter.values = [KeyValue(key=k, value=v) for k, v in keys.items()]
         array = DiagnosticArray()
         itf.seconds_to_stamp(stamp, array.header.stamp)
@@ -409,7 +406,7 @@ class AnalyzerNode(Node):
         array.status.append(flutter)
         self.pub_flutter.publish(array)
         self.points_published += 1
-        if summary["alarm"]:
+        if summary.alarm:
             self.get_logger().warning(f"flutter alarm at U = {result.airspeed:g} m/s: "
                                       f"{keys['alarm']}")
 
@@ -421,24 +418,24 @@ class AnalyzerNode(Node):
         super().destroy_node()
 
 
-    def _publish(self, stamp: float) -> None:
-        metrics, freq, psds = self.analyzer.compute()
+    def _publish(self, update: MetricsUpdate) -> None:
+        stamp, metrics, freq, psds = update.stamp, update.metrics, update.frequency, update.psds
         array = DiagnosticArray()
         itf.seconds_to_stamp(stamp, array.header.stamp)
         array.header.frame_id = itf.FRAME_ID
-        stream = DiagnosticStatus(level=DiagnosticStatus.OK if self.analyzer.gaps == 0
+        stream = DiagnosticStatus(level=DiagnosticStatus.OK if update.missing == 0
                                   else DiagnosticStatus.WARN,
                                   name="blade_analysis: stream", hardware_id="analyzer",
-                                  message=f"{self.analyzer.received} samples, "
-                                          f"{self.analyzer.gaps} missing")
-        stream.values = [KeyValue(key="received", value=str(self.analyzer.received)),
-                         KeyValue(key="missing", value=str(self.analyzer.gaps))]
+                                  message=f"{update.received} samples, "
+                                          f"{update.missing} missing")
+        stream.values = [KeyValue(key="received", value=str(update.received)),
+                         KeyValue(key="missing", value=str(update.missing))]
         array.status.append(stream)
         for m in metrics:
             level = DiagnosticStatus.WARN if m.state == "growing" else DiagnosticStatus.OK
             status = DiagnosticStatus(level=level, name=f"blade_analysis: {m.channel}",
                                       hardware_id="analyzer", message=m.state)
-            keys = format_metrics(m, self.analyzer)
+            keys = format_metrics(m, self.stream.rolling)
             status.values = [KeyValue(key=k, value=v) for k, v in keys.items()]
             array.status.append(status)
             self.latest[m.channel] = keys

@@ -52,7 +52,7 @@ def test_a_fast_run_on_blocks_is_lossless_and_offline_equals_live(ros, tmp_path,
                   wait_for_subscribers=2, rate_factor=rate, publish_samples=False)
     assert ros.spin_until(lambda: sim.rig.time >= 20.0, 60.0)
     ros.pause(sim, 1.0)
-    assert analyzer.analyzer.gaps == 0 and analyzer.analyzer.received == sim.samples_published
+    assert analyzer.stream.rolling.gaps == 0 and analyzer.stream.rolling.received == sim.samples_published
     ros.remove(recorder)
     data = read_measurements(bag)
     grid = np.round(data.stamps * 1000).astype(int)

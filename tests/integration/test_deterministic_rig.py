@@ -112,7 +112,7 @@ def test_the_analyzer_starts_afresh_when_time_jumps_back(ros, tmp_path):
             assert second.spin_until(lambda r=replay: r.finished, 30.0)
             second.spin_for(0.5)
             second.remove(replay)
-            assert analyzer.analyzer.gaps == 0      # a precondition: nothing lost in the replay
+            assert analyzer.stream.rolling.gaps == 0      # a precondition: nothing lost in the replay
         assert analyzer.resets == 1
     finally:
         second.close()

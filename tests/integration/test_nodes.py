@@ -209,6 +209,6 @@ def test_params_file_configures_the_nodes(tmp_path):
         analyzer = harness.add(AnalyzerNode)
         assert sim.rig.airspeed == 17.5 and sim.model.discretisation.modes == 3
         assert sim.get_parameter("noise_seed").value == 7
-        assert analyzer.analyzer.capacity == 1500
+        assert analyzer.stream.rolling.capacity == 1500
     finally:
         harness.close()

@@ -58,7 +58,7 @@ def test_live_point_analysis_equals_offline(ros, tmp_path):
     assert ros.spin_until(lambda: len(analyzer.point_results) == 3, 30.0)
     analyzer.wait_for_points(30.0)
     ros.spin_for(0.5)
-    assert analyzer.analyzer.gaps == 0
+    assert analyzer.stream.rolling.gaps == 0
     ros.remove(recorder)
 
     live_points = _statuses(bag, itf.POINTS)

@@ -30,9 +30,9 @@ def test_recording_is_complete_and_offline_analysis_equals_live(ros, tmp_path, s
                        topics=[itf.MEASUREMENTS, itf.METRICS, itf.EVENTS],
                        blade_file="model_II", metadata='{"campaign": "test"}',
                        discovery_period=0.1)
-    assert ros.spin_until(lambda: analyzer.analyzer.received > 4500, 30.0)
+    assert ros.spin_until(lambda: analyzer.stream.rolling.received > 4500, 30.0)
     ros.pause(sim, 0.5)
-    assert analyzer.analyzer.gaps == 0  # a precondition: the live analyzer lost nothing
+    assert analyzer.stream.rolling.gaps == 0  # a precondition: the live analyzer lost nothing
     ros.remove(recorder)  # closes the bag (as on SIGINT)
 
     info = bag_info(bag)
@@ -146,7 +146,7 @@ def test_replaying_a_bag_into_a_live_analyzer_reproduces_its_metrics(ros, tmp_pa
                                     itf.STATUS_QOS)
     assert ros.spin_until(lambda: sim.rig.time >= 4.0, 30.0)
     ros.pause(sim, 0.5)
-    assert live.analyzer.gaps == 0  # a precondition: the live analyzer lost nothing
+    assert live.stream.rolling.gaps == 0  # a precondition: the live analyzer lost nothing
     ros.remove(recorder)
     del live
 
