@@ -5,8 +5,9 @@ Per channel over the last ``window`` seconds: RMS about the mean, peak bounds, W
 and a motion state from the envelope growth rate:
 
 * ``quiet`` — RMS below the channel's noise floor;
-* ``decaying`` / ``steady`` / ``growing`` — the slope σ of log(local peak amplitude) against time,
-  compared with ±``growth_threshold`` [1/s] (steady is an LCO candidate).
+* ``decaying`` / ``steady`` / ``growing`` — the growth rate σ of the Hilbert envelope of the
+  band-passed dominant mode (:func:`blade_analysis.lco.envelope_growth`, the rule the per-point
+  analysis uses too), compared with ±``growth_threshold`` [1/s] (steady is an LCO candidate).
 
 The deeper methods (modal identification, flutter prediction, chaos) plug in behind the same
 interface in the signal-analysis issue.
@@ -22,9 +23,10 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.signal import welch
 
+from .lco import envelope_growth
 from .spectra import dominant_peak
 
-__all__ = ["ChannelMetrics", "RollingAnalyzer", "channel_metrics", "envelope_growth_rate",
+__all__ = ["ChannelMetrics", "RollingAnalyzer", "channel_metrics",
            "format_metrics"]
 
 FloatArray = NDArray[np.float64]
@@ -45,19 +47,6 @@ class ChannelMetrics:
     state: str
 
 
-def envelope_growth_rate(x: FloatArray, sample_rate: float) -> float:
-    """σ [1/s] of a fit log|peak| = σ t + c over the local extrema of x − mean."""
-    centred = x - np.mean(x)
-    mag = np.abs(centred)
-    interior = (mag[1:-1] > mag[:-2]) & (mag[1:-1] >= mag[2:]) & (mag[1:-1] > 0)
-    idx = np.flatnonzero(interior) + 1
-    if idx.size < 4:
-        return 0.0
-    t = idx / sample_rate
-    slope = np.polyfit(t, np.log(mag[idx]), 1)[0]
-    return float(slope)
-
-
 def channel_metrics(name: str, x: FloatArray, sample_rate: float, *, nperseg: int = 1024,
                     nfft: int = 8192, noise_floor: float = 0.0,
                     growth_threshold: float = 0.2) -> tuple[ChannelMetrics, FloatArray, FloatArray]:
@@ -70,17 +59,10 @@ def channel_metrics(name: str, x: FloatArray, sample_rate: float, *, nperseg: in
                       detrend="constant")
     peak = dominant_peak(freq, psd)
     dominant = peak.frequency if peak is not None else 0.0
-    sigma = envelope_growth_rate(x, sample_rate)
-    if rms <= noise_floor:
-        state = "quiet"
-    elif sigma > growth_threshold:
-        state = "growing"
-    elif sigma < -growth_threshold:
-        state = "decaying"
-    else:
-        state = "steady"
+    growth = envelope_growth(x, sample_rate, frequency=dominant or None, rel_tol=0.0,
+                             abs_tol=growth_threshold, noise_floor=noise_floor)
     return (ChannelMetrics(name, n, mean, rms, float(np.max(x)), float(np.min(x)), dominant,
-                           sigma, state), freq, psd)
+                           growth.rate, growth.state), freq, psd)
 
 
 class RollingAnalyzer:

@@ -189,10 +189,10 @@ def _sweep(args: argparse.Namespace) -> None:
     rows = [p.__dict__ for p in points]
     lines = [f"nonlinear sweep, theta0 = {args.theta0:g} deg, type {args.type}, channel {args.channel}: "
              f"oscillation onset {onset} m/s, divergence {divergence} m/s",
-             f"  {'U [m/s]':>8s} {'pluck':>6s} {'status':>9s} {'LC_u [deg]':>10s} "
+             f"  {'U [m/s]':>8s} {'pluck':>6s} {'status':>14s} {'LC_u [deg]':>10s} "
              f"{'LC_l [deg]':>10s} {'f [Hz]':>7s}"]
     for p in points:
-        lines.append(f"  {p.airspeed:8.2f} {math.degrees(p.initial_root_pitch):6.2f} {p.status:>9s} "
+        lines.append(f"  {p.airspeed:8.2f} {math.degrees(p.initial_root_pitch):6.2f} {p.motion_class:>14s} "
                      f"{math.degrees(p.upper):10.3f} {math.degrees(p.lower):10.3f} {p.frequency:7.2f}")
     _emit(args, {"analysis": "sweep", "onset_speed": onset, "divergence_speed": divergence,
                  "points": rows}, lines)

@@ -8,8 +8,11 @@ the settled motion in an analysis window:
   10 % of the initial disturbance and not growing (with zero structural damping the lag modes
   have almost no aerodynamic damping, Eq. 5 using the free-stream ½ρU², and ring on faintly);
 * ``growing`` — still growing at the end of the window (an instability not yet settled);
-* ``lco`` — a bounded oscillation whose successive peaks repeat (periodic);
-* ``aperiodic`` — bounded, with scattered peaks (aperiodic or chaotic);
+* ``lco`` — a bounded periodic oscillation (period n in ``motion_class``: ``period-2`` …);
+* ``quasi-periodic``, ``chaotic``, ``random`` or ``indeterminate`` — bounded and not periodic,
+  named by the analyzer's classifier (:func:`blade_analysis.classify.classify_motion`: one
+  vocabulary for the sweeps, the maps and the live analysis; "indeterminate" when the window
+  holds too few cycles to tell, msg_docs/nodes/analyzer.md);
 * ``diverged`` — an amplitude limit was exceeded (:class:`~blade_sim.integrate.DivergenceLimits`).
 
 LC_u and LC_l are the upper and lower bounds of the chosen channel (default the tip twist, as in
@@ -34,6 +37,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from blade_analysis import classify as motion_classes
+
 from . import kernel
 from .errors import BladeSimError
 from .excitation import Excitation
@@ -47,6 +52,9 @@ __all__ = ["ForcedResponse", "SweepPoint", "classify_motion", "forced_response",
            "onset_and_divergence"]
 
 FloatArray = NDArray[np.float64]
+
+#: The bounded, non-periodic statuses (the analyzer's classes other than periodic).
+NONPERIODIC = ("quasi-periodic", "chaotic", "random", "indeterminate")
 
 #: A settled oscillation smaller than this fraction of the initial disturbance, and not growing,
 #: is residual ringing of the nearly undamped lag modes, not a limit cycle.
@@ -67,22 +75,24 @@ class SweepPoint:
     peak_scatter: float
     divergence_time: float | None
     initial_root_pitch: float
+    motion_class: str = ""          # the classifier's description: period-n, chaotic, …
 
 
 def classify_motion(x: FloatArray, sample_rate: float, *, disturbance: float = 0.0,
-                    static_tolerance: float = 1e-4, periodic_tolerance: float = 0.01
-                    ) -> tuple[str, float, float]:
-    """(status, dominant frequency [Hz], relative scatter of the local maxima) of a window.
+                    static_tolerance: float = 1e-4, forcing_frequency: float | None = None
+                    ) -> tuple[str, float, float, str]:
+    """(status, dominant frequency [Hz], relative scatter of the local maxima, class
+    description) of a settled window; see the module docstring for the statuses.
 
     ``disturbance`` is the size of the initial disturbance in the units of ``x`` (for the 10 %
-    residual rule); see the module docstring for the statuses.
+    residual rule); ``forcing_frequency`` [Hz] makes the periodicity test stroboscopic.
     """
     ptp = float(np.ptp(x))
     quarter = max(4, x.size // 4)
     first, last = float(np.ptp(x[:quarter])), float(np.ptp(x[-quarter:]))
     growing = last > 1.2 * first
     if 0.5 * ptp < static_tolerance or (0.5 * ptp < RESIDUAL_FRACTION * abs(disturbance) and not growing):
-        return "static", 0.0, 0.0
+        return "static", 0.0, 0.0, "static"
     centred = x - np.mean(x)
     spectrum = np.abs(np.fft.rfft(centred * np.hanning(x.size)))
     k = int(np.argmax(spectrum[1:])) + 1
@@ -94,8 +104,12 @@ def classify_motion(x: FloatArray, sample_rate: float, *, disturbance: float = 0
     peaks = x[1:-1][interior]
     scatter = float(np.std(peaks) / ptp) if peaks.size > 2 else 0.0
     if growing:
-        return "growing", frequency, scatter
-    return ("lco" if scatter < periodic_tolerance else "aperiodic"), frequency, scatter
+        return "growing", frequency, scatter, "growing"
+    found = motion_classes.classify_motion(
+        x, sample_rate, dominant_frequency=frequency,
+        forcing_period=1.0 / forcing_frequency if forcing_frequency else None)
+    status = "lco" if found.label == "periodic" else found.label
+    return status, frequency, scatter, found.description
 
 
 def _sweep_system(model: BladeModel, U: float, theta0: float, geometric: bool, stall: bool
@@ -119,12 +133,12 @@ def _classified(U: float, x: FloatArray, pluck: float, diverged: bool,
                 divergence_time: float | None, settle: float, sample_rate: float) -> SweepPoint:
     if diverged:
         return SweepPoint(U, "diverged", float(np.max(x)), float(np.min(x)), float(np.mean(x)),
-                          0.5 * float(np.ptp(x)), 0.0, 0.0, divergence_time, pluck)
+                          0.5 * float(np.ptp(x)), 0.0, 0.0, divergence_time, pluck, "diverged")
     window = x[int(settle * sample_rate):]
-    status, freq, scatter = classify_motion(window, sample_rate, disturbance=pluck)
+    status, freq, scatter, description = classify_motion(window, sample_rate, disturbance=pluck)
     return SweepPoint(U, status, float(np.max(window)), float(np.min(window)),
                       float(np.mean(window)), 0.5 * float(np.ptp(window)), freq, scatter, None,
-                      pluck)
+                      pluck, description)
 
 
 def _sweep_point(args: tuple) -> SweepPoint:
@@ -211,7 +225,8 @@ def lco_sweep(model: BladeModel, airspeeds: Sequence[float], *, setting_angle: f
 
 def onset_and_divergence(points: Sequence[SweepPoint]) -> tuple[float | None, float | None]:
     """(first airspeed with a sustained oscillation, first airspeed that diverged) of a sweep."""
-    onset = next((p.airspeed for p in points if p.status in ("lco", "aperiodic", "growing")), None)
+    onset = next((p.airspeed for p in points if p.status in ("lco", "growing", *NONPERIODIC)),
+                 None)
     diverged = next((p.airspeed for p in points if p.status == "diverged"), None)
     return onset, diverged
 
@@ -275,10 +290,10 @@ def _forced_point(args: tuple) -> tuple[dict[str, float], bool, bool]:
         if x.size == 0:
             amps[channel] = math.nan
             continue
-        status, _f, _s = classify_motion(x, sample_rate, periodic_tolerance=0.02)
+        status = classify_motion(x, sample_rate, forcing_frequency=freq)[0]
         if channel == "tip_twist":
-            periodic = status != "aperiodic"
-        amps[channel] = (0.5 * float(np.ptp(x)) if status != "aperiodic"
+            periodic = status not in NONPERIODIC
+        amps[channel] = (0.5 * float(np.ptp(x)) if status not in NONPERIODIC
                          else math.sqrt(2.0) * float(np.std(x)))
     return amps, periodic, False
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from blade_analysis.rolling import RollingAnalyzer, channel_metrics, envelope_growth_rate
+from blade_analysis.rolling import RollingAnalyzer, channel_metrics
 
 FS = 1000.0
 
@@ -28,7 +28,7 @@ def test_steady_and_growing_and_quiet():
                            noise_floor=1e-6)[0].state == "quiet"
     rms = channel_metrics("x", 0.1 * np.sin(2 * np.pi * 12 * t), FS)[0].rms
     assert rms == pytest.approx(0.1 / np.sqrt(2), rel=1e-3)
-    assert envelope_growth_rate(np.zeros(10), FS) == 0.0
+    assert channel_metrics("x", np.zeros(100), FS)[0].state == "quiet"
 
 
 def test_rolling_window_and_gap_count():

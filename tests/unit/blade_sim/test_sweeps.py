@@ -13,13 +13,22 @@ from blade_sim.sweeps import classify_motion, forced_response, lco_sweep, onset_
 
 
 def test_motion_classification_on_synthetic_signals():
+    """The sweep statuses: static / growing by the sweep's own rules, the bounded motion by the
+    analyzer's classifier (one vocabulary)."""
     fs = 1000.0
     t = np.arange(0, 2, 1 / fs)
     assert classify_motion(1e-6 * np.sin(2 * np.pi * 10 * t), fs)[0] == "static"
-    status, freq, scatter = classify_motion(0.1 * np.sin(2 * np.pi * 12.3 * t), fs)
-    assert status == "lco" and freq == pytest.approx(12.3, abs=0.05) and scatter < 1e-3
-    chaotic = 0.1 * np.sin(2 * np.pi * 12.3 * t) * (1 + 0.3 * np.sin(2 * np.pi * 1.7 * t + 1))
-    assert classify_motion(chaotic * (1 - 0.0 * t), fs)[0] == "aperiodic"
+    status, freq, scatter, description = classify_motion(0.1 * np.sin(2 * np.pi * 12.3 * t), fs)
+    assert status == "lco" and description == "period-1"
+    assert freq == pytest.approx(12.3, abs=0.05) and scatter < 1e-3
+    # a two-tone AM signal (12.3 Hz carrier, 1.7 Hz modulation: incommensurate lines) is
+    # quasi-periodic, not chaotic, given enough cycles (8 s); on 2 s it cannot be told
+    long = np.arange(0, 8, 1 / fs)
+    am = 0.1 * np.sin(2 * np.pi * 12.3 * long) * (1 + 0.3 * np.sin(2 * np.pi * 1.7 * long + 1))
+    assert classify_motion(am, fs)[0] == "quasi-periodic"
+    assert classify_motion(am[:2000], fs)[0] in ("quasi-periodic", "indeterminate")
+    period2 = 0.1 * np.sin(2 * np.pi * 12 * long) + 0.04 * np.sin(2 * np.pi * 6 * long + 0.3)
+    assert classify_motion(period2, fs)[:4:3] == ("lco", "period-2")
     assert classify_motion(0.01 * np.exp(2 * t) * np.sin(2 * np.pi * 12 * t), fs)[0] == "growing"
     # residual ringing below 10 % of the disturbance counts as static
     assert classify_motion(0.0003 * np.sin(2 * np.pi * 23.5 * t), fs, disturbance=0.0175)[0] == "static"
