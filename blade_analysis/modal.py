@@ -411,11 +411,13 @@ def stabilised_poles(identify: Callable[[int], list[Pole]], orders: Sequence[int
                      damping_abs_tol: float = 0.002, min_stable: int | None = None,
                      damping_range: tuple[float, float] = (-0.3, 0.6),
                      method: str = "", channels: Sequence[str] = (),
-                     anchor: int | None = None, mac_tol: float = 0.0) -> list[Mode]:
+                     anchor: int | None = None, mac_tol: float = 0.0,
+                     bandwidth_tol: float = 0.0) -> list[Mode]:
     """Modes that recur over at least ``min_stable`` consecutive orders (stabilisation diagram).
 
     A pole at order n is stable when a pole at the previous order lies within Δf/f <
-    ``freq_tol`` and |Δζ| < max(``damping_abs_tol``, ``damping_tol``·|ζ|) and, with several
+    max(``freq_tol``, ``bandwidth_tol`` · ζ) (a heavily damped mode's frequency is as uncertain
+    as its half-power bandwidth 2ζf is wide) and |Δζ| < max(``damping_abs_tol``, ``damping_tol``·|ζ|) and, with several
     channels, its shape has MAC > ``mac_tol`` with the previous one. Chains of stable poles are
     clustered by frequency; each cluster gives the mean and the standard deviation.
     ``min_stable`` defaults to half the orders tried (at least 3). ``anchor``: only chains
@@ -440,7 +442,7 @@ def stabilised_poles(identify: Callable[[int], list[Pole]], orders: Sequence[int
                     continue
                 df = abs(p.frequency - last.frequency) / last.frequency
                 dz = abs(p.damping_ratio - last.damping_ratio)
-                if df < freq_tol and dz < max(damping_abs_tol, damping_tol * abs(last.damping_ratio)) \
+                if df < max(freq_tol, bandwidth_tol * abs(last.damping_ratio)) and dz < max(damping_abs_tol, damping_tol * abs(last.damping_ratio)) \
                         and df < best_df and (mac_tol <= 0 or p.shape.size < 2
                                               or mac(p.shape, last.shape) > mac_tol):
                     best, best_df = j, df
@@ -554,7 +556,8 @@ ORDERS_AROUND = 3
 
 
 def _anchored_modes(model: SubspaceModel, max_order: int, *, method: str,
-                    channels: Sequence[str]) -> list[Mode]:
+                    channels: Sequence[str], damping_tol: float = 0.10,
+                    bandwidth_tol: float = 0.0) -> list[Mode]:
     """Modes present at the anchor order r = min(signal rank, ``max_order``) and stable over
     at least 3 consecutive orders of r − 6, …, r + 6 (step 2) that include r: none when the
     record is noise (signal rank < 2).
@@ -569,7 +572,8 @@ def _anchored_modes(model: SubspaceModel, max_order: int, *, method: str,
     orders = [n for n in range(rank - 2 * ORDERS_AROUND, rank + 2 * ORDERS_AROUND + 1, 2)
               if 2 <= n <= model.max_order]
     return stabilised_poles(model, orders, min_stable=min(3, len(orders)), anchor=rank,
-                            mac_tol=0.9, method=method, channels=channels)
+                            mac_tol=0.9, method=method, channels=channels,
+                            damping_tol=damping_tol, bandwidth_tol=bandwidth_tol)
 
 
 def identify_output_only(y: FloatArray, sample_rate: float, *, max_frequency: float = 40.0,
@@ -580,8 +584,19 @@ def identify_output_only(y: FloatArray, sample_rate: float, *, max_frequency: fl
                             oversampling=oversampling)
     nlags = lags or max(max_order, int(round(fs / max(max_frequency, 1e-9) * 4)))
     modes = _anchored_modes(ssi_model(yp, fs, lags=nlags), max_order, method="ssi-cov",
-                            channels=channels)
+                            channels=channels, damping_tol=SSI_DAMPING_TOL,
+                            bandwidth_tol=SSI_BANDWIDTH_TOL)
     return [_rescale(m, scale) for m in modes if m.frequency <= max_frequency]
+
+
+#: Order-to-order damping tolerance of the SSI-cov stabilisation, relative: a random response's
+#: heavily damped modes scatter more from order to order than a free decay's (model II's
+#: critical mode at 23 m/s, ζ ≈ 0.10: 0.086 → 0.104 from order 9 to 11), and 10 % broke its
+#: chain in 3 of 4 records of 120 s; the signal-rank anchor, not this tolerance, keeps noise out
+#: (tests/unit/blade_analysis/test_phantom_modes.py).
+SSI_DAMPING_TOL = 0.3
+#: … and its frequency as far as half its damping ratio (relative): 16.01 → 15.69 Hz at ζ 0.1.
+SSI_BANDWIDTH_TOL = 0.5
 
 
 def _rescale(m: Mode, scale: FloatArray) -> Mode:
