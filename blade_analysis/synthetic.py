@@ -1,6 +1,7 @@
 """Synthetic records with known answers, for the statistical acceptance of the analysis
-(issue 15): tests/unit/blade_analysis/test_phantom_modes.py, test_motion_confusion.py and
-docs/make_validation.py ("Analysis on synthetic records with known answers") use the same ones.
+(issue 15): tests/unit/blade_analysis/test_phantom_modes.py, test_motion_confusion.py,
+test_turbulence_flutter_search.py and docs/make_validation.py ("Analysis on synthetic records
+with known answers") use the same ones.
 
 Pure (numpy, scipy). Each generator takes a ``numpy.random.Generator``; the seeds used by the
 tests and the report are theirs, not analysis.md's (whose cases differ: two modes at 15.8 and
@@ -24,7 +25,8 @@ from . import classify, modal, prediction
 
 __all__ = ["FS", "white_noise", "three_mode_decay", "MOTION_CLASSES", "NOISE_LEVELS",
            "motion_confusion", "modal_noise_statistics", "mode_interval_coverage",
-           "binary_flutter_poles", "flutter_sequence", "prediction_coverage"]
+           "binary_flutter_poles", "flutter_sequence", "prediction_coverage",
+           "TURBULENCE_SPEEDS", "turbulence_flutter_search"]
 
 FS = 1000.0
 CHANNELS = 4
@@ -308,3 +310,58 @@ def prediction_coverage(kind: str, method: str, points: int, damping_noise: floa
             "trials": trials, "predicted": predicted, "declined": dict(declined),
             "coverage": covered / predicted if predicted else None, "high": high,
             "worst_high_error": worst_high}
+
+
+# ------------------------------------------------------------------- tunnel turbulence
+
+#: The turbulence-only flutter search of issue 15 (model II, type 0, attached flow).
+TURBULENCE_SPEEDS = (15.0, 17.0, 19.0, 21.0, 23.0, 24.0, 25.0)
+
+
+@lru_cache(maxsize=1)
+def _critical_eigenvalues() -> tuple[float, dict[float, complex]]:
+    from blade_sim.params import load_blade
+    from blade_sim.stability import flutter_search
+
+    result = flutter_search(load_blade("model_II"), np.arange(14.0, 26.5, 0.5), stall=False,
+                            geometric_nonlinearity=False)
+    column = result.flutter_mode
+    return result.flutter_speed, {float(u): complex(result.eigenvalues[k, column])
+                                  for k, u in enumerate(result.airspeeds)}
+
+
+def turbulence_flutter_search(seed: int, *, speeds=TURBULENCE_SPEEDS, dwell: float = 120.0,
+                              intensity: float = 0.005, length_scale: float = 0.2):
+    """Model II buffeted by Dryden turbulence (the rig core, no plucks) for ``dwell`` s at each
+    airspeed, each point through the analyzer's per-point analysis and flutter monitor.
+
+    Returns (rows, summary, flutter speed): per speed (U, true f, true ζ of the flutter-critical
+    mode from the eigenvalues, the identified ζ nearest in frequency within 5 % or None, the
+    point result), the :class:`~blade_analysis.points.FlutterSummary` after the last point,
+    and the eigen flutter speed.
+    """
+    from blade_sim.params import load_blade
+    from blade_sim.rig import Rig, RigConfig
+    from blade_sim.turbulence import Turbulence
+
+    from .points import FlutterMonitor, PointSettings, TestPoint, analyze_point
+
+    flutter_speed, critical = _critical_eigenvalues()
+    model = load_blade("model_II")
+    settings = PointSettings()
+    monitor = FlutterMonitor(settings)
+    rows = []
+    for index, speed in enumerate(speeds):
+        rig = Rig(RigConfig(model, airspeed=speed, stall=False, geometric_nonlinearity=False,
+                            turbulence=Turbulence(intensity, length_scale, seed)))
+        samples = rig.advance(int(dwell * rig.fs))
+        data = {c: samples.values[:, i] for i, c in enumerate(rig.channels)}
+        result = analyze_point(TestPoint(index, speed, rig.fs, samples.times, data), settings)
+        monitor.add(result)
+        lam = critical[float(speed)]
+        f_true = abs(lam.imag) / (2 * math.pi)
+        z_true = -lam.real / abs(lam)
+        near = [m for m in result.modes if abs(m.frequency - f_true) < 0.05 * f_true]
+        found = min(near, key=lambda m: abs(m.frequency - f_true)).damping_ratio if near else None
+        rows.append((float(speed), f_true, z_true, found, result))
+    return rows, monitor.summary(), flutter_speed

@@ -1,11 +1,11 @@
-"""Run the shipped campaigns 1-6 and copy their reports into docs/campaigns/<campaign>/.
+"""Run the shipped campaigns and copy their reports into docs/campaigns/<campaign>/.
 
 Every number in the reports comes from the run (the bag, re-analysed offline) and the model
 core's theory; the paper's values come from the campaign files. The bags stay in the run
 folders (``runs/docs-<campaign>``), which are not committed.
 
 Run:  ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python docs/make_campaigns.py [NAMES…]
-(about 5 minutes on two cores for all six).
+(about 7 minutes on two cores for all seven).
 """
 
 from __future__ import annotations

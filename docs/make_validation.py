@@ -689,6 +689,60 @@ def synthetic_section(out: dict, lines: list[str]) -> None:
     ]
 
 
+def turbulence_section(out: dict, lines: list[str]) -> None:
+    """Output-only identification on tunnel turbulence (issue 15, part 5): the flutter search
+    of ``blade_analysis.synthetic.turbulence_flutter_search`` over six seeds."""
+    from blade_analysis.synthetic import TURBULENCE_SPEEDS, turbulence_flutter_search
+
+    seeds = range(1, 7)
+    table, errors, zw_errors = [], [], []
+    for seed in seeds:
+        rows, summary, flutter_speed = turbulence_flutter_search(seed)
+        cells = []
+        for _u, _f, z, found, _r in rows:
+            cells.append("—" if found is None else f"{found - z:+.4f}")
+            if found is not None:
+                errors.append(found - z)
+        zw = summary.prediction("Zimmerman-Weissenburger")
+        zw_errors.append(None if zw.speed is None else zw.speed / flutter_speed - 1)
+        table.append((seed, cells, zw))
+    e = np.array(errors)
+    out["turbulence"] = {"seeds": list(seeds), "speeds": list(TURBULENCE_SPEEDS),
+                         "damping_errors": [c for _s, c, _z in table],
+                         "zw": [None if z.speed is None else (z.speed, z.speed_std, z.confidence)
+                                for _s, _c, z in table], "flutter_speed": flutter_speed}
+    lines += [
+        "## 8. Output-only identification on tunnel turbulence",
+        "",
+        "Model II (type 0, attached flow) buffeted by 0.5 % Dryden turbulence (L_u = 0.2 m), "
+        "no plucks, 120 s at each airspeed; the analyzer's per-point analysis (SSI-cov on the "
+        "random response) and flutter monitor. Error of the identified damping of the "
+        f"flutter-critical mode against the eigenvalues (eigen V_F = {flutter_speed:.2f} m/s); "
+        "— where it was not identified (`blade_analysis.synthetic.turbulence_flutter_search`; "
+        "`tests/unit/blade_analysis/test_turbulence_flutter_search.py` asserts seeds 1 and 2: "
+        "found ≥ 6 of 7, worst ≤ 0.025, RMS ≤ 0.01, V_F within 5 %).",
+        "",
+        "| seed | " + " | ".join(f"{u:g} m/s" for u in TURBULENCE_SPEEDS)
+        + " | Z-W V_F [m/s] | error |",
+        "|---|" + "---|" * len(TURBULENCE_SPEEDS) + "---|---|",
+    ]
+    for (seed, cells, zw), err in zip(table, zw_errors):
+        pred = "—" if zw.speed is None else f"{zw.speed:.2f} ± {zw.speed_std:.2f} ({zw.confidence})"
+        lines.append(f"| {seed} | " + " | ".join(cells) + f" | {pred} | "
+                     + ("—" if err is None else f"{100 * err:+.1f} %") + " |")
+    lines += [
+        "",
+        f"Found at {e.size} of {len(table) * len(TURBULENCE_SPEEDS)} points; damping error "
+        f"RMS {np.sqrt(np.mean(e ** 2)):.4f}, mean {np.mean(e):+.4f}, worst "
+        f"{np.max(np.abs(e)):.4f}; {int(np.sum(np.abs(e) <= 0.01))} of {e.size} within 0.01. "
+        "The variance of an output-only damping estimate falls as 1 / duration: 0.01 at every "
+        "point would need about twice the dwell. The shipped campaign "
+        "[07](campaigns/07_model_II_turbulence_flutter_search/report.md) runs the same search "
+        "through the ROS nodes (one realisation, with the ramps between points).",
+        "",
+    ]
+
+
 def main() -> None:
     FIG.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
@@ -701,6 +755,7 @@ def main() -> None:
     forced_section(out, body)
     identification_section(out, body)
     synthetic_section(out, body)
+    turbulence_section(out, body)
     elapsed = time.perf_counter() - start
     head = [
         "# Validation against Tang & Dowell (1993)",
