@@ -12,10 +12,21 @@ load path, not a separate static formula:
 
 The Jacobian is formed by central differences (3N columns) and the Newton step is damped by
 backtracking on the residual norm.
+
+**Freeplay** (a dead band Δ₋ … Δ₊ in the root spring, Eq. 4) puts a kink in the residual, and
+Newton's method cycles across it (model II, φ_a = 1.5°, θ₀ = 5°, 9-20 m/s: no convergence in
+60 iterations, ≈ 0.29 s each). The solve is then branch-wise (:func:`solve_static`): the three
+smooth problems of the piecewise-linear moment law — the spring engaged at the lower edge
+(M_k = M_pre + K_φ (Δ − Δ₋)), free inside the band (M_k = M_pre), engaged at the upper edge —
+are each solved by Newton, and the solution that lies in its own branch's range of Δ is kept
+(the branch of the starting point first, then the nearer edge's). Two consistent solutions are
+possible (the band's edges as two rest positions); the first found is returned, so a sweep
+that starts from the previous point stays on its branch.
 """
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -79,6 +90,33 @@ def steady_state(system: BladeSystem, q: FloatArray) -> FloatArray:
     return y
 
 
+@dataclass(frozen=True)
+class _BranchSpring:
+    """One smooth branch of a freeplay spring (:func:`solve_static`): what ``RootSpring.
+    nonlinear_part`` gives on that branch, the clip replaced by its value there."""
+
+    stiffness: float
+    preload: float
+    edge: float | None            # the engaged edge, or None inside the band (spring free)
+    half_width: float = 0.0
+
+    def nonlinear_part(self, twist: float) -> float:
+        return self.preload - self.stiffness * (twist if self.edge is None else self.edge)
+
+
+def _on_branch(system: BladeSystem, branch: str) -> BladeSystem:
+    spring = system._spring  # noqa: SLF001
+    lo, hi = spring.band
+    edge = {"lower": lo, "upper": hi, "inside": None}[branch]
+    fixed = copy.copy(system)
+    fixed._spring = _BranchSpring(spring.stiffness, spring.preload, edge)  # noqa: SLF001
+    return fixed
+
+
+def _spring_twist(system: BladeSystem, q: FloatArray) -> float:
+    return float(system._root @ q)  # noqa: SLF001  (no cam at rest)
+
+
 def _residual(system: BladeSystem, q: FloatArray) -> FloatArray:
     _mass, force, _context = system._affine_parts(0.0, steady_state(system, q))  # noqa: SLF001
     return force
@@ -87,7 +125,8 @@ def _residual(system: BladeSystem, q: FloatArray) -> FloatArray:
 def solve_static(system: BladeSystem, initial: FloatArray | None = None, *,
                  tolerance: float = 1e-11, max_iterations: int = 60,
                  jacobian: FloatArray | None = None) -> StaticEquilibrium:
-    """Solve the 3N static equations by damped Newton-Raphson.
+    """Solve the 3N static equations by damped Newton-Raphson (branch-wise with freeplay,
+    see the module docstring).
 
     With ``jacobian`` (e.g. the previous point of a sweep) the first iterations reuse it (a chord
     method) while it keeps halving the residual; then the true Jacobian is formed again. The
@@ -106,8 +145,43 @@ def solve_static(system: BladeSystem, initial: FloatArray | None = None, *,
     Raises
     ------
     ConvergenceError
-        No convergence within ``max_iterations``, or a non-finite residual.
+        No convergence within ``max_iterations``, or a non-finite residual; with freeplay, no
+        branch with a solution in its own range.
     """
+    spring = getattr(system, "_spring", None)
+    if spring is None or spring.half_width <= 0.0:
+        return _newton(system, initial, tolerance, max_iterations, jacobian)
+    lo, hi = spring.band
+    n3 = 3 * system.structure.n
+    start = _spring_twist(system, np.zeros(n3) if initial is None else np.asarray(initial))
+    first = "lower" if start < lo else "upper" if start > hi else "inside"
+    nearer = "lower" if abs(start - lo) <= abs(start - hi) else "upper"
+    order = list(dict.fromkeys([first, nearer, "inside", "lower", "upper"]))
+    slack = 1e-9 + 1e-6 * (hi - lo)
+    tried = []
+    for branch in order:
+        smooth = _on_branch(system, branch)
+        try:
+            eq = _newton(smooth, initial, tolerance, max_iterations,
+                         jacobian if branch == first else None)
+        except ConvergenceError as exc:
+            tried.append(f"{branch}: {exc}")
+            continue
+        twist = _spring_twist(system, eq.state[system.layout.displacements])
+        inside = {"lower": twist <= lo + slack, "upper": twist >= hi - slack,
+                  "inside": lo - slack <= twist <= hi + slack}[branch]
+        if inside:
+            return eq
+        tried.append(f"{branch}: Δ = {np.degrees(twist):.4g} deg is outside that branch")
+    raise ConvergenceError(
+        f"no static equilibrium on any freeplay branch at U = {system.airspeed:g} m/s, theta0 = "
+        f"{np.degrees(system.setting_angle):.3g} deg (band {np.degrees(lo):.4g} … "
+        f"{np.degrees(hi):.4g} deg): " + "; ".join(tried))
+
+
+def _newton(system: BladeSystem, initial: FloatArray | None, tolerance: float,
+            max_iterations: int, jacobian: FloatArray | None) -> StaticEquilibrium:
+    """Damped Newton-Raphson on one smooth problem (see :func:`solve_static`)."""
     n3 = 3 * system.structure.n
     q = np.zeros(n3) if initial is None else np.array(initial, dtype=float)
     scale = float(np.max(np.abs(np.diag(system.structure.stiffness))))

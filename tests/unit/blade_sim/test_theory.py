@@ -61,6 +61,43 @@ def test_nonlinear_static_aero_departs_from_linear_past_stall(model_i):
     assert abs(twist(18.0, True) - twist(18.0, False)) > 0.5 * abs(twist(18.0, False))
 
 
+@pytest.mark.parametrize("speed", [9.0, 10.5, 15.0])
+def test_freeplay_statics_converge_branch_wise_to_a_fixed_point(model_ii, speed):
+    """φ_a = 1.5° (half-width), θ₀ = 5°: Newton across the kink used to cycle for 60 iterations
+    here; the branch-wise solve lands on the upper edge's branch, and the state is a fixed point
+    of the full dynamics, freeplay clip included (stall on, type 1)."""
+    model = model_ii.with_overrides({"root.freeplay_half_width": math.radians(1.5)})
+    system = BladeSystem(model, OperatingPoint(airspeed=speed, setting_angle=math.radians(5)))
+    eq = solve_static(system)
+    assert np.max(np.abs(system.rhs(0.0, eq.state))) < 1e-8
+    assert eq.root_pitch > math.radians(1.5)           # the spring engaged at Δ₊
+    inside = BladeSystem(model, OperatingPoint(airspeed=speed))      # θ₀ = 0: no moment
+    assert solve_static(inside).root_pitch == pytest.approx(0.0, abs=1e-12)
+
+
+def test_freeplay_statics_match_a_hand_calculation_for_a_rigid_pitch(model_ii):
+    """Free-root N = 1 as above, with a dead band φ_a: K (φ − φ_a) = q c [a₀(θ₀+φ) + θ₀ C_d] d R
+    once the lift pitches the blade past the band edge."""
+    half_width = math.radians(1.0)
+    model = model_ii.with_overrides({"discretisation.torsion_basis": "free_root",
+                                     "discretisation.modes": 1, "environment.gravity": False,
+                                     "root.freeplay_half_width": half_width})
+    U, theta0 = 15.0, math.radians(3.0)
+    system = BladeSystem(model, OperatingPoint(airspeed=U, setting_angle=theta0, stall=False,
+                                               geometric_nonlinearity=False))
+    eq = solve_static(system)
+    bl, af = model.blade, model.airfoil
+    q = 0.5 * model.environment.air_density * U**2
+    k = model.root.pitch_stiffness
+    phi = half_width
+    for _ in range(80):
+        alpha = theta0 + phi
+        normal = af.lift_curve_slope * alpha + theta0 * (af.zero_lift_drag
+                                                         + af.attached_drag_quadratic * alpha**2)
+        phi = half_width + q * bl.chord * normal * bl.aerodynamic_centre_offset * bl.span / k
+    assert eq.root_pitch == pytest.approx(phi, rel=1e-9)
+
+
 def test_statics_report_non_convergence(model_ii):
     system = BladeSystem(model_ii, OperatingPoint(airspeed=20.0, setting_angle=math.radians(5)))
     with pytest.raises(ConvergenceError, match="did not converge in 1 iterations"):
