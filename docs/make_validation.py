@@ -735,8 +735,7 @@ def turbulence_section(out: dict, lines: list[str]) -> None:
         f"Found at {e.size} of {len(table) * len(TURBULENCE_SPEEDS)} points; damping error "
         f"RMS {np.sqrt(np.mean(e ** 2)):.4f}, mean {np.mean(e):+.4f}, worst "
         f"{np.max(np.abs(e)):.4f}; {int(np.sum(np.abs(e) <= 0.01))} of {e.size} within 0.01. "
-        "The variance of an output-only damping estimate falls as 1 / duration: 0.01 at every "
-        "point would need about twice the dwell. The shipped campaign "
+        "The shipped campaign "
         "[07](campaigns/07_model_II_turbulence_flutter_search/report.md) runs the same search "
         "through the ROS nodes (one realisation, with the ramps between points).",
         "",
