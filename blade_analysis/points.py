@@ -661,10 +661,18 @@ def prediction_keys(summary: FlutterSummary) -> dict[str, str]:
 def analyze_and_predict(point: TestPoint, settings: PointSettings,
                         previous: Sequence[PointResult]) -> tuple[PointResult, FlutterSummary]:
     """One point's result and the flutter summary over ``previous`` + it (for a worker
-    process: everything it needs comes in the arguments)."""
-    monitor = FlutterMonitor(settings)
-    for r in previous:
-        monitor.add(r)
-    result = analyze_point(point, settings)
-    monitor.add(result)
-    return result, monitor.summary()
+    process: everything it needs comes in the arguments).
+
+    Run on one BLAS thread (threadpoolctl), here as in the live node's worker: a multi-threaded
+    SVD or solve rounds differently, and the offline numbers must equal the live ones whatever
+    the calling process's BLAS threads (campaign 02 differed at 2 of 9 points with 2 threads).
+    """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        monitor = FlutterMonitor(settings)
+        for r in previous:
+            monitor.add(r)
+        result = analyze_point(point, settings)
+        monitor.add(result)
+        return result, monitor.summary()

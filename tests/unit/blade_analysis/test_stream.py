@@ -85,3 +85,24 @@ def test_bag_analyze_takes_channels_reference_and_method_and_the_bag_rate(pluck_
     assert data["updates"][-1]["channels"]["tip_flap"]["samples"] == "1000"
     bad = _cli(str(bag), "--channels", "tip_twist", "--reference", "tip_flap")
     assert bad.returncode == 2 and "--reference 'tip_flap' is not among" in bad.stderr
+
+
+def test_the_point_analysis_does_not_depend_on_the_callers_blas_threads(pluck_bag):
+    """The live node analyses in a worker on one BLAS thread, the offline analysis in whatever
+    process calls it: analyze_and_predict pins one thread itself, so both round alike."""
+    from threadpoolctl import threadpool_limits
+
+    from blade_analysis.points import analyze_and_predict
+
+    bag = pluck_bag[0]
+    settings = PointSettings(channels=tuple(NAMES[:4]))
+    stream = StreamAnalyzer(StreamSettings(sample_rate=RATE, points=settings))
+    points = []
+    for stamp, names, row in iter_measurements(bag):
+        points += stream.add(float(stamp), names, row.tolist()).points
+    points += stream.close()
+    results = []
+    for threads in (1, 2):
+        with threadpool_limits(limits=threads, user_api="blas"):
+            results.append([analyze_and_predict(p, settings, [])[0].as_dict() for p in points])
+    assert results[0] == results[1]
