@@ -8,7 +8,7 @@ import math
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["bounded_float", "new_file"]
+__all__ = ["bounded_float", "bounded_int", "new_file"]
 
 
 def bounded_float(low: float, high: float, *, open_low: bool = False
@@ -27,6 +27,21 @@ def bounded_float(low: float, high: float, *, open_low: bool = False
         return value
 
     parse.__name__ = "number"
+    return parse
+
+
+def bounded_int(low: int, high: int) -> Callable[[str], int]:
+    """An integer in [low, high]."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"{text} is not an integer in [{low}, {high}]")
+        return value
+
+    parse.__name__ = "integer"
     return parse
 
 

@@ -20,7 +20,7 @@ from .describing import FreeplayLCO  # noqa: E402
 from .stability import FlutterResult  # noqa: E402
 from .sweeps import ForcedResponse, SweepPoint  # noqa: E402
 
-__all__ = ["plot_forced", "plot_lco_amplitude", "plot_lco_branches", "plot_psd",
+__all__ = ["plot_forced", "plot_lco_amplitude", "plot_lco_branches", "plot_map", "plot_psd",
            "plot_root_locus", "plot_statics", "plot_vg_vf"]
 
 
@@ -156,3 +156,67 @@ def plot_psd(frequency: np.ndarray, spectra: dict[str, np.ndarray], path: str | 
     ax.legend(fontsize=8)
     ax.set_title(title or "PSD")
     return _save(fig, path)
+
+
+#: Regime colours of the map plots (the sweep statuses).
+REGIME_COLOURS = {"static": "#bbbbbb", "lco": "#1f77b4", "quasi-periodic": "#2ca02c",
+                  "chaotic": "#d62728", "random": "#9467bd", "indeterminate": "#ff7f0e",
+                  "growing": "#8c564b", "diverged": "#000000"}
+
+
+def plot_map(spec, table, folder: str | Path) -> list[Path]:
+    """The plots of a map (:mod:`blade_sim.maps`): the bifurcation diagram (section values of
+    the measured channel against the first axis), and with two axes or more the regime map
+    (status over the first two) and the amplitude map."""
+    folder = Path(folder)
+    axes = list(spec.axes)
+    angle = "twist" in spec.channel or "pitch" in spec.channel
+    unit, scale = ("deg", 180.0 / math.pi) if angle else ("mm", 1000.0)
+    x_name = axes[0]
+    xs = np.array(table.column(x_name).to_pylist(), dtype=float)
+    sections = table.column("section").to_pylist()
+    status = table.column("status").to_pylist()
+    out = []
+    fig, ax = plt.subplots(figsize=(7.0, 4.5))
+    for regime, colour in REGIME_COLOURS.items():
+        px = [x for x, s, sec in zip(xs, status, sections) if s == regime for _ in sec]
+        py = [v * scale for s, sec in zip(status, sections) if s == regime for v in sec]
+        if px:
+            ax.plot(px, py, ".", ms=2.5, color=colour, label=regime)
+    ax.set_xlabel(x_name)
+    ax.set_ylabel(f"{spec.channel} maxima [{unit}]")
+    ax.set_title(f"{spec.name}: bifurcation diagram")
+    ax.legend(fontsize=7, markerscale=3)
+    out.append(save_figure(fig, folder / "bifurcation.png"))
+    if len(axes) >= 2:
+        y_name = axes[1]
+        xv, yv = np.array(spec.axes[x_name]), np.array(spec.axes[y_name])
+        codes = {name: i for i, name in enumerate(REGIME_COLOURS)}
+        grid = np.full((yv.size, xv.size), np.nan)
+        amp = np.full((yv.size, xv.size), np.nan)
+        ys = np.array(table.column(y_name).to_pylist(), dtype=float)
+        amplitude = np.array(table.column("amplitude").to_pylist(), dtype=float)
+        for x, y, s, a in zip(xs, ys, status, amplitude):
+            i, j = int(np.argmin(np.abs(yv - y))), int(np.argmin(np.abs(xv - x)))
+            grid[i, j] = codes.get(s, np.nan)
+            amp[i, j] = a * scale
+        from matplotlib.colors import BoundaryNorm, ListedColormap
+        cmap = ListedColormap(list(REGIME_COLOURS.values()))
+        norm = BoundaryNorm(np.arange(len(codes) + 1) - 0.5, cmap.N)
+        fig, ax = plt.subplots(figsize=(7.0, 4.5))
+        ax.pcolormesh(xv, yv, grid, cmap=cmap, norm=norm, shading="nearest")
+        present = [name for name in REGIME_COLOURS if name in set(status)]
+        handles = [plt.Rectangle((0, 0), 1, 1, color=REGIME_COLOURS[n]) for n in present]
+        ax.legend(handles, present, fontsize=7, loc="upper left")
+        ax.set_xlabel(x_name)
+        ax.set_ylabel(y_name)
+        ax.set_title(f"{spec.name}: regime map")
+        out.append(save_figure(fig, folder / "regime_map.png"))
+        fig, ax = plt.subplots(figsize=(7.0, 4.5))
+        mesh = ax.pcolormesh(xv, yv, amp, shading="nearest", cmap="viridis")
+        fig.colorbar(mesh, ax=ax, label=f"{spec.channel} half peak-to-peak [{unit}]")
+        ax.set_xlabel(x_name)
+        ax.set_ylabel(y_name)
+        ax.set_title(f"{spec.name}: amplitude map")
+        out.append(save_figure(fig, folder / "amplitude_map.png"))
+    return out

@@ -53,6 +53,9 @@ __all__ = ["ForcedResponse", "SweepPoint", "classify_motion", "forced_response",
 
 FloatArray = NDArray[np.float64]
 
+#: Poincaré section values kept per sweep point (the latest local maxima of its window).
+MAX_SECTION = 64
+
 #: The bounded, non-periodic statuses (the analyzer's classes other than periodic).
 NONPERIODIC = ("quasi-periodic", "chaotic", "random", "indeterminate")
 
@@ -76,6 +79,7 @@ class SweepPoint:
     divergence_time: float | None
     initial_root_pitch: float
     motion_class: str = ""          # the classifier's description: period-n, chaotic, …
+    section: tuple[float, ...] = ()  # the window's local maxima, the latest MAX_SECTION
 
 
 def classify_motion(x: FloatArray, sample_rate: float, *, disturbance: float = 0.0,
@@ -136,9 +140,11 @@ def _classified(U: float, x: FloatArray, pluck: float, diverged: bool,
                           0.5 * float(np.ptp(x)), 0.0, 0.0, divergence_time, pluck, "diverged")
     window = x[int(settle * sample_rate):]
     status, freq, scatter, description = classify_motion(window, sample_rate, disturbance=pluck)
+    interior = (window[1:-1] > window[:-2]) & (window[1:-1] >= window[2:])
+    section = tuple(float(v) for v in window[1:-1][interior][-MAX_SECTION:])
     return SweepPoint(U, status, float(np.max(window)), float(np.min(window)),
                       float(np.mean(window)), 0.5 * float(np.ptp(window)), freq, scatter, None,
-                      pluck, description)
+                      pluck, description, section)
 
 
 def _sweep_point(args: tuple) -> SweepPoint:
@@ -163,8 +169,8 @@ def _ensemble_sweep(model: BladeModel, jobs: list[tuple[float, float]], theta0: 
     """All (airspeed, pluck) jobs as one compiled ensemble (:func:`simulate_ensemble`)."""
     if not jobs:
         return []
-    # the statics run per point over the cores (a freeplay case spends 60 failed Newton
-    # iterations per airspeed, ~0.15 s, more than its share of the ensemble)
+    # the statics run per point over the cores (a freeplay case solves three smooth branches,
+    # ~0.04 s per airspeed)
     starts = np.array(_map(_start_job, [(model, U, theta0, geometric, stall, pluck)
                                         for U, pluck in jobs], processes))
     shared = _sweep_system(model, jobs[0][0], theta0, geometric, stall)
