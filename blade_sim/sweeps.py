@@ -162,6 +162,16 @@ def _start_job(args: tuple) -> FloatArray:
     return _sweep_start(_sweep_system(model, U, theta0, geometric, stall), pluck)
 
 
+def _starts_job(args: tuple) -> list[FloatArray]:
+    """The plucked start states of several plucks at one airspeed: one static solve."""
+    model, U, theta0, geometric, stall, plucks = args
+    system = _sweep_system(model, U, theta0, geometric, stall)
+    rest = _sweep_start(system, 0.0)
+    if system.structure.spring is None:
+        return [rest for _ in plucks]
+    return [rest + system.pluck_state(p) for p in plucks]
+
+
 def _ensemble_sweep(model: BladeModel, jobs: list[tuple[float, float]], theta0: float,
                     geometric: bool, stall: bool, duration: float, settle: float, channel: str,
                     sample_rate: float, limits: DivergenceLimits | None,
@@ -171,8 +181,16 @@ def _ensemble_sweep(model: BladeModel, jobs: list[tuple[float, float]], theta0: 
         return []
     # the statics run per point over the cores (a freeplay case solves three smooth branches,
     # ~0.04 s per airspeed)
-    starts = np.array(_map(_start_job, [(model, U, theta0, geometric, stall, pluck)
-                                        for U, pluck in jobs], processes))
+    by_speed: dict[float, list[int]] = {}
+    for k, (U, _pluck) in enumerate(jobs):
+        by_speed.setdefault(U, []).append(k)
+    per_speed = _map(_starts_job, [(model, U, theta0, geometric, stall,
+                                    [jobs[k][1] for k in members])
+                                   for U, members in by_speed.items()], processes)
+    starts = np.empty((len(jobs), per_speed[0][0].size))
+    for members, states in zip(by_speed.values(), per_speed):
+        for k, state in zip(members, states):
+            starts[k] = state
     shared = _sweep_system(model, jobs[0][0], theta0, geometric, stall)
     speeds = np.array([U for U, _ in jobs])
     if not shared.aerodynamics_on or np.any(speeds == 0.0):
