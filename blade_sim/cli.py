@@ -196,10 +196,12 @@ def _parser() -> argparse.ArgumentParser:
     sim.set_defaults(func=_simulate)
 
     from .analyze_cli import add_parser
+    from .calibrate_cli import add_parser as add_calibrate_parser
     from .map_cli import add_parser as add_map_parser
 
     add_parser(sub)
     add_map_parser(sub)
+    add_calibrate_parser(sub)
     try:  # the bag commands live with the analyzer package (they need rosbags)
         from blade_analysis.bag_cli import add_parser as add_bag_parser
     except ImportError:  # pragma: no cover

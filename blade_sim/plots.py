@@ -220,3 +220,19 @@ def plot_map(spec, table, folder: str | Path) -> list[Path]:
         ax.set_title(f"{spec.name}: amplitude map")
         out.append(save_figure(fig, folder / "amplitude_map.png"))
     return out
+
+
+def plot_calibration(report: dict, path: str | Path) -> Path:
+    """Normalised residuals (model − target)/σ of the fitted and the held-out targets of a
+    calibration (:mod:`blade_sim.calibrate`), before the fit's ±1 band."""
+    rows = [("fit", r) for r in report["targets"]] + [("held out", r) for r in report["held_out"]]
+    fig, ax = plt.subplots(figsize=(7.0, 0.45 * len(rows) + 1.6))
+    y = np.arange(len(rows))
+    colours = ["#1f77b4" if kind == "fit" else "#d62728" for kind, _ in rows]
+    ax.barh(y, [r["normalised"] for _, r in rows], color=colours)
+    ax.set_yticks(y, [f"{r['target']} ({kind})" for kind, r in rows], fontsize=7)
+    ax.axvspan(-1, 1, color="#dddddd", zorder=0)
+    ax.axvline(0, color="k", lw=0.8)
+    ax.set_xlabel("(model − target) / σ")
+    ax.set_title(f"calibration: {report['calibration']}", fontsize=9)
+    return save_figure(fig, path)

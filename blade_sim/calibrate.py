@@ -1,0 +1,409 @@
+"""Model updating: fit uncertain blade parameters to scalar targets, with held-out checks.
+
+A **calibration file** (YAML, msg_docs/calibration_file.md) names the blade, the parameters to
+fit (any blade-file field, with bounds and an optional Gaussian prior), the targets it is fitted
+to and the held-out targets it must then predict. Each target is a model result with its value,
+its uncertainty σ and its source:
+
+* ``flutter_speed`` [m/s], ``flutter_frequency`` [Hz] — the linear flutter boundary
+  (:func:`blade_sim.stability.flutter_search` over ``speeds``, about the static equilibrium);
+* ``mode_frequency`` [Hz] — the frequency of the lowest mode labelled ``mode`` (``"torsion
+  1"``, ``"flap 1"``, …; labelled by kinetic energy as in the flutter search) at ``airspeed``;
+* ``static_tip_twist`` [deg] — the static elastic tip twist at ``airspeed`` and θ₀.
+
+A target may carry its own ``overrides`` (e.g. ``discretisation.modes: 3``: the paper's
+three-mode result), ``setting_angle_deg``, ``stall`` and ``geometric_nonlinearity``.
+
+The fit is weighted least squares (``scipy.optimize.least_squares``, trust-region reflective
+within the bounds) on r = (model − target)/σ and, for parameters with a prior, (p − μ)/s; it
+starts from the parameters' initial values and from ``starts`` Sobol points in the bounds (the
+problem can be multimodal), and keeps the lowest cost. The covariance of the fitted parameters
+is (JᵀJ)⁻¹ of the normalised residuals at the optimum (a linearisation: the 90 % intervals are
+±1.645 σ); their correlation matrix and the condition number of JᵀJ say what the targets can
+identify. Held-out targets are predicted at the optimum with the linearised uncertainty
+J_h (JᵀJ)⁻¹ J_hᵀ, and their errors are reported: a calibration that only fits what it was
+given is not evidence.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import BladeSimError
+
+__all__ = ["CalibrationError", "Parameter", "Target", "CalibrationSpec", "load_calibration",
+           "calibration_from_dict", "evaluate", "calibrate", "QUANTITIES"]
+
+QUANTITIES = ("flutter_speed", "flutter_frequency", "mode_frequency", "static_tip_twist")
+Z90 = 1.6448536269514722
+#: Condition number of JᵀJ above which the fit does not identify its parameters.
+IDENTIFIABLE_CONDITION = 1e8
+
+
+class CalibrationError(BladeSimError):
+    """A calibration file is invalid, or the model cannot be evaluated; the message says why."""
+
+
+@dataclass(frozen=True)
+class Parameter:
+    name: str                      # a dotted blade-file field
+    lower: float
+    upper: float
+    initial: float
+    prior: tuple[float, float] | None = None     # (mean, std)
+
+
+@dataclass(frozen=True)
+class Target:
+    quantity: str
+    value: float
+    sigma: float
+    source: str = ""
+    mode: str = ""
+    airspeed: float = 0.0
+    setting_angle_deg: float = 0.0
+    stall: bool = False
+    geometric_nonlinearity: bool = True
+    overrides: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def label(self) -> str:
+        where = f" {self.mode}" if self.mode else ""
+        at = f" at {self.airspeed:g} m/s" if self.quantity in ("mode_frequency",
+                                                             "static_tip_twist") else ""
+        extra = f" ({', '.join(f'{k}={v}' for k, v in self.overrides.items())})" \
+            if self.overrides else ""
+        return f"{self.quantity}{where}{at}{extra}"
+
+
+@dataclass(frozen=True)
+class CalibrationSpec:
+    name: str
+    blade: str
+    overrides: dict[str, Any]
+    parameters: tuple[Parameter, ...]
+    targets: tuple[Target, ...]
+    held_out: tuple[Target, ...]
+    speeds: tuple[float, ...] = tuple(np.arange(5.0, 60.0, 1.0))
+    starts: int = 4
+    seed: int = 0
+
+
+def _num(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise CalibrationError(f"{where}: a finite number, got {value!r}")
+    return float(value)
+
+
+def _target(data: Any, where: str) -> Target:
+    if not isinstance(data, Mapping):
+        raise CalibrationError(f"{where}: a mapping")
+    known = {"quantity", "value", "sigma", "source", "mode", "airspeed", "setting_angle_deg",
+             "stall", "geometric_nonlinearity", "overrides"}
+    if set(data) - known:
+        raise CalibrationError(f"{where}: unknown keys {sorted(set(data) - known)}")
+    quantity = data.get("quantity")
+    if quantity not in QUANTITIES:
+        raise CalibrationError(f"{where}.quantity: one of {QUANTITIES}, got {quantity!r}")
+    sigma = _num(data.get("sigma"), f"{where}.sigma")
+    if sigma <= 0:
+        raise CalibrationError(f"{where}.sigma: must be > 0")
+    if quantity == "mode_frequency" and not data.get("mode"):
+        raise CalibrationError(f"{where}: mode_frequency needs a mode label, e.g. 'torsion 1'")
+    return Target(quantity, _num(data.get("value"), f"{where}.value"), sigma,
+                  str(data.get("source", "")), str(data.get("mode", "")),
+                  _num(data.get("airspeed", 0.0), f"{where}.airspeed"),
+                  _num(data.get("setting_angle_deg", 0.0), f"{where}.setting_angle_deg"),
+                  bool(data.get("stall", False)), bool(data.get("geometric_nonlinearity", True)),
+                  dict(data.get("overrides") or {}))
+
+
+def calibration_from_dict(data: Any) -> CalibrationSpec:
+    """Validate a calibration file's content (msg_docs/calibration_file.md)."""
+    if not isinstance(data, Mapping):
+        raise CalibrationError("a calibration file is a mapping")
+    known = {"calibration", "description", "blade", "overrides", "parameters", "targets",
+             "held_out", "speeds", "starts", "seed"}
+    if set(data) - known:
+        raise CalibrationError(f"unknown keys {sorted(set(data) - known)}")
+    from .params import load_blade
+
+    blade = data.get("blade")
+    if not isinstance(blade, str):
+        raise CalibrationError("blade: a shipped model name or a blade file")
+    overrides = dict(data.get("overrides") or {})
+    try:
+        base = load_blade(blade, overrides)
+    except (BladeSimError, ValueError) as exc:
+        raise CalibrationError(f"blade {blade!r}: {exc}") from exc
+    params_in = data.get("parameters")
+    if not isinstance(params_in, Mapping) or not params_in:
+        raise CalibrationError("parameters: at least one blade field to fit")
+    parameters = []
+    for name, spec in params_in.items():
+        where = f"parameters.{name}"
+        if not isinstance(spec, Mapping) or "bounds" not in spec:
+            raise CalibrationError(f"{where}: give bounds: [lower, upper]")
+        lower, upper = (_num(v, f"{where}.bounds") for v in spec["bounds"])
+        if not lower < upper:
+            raise CalibrationError(f"{where}.bounds: lower < upper")
+        section, _, key = str(name).partition(".")
+        try:
+            initial = float(base.raw[section][key]) if "initial" not in spec \
+                else _num(spec["initial"], f"{where}.initial")
+        except (KeyError, TypeError, ValueError) as exc:
+            raise CalibrationError(f"{where}: not a numeric field of the blade file") from exc
+        if not lower <= initial <= upper:
+            raise CalibrationError(f"{where}: the initial value {initial:g} is outside the bounds")
+        prior = spec.get("prior")
+        if prior is not None:
+            mean, std = (_num(v, f"{where}.prior") for v in prior)
+            if std <= 0:
+                raise CalibrationError(f"{where}.prior: [mean, std] with std > 0")
+            prior = (mean, std)
+        parameters.append(Parameter(str(name), lower, upper, initial, prior))
+    targets = tuple(_target(t, f"targets[{i}]") for i, t in enumerate(data.get("targets") or []))
+    if not targets:
+        raise CalibrationError("targets: at least one")
+    held = tuple(_target(t, f"held_out[{i}]") for i, t in enumerate(data.get("held_out") or []))
+    speeds = data.get("speeds", {"start": 5.0, "stop": 60.0, "step": 1.0})
+    grid = tuple(float(u) for u in np.arange(_num(speeds["start"], "speeds.start"),
+                                              _num(speeds["stop"], "speeds.stop"),
+                                              _num(speeds["step"], "speeds.step")))
+    starts = data.get("starts", 4)
+    if isinstance(starts, bool) or not isinstance(starts, int) or not 0 <= starts <= 256:
+        raise CalibrationError(f"starts: an integer 0 … 256, got {starts!r}")
+    return CalibrationSpec(str(data.get("calibration", "calibration")), blade, overrides,
+                           tuple(parameters), targets, held, grid, starts,
+                           int(data.get("seed", 0)))
+
+
+def load_calibration(path: str | Path) -> CalibrationSpec:
+    import yaml
+
+    from .textfiles import InputFileError, load_yaml, read_text_file
+
+    try:
+        data, _lines = load_yaml(read_text_file(path))
+    except (InputFileError, yaml.YAMLError) as exc:
+        raise CalibrationError(f"{path}: {exc}") from exc
+    return calibration_from_dict(data)
+
+
+# --------------------------------------------------------------------------------- the model
+def _value(spec: CalibrationSpec, values: Sequence[float], target: Target,
+           cache: dict) -> float:
+    """One target's model value at the parameter ``values``."""
+    from .params import load_blade
+    from .stability import _label, flutter_search, linear_modes
+    from .system import BladeSystem, OperatingPoint
+
+    fields = {p.name: float(v) for p, v in zip(spec.parameters, values)}
+    model = load_blade(spec.blade, {**spec.overrides, **target.overrides, **fields})
+    theta0 = math.radians(target.setting_angle_deg)
+    if target.quantity in ("flutter_speed", "flutter_frequency"):
+        key = ("flutter", tuple(values), json.dumps(target.overrides, sort_keys=True),
+               target.setting_angle_deg, target.stall, target.geometric_nonlinearity)
+        if key not in cache:
+            cache[key] = flutter_search(model, spec.speeds, setting_angle=theta0,
+                                        geometric_nonlinearity=target.geometric_nonlinearity,
+                                        stall=target.stall)
+        result = cache[key]
+        out = result.flutter_speed if target.quantity == "flutter_speed" \
+            else result.flutter_frequency
+        if out is None:
+            raise CalibrationError(f"no flutter below {spec.speeds[-1]:g} m/s at "
+                                   f"{fields}: widen speeds")
+        return float(out)
+    system = BladeSystem(model, OperatingPoint(
+        airspeed=target.airspeed, setting_angle=theta0, stall=target.stall,
+        geometric_nonlinearity=target.geometric_nonlinearity))
+    if target.quantity == "static_tip_twist":
+        from .statics import solve_static
+
+        return math.degrees(solve_static(system).tip_elastic_twist)
+    modes = linear_modes(system)
+    n = system.structure.n
+    mass = system.structure.mass
+    found = [f for f, s, osc in zip(modes.frequency, modes.shapes.T, modes.oscillatory)
+             if osc and _label(s, mass, n) == target.mode]
+    if not found:
+        raise CalibrationError(f"no {target.mode!r} mode at {target.airspeed:g} m/s")
+    return float(min(found))
+
+
+def evaluate(spec: CalibrationSpec, values: Sequence[float], targets: Sequence[Target],
+             cache: dict | None = None) -> np.ndarray:
+    """The model values of ``targets`` at the parameter ``values``."""
+    cache = {} if cache is None else cache
+    return np.array([_value(spec, values, t, cache) for t in targets])
+
+
+@dataclass
+class CalibrationResult:
+    spec: CalibrationSpec
+    values: np.ndarray
+    std: np.ndarray
+    correlation: np.ndarray
+    condition: float
+    cost: float
+    fitted: list[dict[str, Any]]
+    held_out: list[dict[str, Any]]
+    starts: list[dict[str, Any]]
+    initial_values: np.ndarray
+
+    @property
+    def identifiable(self) -> bool:
+        """JᵀJ well conditioned: the targets pin every parameter down."""
+        return self.condition < IDENTIFIABLE_CONDITION
+
+    def as_dict(self) -> dict[str, Any]:
+        names = [p.name for p in self.spec.parameters]
+        return {"calibration": self.spec.name, "blade": self.spec.blade,
+                "parameters": [{"name": n, "initial": float(p.initial), "value": float(v),
+                                "std": float(s), "interval_90": [float(v - Z90 * s),
+                                                                 float(v + Z90 * s)],
+                                "bounds": [p.lower, p.upper], "prior": p.prior,
+                                "at_bound": bool(np.isclose(v, p.lower, rtol=0, atol=1e-6 * (p.upper - p.lower))
+                                                 or np.isclose(v, p.upper, rtol=0, atol=1e-6 * (p.upper - p.lower)))}
+                               for n, p, v, s in zip(names, self.spec.parameters, self.values,
+                                                     self.std)],
+                "correlation": self.correlation.tolist(), "condition_number": self.condition,
+                "identifiable": self.identifiable,
+                "cost": self.cost, "targets": self.fitted, "held_out": self.held_out,
+                "starts": self.starts}
+
+
+def _rows(spec: CalibrationSpec, targets: Sequence[Target], model: np.ndarray,
+          std: np.ndarray | None = None) -> list[dict[str, Any]]:
+    out = []
+    for k, t in enumerate(targets):
+        row = {"target": t.label, "source": t.source, "value": t.value, "sigma": t.sigma,
+               "model": float(model[k]), "residual": float(model[k] - t.value),
+               "normalised": float((model[k] - t.value) / t.sigma)}
+        if std is not None:
+            row["model_std"] = float(std[k])
+        out.append(row)
+    return out
+
+
+def calibrate(spec: CalibrationSpec) -> CalibrationResult:
+    """Fit the parameters (see the module docstring)."""
+    from scipy.optimize import least_squares
+    from scipy.stats import qmc
+
+    params = spec.parameters
+    lower = np.array([p.lower for p in params])
+    upper = np.array([p.upper for p in params])
+    span = upper - lower
+    sigma = np.array([t.sigma for t in spec.targets])
+    goal = np.array([t.value for t in spec.targets])
+    cache: dict = {}
+
+    def physical(x: np.ndarray) -> np.ndarray:
+        return lower + span * x
+
+    def residuals(x: np.ndarray) -> np.ndarray:
+        p = physical(x)
+        try:
+            r = (evaluate(spec, p, spec.targets, cache) - goal) / sigma
+        except CalibrationError:
+            r = np.full(goal.size, 1e3)           # no flutter there: far from every target
+        priors = [(v - q.prior[0]) / q.prior[1] for v, q in zip(p, params) if q.prior]
+        return np.concatenate([r, priors])
+
+    x0 = (np.array([p.initial for p in params]) - lower) / span
+    starts = [x0]
+    if spec.starts:
+        sobol = qmc.Sobol(len(params), scramble=True, seed=spec.seed)
+        starts += list(sobol.random_base2(max(0, math.ceil(math.log2(spec.starts))))[:spec.starts])
+    tried = []
+    best = None
+    for x in starts:
+        sol = least_squares(residuals, np.clip(x, 0, 1), bounds=(0.0, 1.0), diff_step=1e-4,
+                            x_scale=1.0, max_nfev=200)
+        tried.append({"start": physical(x).tolist(), "value": physical(sol.x).tolist(),
+                      "cost": float(sol.cost)})
+        if best is None or sol.cost < best.cost:
+            best = sol
+    values = physical(best.x)
+    jac = best.jac / span[None, :]                    # ∂r/∂p in physical units
+    jtj = jac.T @ jac
+    cov = np.linalg.pinv(jtj)
+    std = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    denom = np.outer(std, std)
+    correlation = np.where(denom > 0, cov / np.where(denom > 0, denom, 1.0), 0.0)
+    eig = np.linalg.eigvalsh(jtj)
+    condition = float(eig[-1] / eig[0]) if eig[0] > 0 else math.inf
+    fitted_model = evaluate(spec, values, spec.targets, cache)
+    held_rows = []
+    if spec.held_out:
+        predicted = evaluate(spec, values, spec.held_out, cache)
+        # the linearised uncertainty of each prediction: central differences in p
+        grad = np.empty((len(spec.held_out), len(params)))
+        for j, p in enumerate(params):
+            h = 1e-3 * span[j]
+            up, down = values.copy(), values.copy()
+            up[j] = min(p.upper, values[j] + h)
+            down[j] = max(p.lower, values[j] - h)
+            grad[:, j] = (evaluate(spec, up, spec.held_out, cache)
+                          - evaluate(spec, down, spec.held_out, cache)) / (up[j] - down[j])
+        pstd = np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", grad, cov, grad), 0.0))
+        held_rows = _rows(spec, spec.held_out, predicted, pstd)
+    return CalibrationResult(spec, values, std, correlation, condition, float(best.cost),
+                             _rows(spec, spec.targets, fitted_model), held_rows, tried,
+                             np.array([p.initial for p in params]))
+
+
+def write_report(result: CalibrationResult, folder: str | Path, *, plots: bool = True) -> Path:
+    """``calibration.json``, ``report.md`` and ``residuals.png`` in ``folder``."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    data = result.as_dict()
+    (folder / "calibration.json").write_text(json.dumps(data, indent=1, default=str) + "\n")
+    lines = [f"# Calibration: {result.spec.name}", "", f"Blade `{result.spec.blade}`; "
+             f"weighted least squares from {len(data['starts'])} starts (lowest cost "
+             f"{result.cost:.4g}); condition number of JᵀJ {result.condition:.3g}.", "",
+             *([f"**Not identifiable:** JᵀJ is (near) singular (condition {result.condition:.3g} "
+                f"> {IDENTIFIABLE_CONDITION:g}): fewer independent targets than parameters, or a "
+                "parameter held at a bound. The σ and intervals below are the pseudo-inverse's, "
+                "not confidence intervals.", ""]
+               if not result.identifiable else []),
+             "| parameter | initial | fitted | σ | 90 % interval | bounds | note |",
+             "|---|---|---|---|---|---|---|"]
+    for p in data["parameters"]:
+        lo, hi = p["interval_90"]
+        lines.append(f"| `{p['name']}` | {p['initial']:.6g} | {p['value']:.6g} | "
+                     f"{p['std']:.3g} | {lo:.6g} … {hi:.6g} | {p['bounds'][0]:g} … "
+                     f"{p['bounds'][1]:g} | {'at a bound' if p['at_bound'] else ''} |")
+    names = [p["name"] for p in data["parameters"]]
+    if len(names) > 1:
+        lines += ["", "Correlation of the fitted parameters:", "",
+                  "| | " + " | ".join(f"`{n}`" for n in names) + " |",
+                  "|---|" + "---|" * len(names)]
+        for n, row in zip(names, data["correlation"]):
+            lines.append(f"| `{n}` | " + " | ".join(f"{v:+.2f}" for v in row) + " |")
+    for title, rows in (("Fitted targets", data["targets"]), ("Held-out targets (predicted, "
+                                                                 "not fitted)", data["held_out"])):
+        if not rows:
+            continue
+        lines += ["", f"## {title}", "", "| target | source | value ± σ | model | residual | "
+                  "residual / σ |", "|---|---|---|---|---|---|"]
+        for r in rows:
+            model = f"{r['model']:.4g}" + (f" ± {r['model_std']:.2g}" if "model_std" in r else "")
+            lines.append(f"| {r['target']} | {r['source']} | {r['value']:g} ± {r['sigma']:g} | "
+                         f"{model} | {r['residual']:+.3g} | {r['normalised']:+.2f} |")
+    (folder / "report.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    if plots:
+        from .plots import plot_calibration
+
+        plot_calibration(data, folder / "residuals.png")
+    return folder / "report.md"
+
