@@ -365,7 +365,7 @@ def _progress_printer(total: int, stream=sys.stderr) -> Callable[[int], None]:
 
 def run_map(spec: MapSpec, output: str | Path, *, workers: int | None = None,
             scheduler: str | None = None, progress: Callable[[int], None] | None = None,
-            plots: bool = True) -> MapRun:
+            plots: bool = True, connect_timeout: float = 30.0) -> MapRun:
     """Run every unfinished batch of ``spec`` into ``output`` and assemble the table.
 
     ``workers=0`` runs serially here; ``scheduler`` connects to a running Dask scheduler;
@@ -408,14 +408,15 @@ def run_map(spec: MapSpec, output: str | Path, *, workers: int | None = None,
                 run.failed.append({"batch": batch.index, "trajectories": list(batch.indices),
                                    "error": f"{type(error).__name__}: {error}"})
     elif pending:
-        run.workers = _run_on_dask(spec, pending, workers, scheduler, finish, run)
+        run.workers = _run_on_dask(spec, pending, workers, scheduler, finish, run,
+                                   connect_timeout)
     run.wall_time = time.monotonic() - start
     _assemble(spec, output, todo, run, plots)
     return run
 
 
 def _run_on_dask(spec: MapSpec, pending: list[MapBatch], workers: int | None,
-                 scheduler: str | None, finish, run: MapRun) -> str:
+                 scheduler: str | None, finish, run: MapRun, connect_timeout: float) -> str:
     from distributed import Client, LocalCluster, as_completed
 
     cluster = None
@@ -437,7 +438,10 @@ def _run_on_dask(spec: MapSpec, pending: list[MapBatch], workers: int | None,
         client = Client(cluster)
         where = f"local Dask cluster, {count} worker processes"
     else:
-        client = Client(scheduler, timeout=30)
+        try:
+            client = Client(scheduler, timeout=connect_timeout)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise MapFileError(f"cannot reach the Dask scheduler {scheduler!r}: {exc}") from exc
         where = f"Dask scheduler {scheduler}"
     try:
         futures = {client.submit(run_batch, spec, batch, retries=spec.retries, pure=False,

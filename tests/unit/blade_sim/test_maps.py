@@ -142,3 +142,9 @@ def test_the_map_runs_on_a_cluster_started_by_hand(serial_table, tmp_path):
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 os.killpg(p.pid, signal.SIGKILL)
+
+
+def test_an_unreachable_scheduler_is_a_clear_error(tmp_path):
+    spec = map_from_dict({"blade": "model_II", "axes": {"airspeed": [8.0]}, "duration": 0.5})
+    with pytest.raises(MapFileError, match="cannot reach the Dask scheduler"):
+        run_map(spec, tmp_path, scheduler="tcp://127.0.0.1:9", plots=False, connect_timeout=2.0)
