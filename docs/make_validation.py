@@ -742,6 +742,98 @@ def turbulence_section(out: dict, lines: list[str]) -> None:
     ]
 
 
+def observations_section(out: dict, lines: list[str]) -> None:
+    """Every observation of the paper, its theory and test values where given, this project's
+    value and pass/fail (issue 19): 10 % for speeds and frequencies, the same outcome for
+    motions. Built from the results of the sections above (``out``)."""
+    def pct_diff(ours, ref):
+        return None if ours is None or ref is None else 100.0 * (ours / ref - 1.0)
+
+    def verdict(ours, refs, tol=10.0):
+        diffs = [pct_diff(ours, r) for r in refs if r is not None]
+        if ours is None or not diffs:
+            return "fail" if ours is None else "—"
+        return "pass" if min(abs(d) for d in diffs) <= tol else "fail"
+
+    def num(x, unit):
+        return "—" if x is None else f"{x:.2f} {unit}"
+
+    rows = []
+    fl = out["flutter"]
+    conv = fl["convergence"]
+    for name, ours, theory, test, unit in (
+            ("model II U_cr, N = 2 (Case A)", fl["speed"], 25.7, 28.51, "m/s"),
+            ("model II f_cr, N = 2", fl["frequency"], 15.8, 16.25, "Hz"),
+            ("model II U_cr, N = 3", conv["N = 3, NN = 4"][0], 26.1, None, "m/s"),
+            ("model I U_cr (Table 1 as printed)", out["model_I_flutter"]["speed"], 65.5, None,
+             "m/s")):
+        rows.append((name, num(theory, unit), num(test, unit), num(ours, unit),
+                     verdict(ours, [theory, test])))
+    stall = out["stall_lco"]
+    for theta, typ, onset, divergence in ((1, 1, None, 25.1), (1, 0, None, 25.35),
+                                          (5, 1, 22.5, 23.2), (5, 0, 23.0, 23.7),
+                                          (10, 1, 14.0, 16.25), (10, 0, 14.2, 17.3)):
+        ours_onset, ours_div = stall[f"theta0={theta} type={typ}"]
+        if onset is not None:
+            test = 20.25 if (theta, typ) == (5, 1) else None
+            rows.append((f"θ₀ = {theta}°, type {typ}: stall LCO onset (Fig. 3)", num(onset, "m/s"),
+                         num(test, "m/s") + (" (LCO seen 20.25-22)" if test else ""),
+                         num(ours_onset, "m/s"), verdict(ours_onset, [onset])))
+        rows.append((f"θ₀ = {theta}°, type {typ}: divergence (Fig. 3)", num(divergence, "m/s"), "—",
+                     num(ours_div, "m/s"), verdict(ours_div, [divergence])))
+    fp = out["freeplay"]
+    rows.append(("freeplay: lowest LCO speed (Figs. 8, 13)", "—", "9 m/s (none seen below)",
+                 num(fp["lowest_lco_speed"], "m/s"), verdict(fp["lowest_lco_speed"], [9.0])))
+    for reading, entries in fp["initial_condition"].items():
+        got = {pluck: status for pluck, status, _amp, _mean in entries}
+        same = got.get(1.0) == "static" and got.get(2.0) == "lco"
+        rows.append((f"freeplay, 10.5 m/s, {reading}: φ_r(0) = 1° decays, 2° gives an LCO "
+                     "(Fig. 8)", "1°: static, 2°: LCO", "the same",
+                     f"1°: {got.get(1.0)}, 2°: {got.get(2.0)}", "pass" if same else "fail"))
+        rest = max((mean for pluck, status, _amp, mean in entries if status == "static"),
+                   default=None)
+        rows.append((f"freeplay, {reading}: rest position φ_p+ beside the band (Fig. 12)",
+                     "—", "1.6°", num(rest, "°"), verdict(rest, [1.6])))
+    for reading in ("half-width reading", "full-width reading"):
+        peaks = fp["forced_peaks"][reading]
+        dominant = max(peaks, key=lambda p: p[1])[0] if peaks else None
+        rows.append((f"Fig. 14, {reading}: dominant flap PSD peak (4.3 Hz drive)", "11.8 Hz",
+                     "11.25 Hz", num(dominant, "Hz"), verdict(dominant, [11.8, 11.25])))
+    chaos = fp["chaos"]
+    aperiodic = [f"type {k}, {u:g} m/s: {status}" for k, pts in chaos.items()
+                 for u, status, *_ in pts]
+    found = any(status in ("chaotic", "quasi-periodic", "random") for pts in chaos.values()
+                for _u, status, *_ in pts)
+    rows.append(("freeplay, θ₀ = 0, φ_r(0) = 2°, 9.5 and 10.5 m/s: aperiodic / chaotic "
+                 "(Figs. 9-12)", "aperiodic, chaotic", "the same", "; ".join(aperiodic),
+                 "pass" if found else "fail"))
+    twist = out["forced"]["twist_peak_hz"]
+    rows.append(("forced pitch, θ₀ = 5°, 15.6 m/s: first twist frequency (Fig. 4)",
+                 "17.2-18.3 Hz", "no data there", num(twist, "Hz"),
+                 "pass" if twist is not None and 17.2 * 0.9 <= twist <= 18.3 * 1.1 else "fail"))
+    fig5 = out["fig5"]
+    dominant5 = max(fig5, key=lambda p: p[1])[0] if fig5 else None
+    rows.append(("forced pitch, θ₀ = 10°, 14.5 Hz, 10.6 m/s: periodic, first-mode dominated "
+                 "(Figs. 5-7)", "periodic at 14.5 Hz", "agreement", num(dominant5, "Hz"),
+                 verdict(dominant5, [14.5])))
+    passed = sum(r[4] == "pass" for r in rows)
+    out["observations"] = [dict(zip(("observation", "theory", "test", "ours", "verdict"), r))
+                           for r in rows]
+    lines += [
+        "## 9. Every observation of the paper",
+        "",
+        "One row per observation (paper theory and test where given), this project's value with "
+        "the shipped blade files, and the verdict: within 10 % of the paper's theory or test "
+        "for speeds and frequencies, the same outcome for motions. Both freeplay readings are "
+        f"listed where they differ. {passed} of {len(rows)} pass.",
+        "",
+        "| observation | paper, theory | paper, test | this project | verdict |",
+        "|---|---|---|---|---|",
+    ]
+    lines += [f"| {a} | {b} | {c} | {d} | {e} |" for a, b, c, d, e in rows]
+    lines.append("")
+
+
 def main() -> None:
     FIG.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
@@ -755,6 +847,7 @@ def main() -> None:
     identification_section(out, body)
     synthetic_section(out, body)
     turbulence_section(out, body)
+    observations_section(out, body)
     elapsed = time.perf_counter() - start
     head = [
         "# Validation against Tang & Dowell (1993)",

@@ -20,6 +20,8 @@ from blade_sim.integrate import simulate
 from blade_sim.params import load_blade
 from blade_sim.system import BladeSystem, OperatingPoint
 
+pytestmark = pytest.mark.xdist_group("ros2cli")   # CPU-bound: not beside the timing tests
+
 TOPIC = "/blade/measurements"
 NAMES = ["tip_twist", "tip_flap", "tip_lag", "root_pitch", "airspeed"]
 RATE = 500.0          # not the default 1000 Hz: the bag says what it is

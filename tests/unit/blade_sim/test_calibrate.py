@@ -8,6 +8,8 @@ import pytest
 from blade_sim.calibrate import (CalibrationError, calibrate, calibration_from_dict, evaluate,
                                  write_report)
 
+pytestmark = pytest.mark.xdist_group("ros2cli")   # CPU-bound: not beside the timing tests
+
 SPEEDS = {"start": 15.0, "stop": 40.0, "step": 1.0}
 
 

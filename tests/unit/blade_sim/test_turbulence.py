@@ -13,6 +13,8 @@ from blade_sim.params import load_blade
 from blade_sim.rig import Rig, RigConfig
 from blade_sim.turbulence import GustGenerator, Turbulence, dryden_psd
 
+pytestmark = pytest.mark.xdist_group("ros2cli")   # CPU-bound: not beside the timing tests
+
 FS = 1000.0
 
 
