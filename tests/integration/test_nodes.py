@@ -63,10 +63,17 @@ def test_above_flutter_growing_then_safety_event_without_nan(ros, root):
     def safety() -> list:
         return [s for m in events for s in m.status if s.name == itf.EVENT_NAMES["safety"]]
 
+    def states() -> list:
+        return [s.message for m in metrics for s in m.status
+                if s.name == "blade_analysis: root_pitch"]
+
     assert ros.spin_until(safety, 20.0), "no safety event"
+    # the first window (0-0.6 s of sample time) holds the growth; with freeplay the rig trips
+    # at 0.53 s, so later windows decay. Wait for that update, however late it arrives on a
+    # busy machine (the analysis is driven by the stamps, not by when it runs).
+    assert ros.spin_until(states, 20.0), "no metrics of root_pitch"
     ros.spin_for(0.3)
-    states = [s.message for m in metrics for s in m.status if s.name == "blade_analysis: root_pitch"]
-    assert "growing" in states
+    assert "growing" in states()
     event = safety()[0]
     assert event.level == event.ERROR and "divergence" in event.message
     assert sim.rig.trips == 1 and sim.rig.tunnel.setpoint == 0.0 and sim.rig.latched
