@@ -29,7 +29,6 @@ wall time) and plots (bifurcation diagram, regime map, amplitude map).
 from __future__ import annotations
 
 import hashlib
-import itertools
 import json
 import math
 import os
@@ -44,6 +43,7 @@ from typing import Any
 import numpy as np
 
 from .errors import BladeSimError
+from .threads import ALL_THREAD_VARIABLES, one_thread_in_children
 
 __all__ = ["MapSpec", "MapBatch", "MapFileError", "load_map", "map_from_dict", "batches",
            "run_batch", "run_map", "read_results", "COLUMNS"]
@@ -423,18 +423,9 @@ def _run_on_dask(spec: MapSpec, pending: list[MapBatch], workers: int | None,
     if scheduler is None:
         count = workers or os.cpu_count() or 1
         # one BLAS and one numba thread per worker process: the cores go to the workers
-        saved = {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
-                                                 "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")}
-        os.environ.update({k: "1" for k in saved})
-        try:
+        with one_thread_in_children(ALL_THREAD_VARIABLES):
             cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
                                    host="127.0.0.1", dashboard_address=None)
-        finally:
-            for k, v in saved.items():
-                if v is None:
-                    os.environ.pop(k, None)
-                else:
-                    os.environ[k] = v
         client = Client(cluster)
         where = f"local Dask cluster, {count} worker processes"
     else:
@@ -503,7 +494,3 @@ def _assemble(spec: MapSpec, output: Path, todo: list[MapBatch], run: MapRun,
 
         plot_map(spec, table, output)
 
-
-def grid_product(spec: MapSpec) -> list[dict[str, float]]:
-    """Every grid point's axis values, in trajectory order (for users and tests)."""
-    return [dict(zip(spec.axes, values)) for values in itertools.product(*spec.axes.values())]

@@ -157,11 +157,6 @@ def _sweep_point(args: tuple) -> SweepPoint:
                        result.divergence_time, settle, sample_rate)
 
 
-def _start_job(args: tuple) -> FloatArray:
-    model, U, theta0, geometric, stall, pluck = args
-    return _sweep_start(_sweep_system(model, U, theta0, geometric, stall), pluck)
-
-
 def _starts_job(args: tuple) -> list[FloatArray]:
     """The plucked start states of several plucks at one airspeed: one static solve."""
     model, U, theta0, geometric, stall, plucks = args

@@ -26,7 +26,6 @@ Keys: msg_docs/topics/analysis_metrics.md, analysis_points.md, analysis_flutter.
 from __future__ import annotations
 
 import multiprocessing
-import os
 import signal
 import threading
 from collections import deque
@@ -41,6 +40,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from blade_sim.ros import interfaces as itf
+from blade_sim.threads import BLAS_THREAD_VARIABLES, one_thread_in_children
 
 from ..points import (FlutterSummary, PointResult, PointSettings, TestPoint,
                       analyze_and_predict, point_keys, prediction_keys, programme_mark)
@@ -54,7 +54,6 @@ __all__ = ["AnalyzerNode", "main"]
 MAX_HELD_SAMPLES = 60_000
 
 DEFAULT_CHANNELS = list(itf.DEFAULT_ANALYSIS_CHANNELS)
-_BLAS_THREADS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 class AnalyzerNode(Node):
@@ -160,19 +159,11 @@ class AnalyzerNode(Node):
         if self.point_analysis:
             # "spawn": never fork a process that runs DDS threads. One BLAS thread in the
             # worker: a multi-threaded SVD would take every core from the nodes meanwhile.
-            saved = {k: os.environ.get(k) for k in _BLAS_THREADS}
-            os.environ.update({k: "1" for k in _BLAS_THREADS})
-            try:
+            with one_thread_in_children(BLAS_THREAD_VARIABLES):
                 self._worker = ProcessPoolExecutor(
                     max_workers=1, initializer=_ignore_sigint,
                     mp_context=multiprocessing.get_context("spawn"))
                 self._worker.submit(_ignore_sigint).result(timeout=60)  # start it now
-            finally:
-                for k, v in saved.items():
-                    if v is None:
-                        os.environ.pop(k, None)
-                    else:
-                        os.environ[k] = v
         if p("input") not in ("samples", "blocks"):
             raise ValueError(f"input={p('input')!r}: choose samples or blocks")
         if p("input") == "blocks":
