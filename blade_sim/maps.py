@@ -264,12 +264,17 @@ def run_batch(spec: MapSpec, batch: MapBatch) -> list[dict[str, Any]]:
         jobs.append((float(values.get("airspeed", spec.airspeed)),
                      math.radians(values.get("initial_root_pitch_deg",
                                              spec.initial_root_pitch_deg))))
+    from threadpoolctl import threadpool_limits
+
     threads = numba.get_num_threads()
     numba.set_num_threads(1)
     try:
-        points = _ensemble_sweep(model, jobs, theta0, spec.geometric_nonlinearity, spec.stall,
-                                 spec.duration, spec.settle, spec.channel, spec.sample_rate,
-                                 None, 1)
+        # and one BLAS thread (the model's assembly, the statics): the serial run in a process
+        # with more BLAS threads then rounds as the workers do
+        with threadpool_limits(limits=1, user_api="blas"):
+            points = _ensemble_sweep(model, jobs, theta0, spec.geometric_nonlinearity,
+                                     spec.stall, spec.duration, spec.settle, spec.channel,
+                                     spec.sample_rate, None, 1)
     finally:
         numba.set_num_threads(threads)
     rows = []
