@@ -45,6 +45,12 @@ _BLOCK_SAMPLES = 4096
 #: RK4 amplitude error of that mode is ~1e-5 per step and its phase error ~5e-6 rad per step.
 MAX_OMEGA_STEP = 0.3
 
+#: Largest step of the exponential method [s]: the linear structure is exact at any step, so
+#: what bounds h is the accuracy of the rest (the ONERA states, whose rates scale with U/b, and
+#: the nonlinear loads). At 1 ms, one step per 1 kHz sample, the LCO of the benchmarks is within
+#: 0.05 % of a 16-substep RK4 run (tests/unit/blade_sim/test_exponential.py).
+MAX_EXPONENTIAL_STEP = 1e-3
+
 
 @dataclass(frozen=True)
 class DivergenceLimits:
@@ -148,10 +154,20 @@ def _stage_excitation(system: BladeSystem, start_time: float, first_step: int, s
     return exc
 
 
-def default_substeps(system: BladeSystem, sample_rate: float) -> int:
-    """Substeps per sample so that ω_max·h ≤ :data:`MAX_OMEGA_STEP`."""
+def default_substeps(system: BladeSystem, sample_rate: float, method: str = "exponential") -> int:
+    """Substeps per sample: h ≤ :data:`MAX_EXPONENTIAL_STEP` for the exponential step, and
+    ω_max·h ≤ :data:`MAX_OMEGA_STEP` for RK4."""
+    if method == "exponential":
+        return max(1, math.ceil(1.0 / (sample_rate * MAX_EXPONENTIAL_STEP) - 1e-9))
     omega_max = 2.0 * math.pi * float(np.max(np.abs(system.structure.natural_frequencies().coupled)))
     return max(1, math.ceil(omega_max / (sample_rate * MAX_OMEGA_STEP)))
+
+
+def _check_method(method: str) -> None:
+    from .kernel import METHODS
+
+    if method not in METHODS:
+        raise SimulationError(f"method={method!r} must be one of {', '.join(METHODS)}")
 
 
 class Integrator:
@@ -171,20 +187,26 @@ class Integrator:
     limits : DivergenceLimits
     backend : {"numba", "numpy"}
         Compiled kernel (default) or the readable reference right-hand side.
+    method : {"exponential", "rk4"}
+        The step: exponential RK4 with the linear structure exact (default;
+        :mod:`blade_sim.kernel`, "The exponential step") or classical RK4.
     """
 
     def __init__(self, system: BladeSystem, *, sample_rate: float = 1000.0,
                  substeps: int | None = None, initial_state: FloatArray | None = None,
                  start_time: float = 0.0, limits: DivergenceLimits | None = None,
-                 backend: str = "numba") -> None:
+                 backend: str = "numba", method: str = "exponential") -> None:
         if backend not in ("numba", "numpy"):
             raise SimulationError(f"backend={backend!r} must be 'numba' or 'numpy'")
+        _check_method(method)
         self.backend = backend
+        self.method = method
         if not (math.isfinite(sample_rate) and sample_rate > 0.0):
             raise SimulationError(f"sample_rate={sample_rate!r} Hz must be finite and > 0")
         self.system = system
         self.sample_rate = float(sample_rate)
-        self.substeps = substeps if substeps is not None else default_substeps(system, sample_rate)
+        self.substeps = (substeps if substeps is not None
+                         else default_substeps(system, sample_rate, method))
         if self.substeps < 1:
             raise SimulationError(f"substeps={substeps!r} must be >= 1")
         y0 = system.zero_state() if initial_state is None else np.array(initial_state, dtype=float)
@@ -206,6 +228,7 @@ class Integrator:
         self._twist_idx = [ch.index("tip_twist"), ch.index("root_pitch")]
         self._packed: object | None = None
         self._packed_key: tuple[float, bool] | None = None
+        self._modal: object | None = None
         self._rhs = system.rhs if backend == "numpy" else self._compiled_rhs
 
     def _kernel_model(self) -> object:
@@ -214,7 +237,10 @@ class Integrator:
 
         key = (self.system.setting_angle, self.system.aerodynamics_on)
         if self._packed is None or key != self._packed_key:
-            self._packed = kernel.pack(self.system)
+            try:
+                self._packed = kernel.pack(self.system, method=self.method)
+            except ValueError as exc:
+                raise SimulationError(str(exc)) from None
             self._packed_key = key
         return self._packed
 
@@ -233,6 +259,7 @@ class Integrator:
 
     # ------------------------------------------------------------------------------------------
     def _rk4(self, t: float, y: FloatArray, h: float) -> FloatArray:
+        """One step of the method (RK4 or exponential) from (t, y)."""
         if self.backend == "numba":
             from . import kernel
 
@@ -243,14 +270,73 @@ class Integrator:
                 stages[row] = exc.pitch_at(ts), vb_dot, vb_ddot, exc.gust_at(ts)
             return kernel.rk4_step(self._kernel_model(), float(self.system.airspeed), y, h, stages)
         f = self._rhs
+        if self.method == "exponential":
+            return self._exponential_step(t, y, h)
         k1 = f(t, y)
         k2 = f(t + 0.5 * h, y + 0.5 * h * k1)
         k3 = f(t + 0.5 * h, y + 0.5 * h * k2)
         k4 = f(t + h, y + h * k3)
         return y + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
 
+    def _exponential_step(self, t: float, y: FloatArray, h: float) -> FloatArray:
+        """ETDRK4 (Cox & Matthews 2002) on ẏ = L y + N(t, y) with L the in-vacuo structure, in
+        its modal coordinates: the readable twin of ``kernel._etd_into`` (same coefficients,
+        :func:`blade_sim.kernel.etd_coefficients`)."""
+        from . import kernel
+
+        km = self._modal_model()
+        n3 = km.modal_omega.size
+        table = np.empty((n3, kernel.ETD_COLUMNS))
+        kernel.etd_coefficients(km, h, table)
+        to_modal = km.modal_projection
+        shapes = km.modal_shapes
+        omega, zeta = km.modal_omega, km.modal_zeta
+
+        def split(y_stage: FloatArray, z: FloatArray, ydot: FloatArray
+                  ) -> tuple[FloatArray, FloatArray]:
+            """(modal force on the rate rows, ONERA-state rates) of N at a stage."""
+            eta, rate = z[:n3], z[n3:]
+            return to_modal @ ydot[n3:2 * n3] + omega**2 * eta + 2 * zeta * omega * rate, ydot[2 * n3:]
+
+        def block(z: FloatArray, column: int) -> FloatArray:
+            e = table[:, column:column + 4]
+            eta, rate = z[:n3], z[n3:]
+            return np.concatenate([e[:, 0] * eta + e[:, 1] * rate, e[:, 2] * eta + e[:, 3] * rate])
+
+        def force(n: FloatArray, column: int) -> FloatArray:
+            return np.concatenate([table[:, column] * n, table[:, column + 1] * n])
+
+        def physical(z: FloatArray, aero: FloatArray) -> FloatArray:
+            return np.concatenate([shapes @ z[:n3], shapes @ z[n3:], aero])
+
+        f = self._rhs
+        w0 = y[2 * n3:]
+        z0 = np.concatenate([to_modal @ y[:n3], to_modal @ y[n3:2 * n3]])
+        n1, a1 = split(y, z0, f(t, y))
+        za = block(z0, 0) + force(n1, 4)
+        ya = physical(za, w0 + 0.5 * h * a1)
+        na, aa = split(ya, za, f(t + 0.5 * h, ya))
+        zb = block(z0, 0) + force(na, 4)
+        yb = physical(zb, w0 + 0.5 * h * aa)
+        nb, ab = split(yb, zb, f(t + 0.5 * h, yb))
+        zc = block(za, 0) + force(2.0 * nb - n1, 4)
+        yc = physical(zc, w0 + h * ab)
+        nc, ac = split(yc, zc, f(t + h, yc))
+        z1 = block(z0, 6) + force(n1, 10) + force(na + nb, 12) + force(nc, 14)
+        return physical(z1, w0 + (h / 6.0) * (a1 + 2.0 * (aa + ab) + ac))
+
+    def _modal_model(self) -> object:
+        """A packed model for the modal data (the numpy backend packs nothing else)."""
+        if self.backend == "numba":
+            return self._kernel_model()
+        if self._modal is None:
+            from . import kernel
+
+            self._modal = kernel.pack(self.system, method=self.method)
+        return self._modal
+
     def _substep(self, t: float, y: FloatArray, h: float) -> FloatArray:
-        """One RK4 substep of length h, cut at every freeplay band-edge crossing."""
+        """One substep of length h, cut at every freeplay band-edge crossing."""
         switching = self.system.switching_functions
         remaining = h
         g_start = switching(t, y)
@@ -420,7 +506,7 @@ class Integrator:
 def simulate(system: BladeSystem, duration: float, *, sample_rate: float = 1000.0,
              substeps: int | None = None, initial_state: FloatArray | None = None,
              limits: DivergenceLimits | None = None, record_states: bool = False,
-             backend: str = "numba") -> SimulationResult:
+             backend: str = "numba", method: str = "exponential") -> SimulationResult:
     """Integrate ``system`` for ``duration`` seconds on the grid k/f_s, k = 0..K.
 
     The first sample is the initial state at t = 0.
@@ -434,7 +520,8 @@ def simulate(system: BladeSystem, duration: float, *, sample_rate: float = 1000.
     if not (math.isfinite(duration) and duration > 0.0):
         raise SimulationError(f"duration={duration!r} s must be finite and > 0")
     integrator = Integrator(system, sample_rate=sample_rate, substeps=substeps,
-                            initial_state=initial_state, limits=limits, backend=backend)
+                            initial_state=initial_state, limits=limits, backend=backend,
+                            method=method)
     y0 = integrator.y.copy()
     samples = int(round(duration * sample_rate))
     start = _time.perf_counter()
@@ -518,8 +605,8 @@ class EnsembleResult:
 
 def simulate_ensemble(system: BladeSystem, duration: float, *, airspeeds: FloatArray,
                       initial_states: FloatArray | None = None, sample_rate: float = 1000.0,
-                      substeps: int | None = None, limits: DivergenceLimits | None = None
-                      ) -> EnsembleResult:
+                      substeps: int | None = None, limits: DivergenceLimits | None = None,
+                      method: str = "exponential") -> EnsembleResult:
     """M trajectories of ``system`` at the airspeeds ``airspeeds`` (M,) from ``initial_states``
     (M, 6N+7NN; default the undeformed blade at rest), in the compiled ensemble kernel
     (:mod:`blade_sim.kernel_ensemble`: vectorised across trajectories, batches on all cores).
@@ -557,11 +644,15 @@ def simulate_ensemble(system: BladeSystem, duration: float, *, airspeeds: FloatA
                                   f"({speeds.size}, {size})")
         if not np.all(np.isfinite(states)):
             raise SimulationError("initial_states contains NaN or inf")
-    substeps = substeps if substeps is not None else default_substeps(system, sample_rate)
+    _check_method(method)
+    substeps = substeps if substeps is not None else default_substeps(system, sample_rate, method)
     if substeps < 1:
         raise SimulationError(f"substeps={substeps!r} must be >= 1")
     limits = limits or DivergenceLimits()
-    km = kernel.pack(system)
+    try:
+        km = kernel.pack(system, method=method)
+    except ValueError as exc:
+        raise SimulationError(str(exc)) from None
     samples = int(round(duration * sample_rate))
     count = speeds.size
     channels = list(system.output_channels)

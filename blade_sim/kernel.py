@@ -27,7 +27,8 @@ from numpy.typing import NDArray
 from .aero import AERO_STATES_PER_STRIP
 from .system import BladeSystem
 
-__all__ = ["KernelModel", "pack", "rhs", "rhs_into", "rhs_jacobian", "rk4_step", "integrate_block",
+__all__ = ["KernelModel", "METHODS", "pack", "rhs", "rhs_into", "rhs_jacobian", "rk4_step",
+           "step_into", "etd_coefficients", "new_tables", "integrate_block",
            "new_workspace", "new_step_scratch",
            "STATUS_DONE", "STATUS_EVENT", "STATUS_NONFINITE", "STATUS_LIMIT"]
 
@@ -45,6 +46,10 @@ _JIT = {"cache": True, "error_model": "numpy"}
 #: first compilation from ~20 s to ~160 s.)
 _INLINE = {**_JIT, "inline": "always"}
 _INFLOW_CODES = {"small_angle": 0, "paper": 1, "exact": 2}
+#: The integration methods of :func:`pack`.
+METHODS = ("exponential", "rk4")
+#: Columns of the per-mode coefficient table of :func:`etd_coefficients`.
+ETD_COLUMNS = 16
 
 
 class KernelModel(NamedTuple):
@@ -90,11 +95,27 @@ class KernelModel(NamedTuple):
     output_matrix: FloatArray
     deflection_rows: NDArray[np.int64]
     twist_rows: NDArray[np.int64]
+    exponential: bool           # the step: exponential RK4 (ETDRK4) or classical RK4
+    modal_shapes: FloatArray    # X, mass-normalised in-vacuo modes of (K, M): q = X η
+    modal_projection: FloatArray  # Xᵀ M: η = Xᵀ M q
+    modal_omega: FloatArray     # ω_j [rad/s]
+    modal_zeta: FloatArray      # ζ_j (the modal damping of StructuralModel)
 
 
-def pack(system: BladeSystem) -> KernelModel:
-    """Copy a system's assembled model into a :class:`KernelModel` (airspeed is passed per call)."""
+def pack(system: BladeSystem, *, method: str = "exponential") -> KernelModel:
+    """Copy a system's assembled model into a :class:`KernelModel` (airspeed is passed per call).
+
+    ``method`` chooses the step of :func:`step_into`: ``"exponential"`` (the linear in-vacuo
+    structure integrated exactly, :func:`etd_coefficients`) or ``"rk4"``.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method={method!r} must be one of {METHODS}")
     st = system.structure
+    omega, shapes = st.modal_basis()
+    if method == "exponential" and not np.all(np.isfinite(omega)):
+        raise ValueError("the exponential step needs a positive-definite structural stiffness "
+                         f"(in-vacuo ω² ≤ 0 in {int(np.sum(~np.isfinite(omega)))} mode(s)); "
+                         "use method='rk4'")
     aero = system.aero
     c = aero.c
     af = system.model.airfoil
@@ -139,6 +160,11 @@ def pack(system: BladeSystem) -> KernelModel:
         output_matrix=np.ascontiguousarray(system._output_matrix),  # noqa: SLF001
         deflection_rows=np.array([channels.index("tip_lag"), channels.index("tip_flap")]),
         twist_rows=np.array([channels.index("tip_twist"), channels.index("root_pitch")]),
+        exponential=method == "exponential",
+        modal_shapes=np.ascontiguousarray(shapes),
+        modal_projection=np.ascontiguousarray(shapes.T @ st.mass),
+        modal_omega=np.ascontiguousarray(omega),
+        modal_zeta=np.full(omega.size, system.model.blade.structural_damping_ratio),
     )
 
 
@@ -445,13 +471,248 @@ def _rk4_into(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArra
         out[i] = y[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
 
 
+# ---------------------------------------------------------------------------------------------
+# The exponential step (issue 18, part 3)
+#
+# Split ẏ = L y + N(t, y), where L is the linear in-vacuo structure with the root spring engaged,
+# [[0, I], [−M⁻¹K, −M⁻¹C]], and N = ẏ − L y is everything else (aerodynamics with its added mass,
+# the freeplay and preload law, the geometric nonlinearity, the base excitation; the ONERA states
+# have L = 0). In the modal coordinates η = Xᵀ M q of (K, M), L is one damped oscillator per mode,
+# so its matrix functions are closed-form 2×2 blocks for any step. The step is the exponential
+# Runge-Kutta scheme ETDRK4 of Cox & Matthews (J. Comput. Phys. 176, 2002, Eqs. 26-29): exact for
+# the linear structure at any h (the 167 Hz mode of model II is neither damped nor detuned at
+# h = 1 ms, which RK4 needs four substeps for), exact for constant N (so the static equilibrium
+# of the full model is the discrete one), and classical RK4 for the ONERA states (L = 0).
+# ---------------------------------------------------------------------------------------------
+
+
+@njit(**_JIT)
+def _phi_functions(z: complex) -> tuple[complex, complex, complex, complex]:
+    """φ₀…φ₃ of Cox & Matthews: φ₀ = eᶻ, φ_{k+1}(z) = (φ_k(z) − 1/k!)/z. For |z| < 1, where
+    that recurrence cancels, φ₃ comes from its Taylor series Σ zᵐ/(m+3)! (Horner, 17 terms: the
+    remainder is below 1/20! < 1e-18) and the others from φ_k = 1/k! + z φ_{k+1}."""
+    if abs(z) < 1.0:
+        p = 1.0 + 0.0j
+        for m in range(16, 0, -1):
+            p = 1.0 + (z / (m + 3)) * p
+        p3 = p / 6.0
+        p2 = 0.5 + z * p3
+        p1 = 1.0 + z * p2
+        p0 = 1.0 + z * p1
+        return p0, p1, p2, p3
+    p0 = np.exp(z)
+    p1 = (p0 - 1.0) / z
+    p2 = (p1 - 1.0) / z
+    p3 = (p2 - 0.5) / z
+    return p0, p1, p2, p3
+
+
+@njit(**_JIT)
+def _block(value: complex, a: float, b: float, c: float, omega2: float, out: FloatArray,
+           column: int, full: bool) -> None:
+    """The real 2×2 block f(A) of a damped oscillator A = [[0, 1], [−ω², −2ζω]] whose eigenvalue
+    is a + ib (b > 0), from f(a + ib) = ``value``: f(A) = Re f·I + (Im f/b)(A − aI). Writes the
+    four entries (``full``) or the two that act on (0, n) (a force on the rate row)."""
+    alpha = value.real
+    beta = value.imag / b
+    if full:
+        out[column] = alpha + beta * c          # c = ζω = −a
+        out[column + 1] = beta
+        out[column + 2] = -beta * omega2
+        out[column + 3] = alpha - beta * c
+    else:
+        out[column] = beta
+        out[column + 1] = alpha - beta * c
+
+
+@njit(**_JIT)
+def etd_coefficients(km: KernelModel, tau: float, table: FloatArray) -> None:
+    """The per-mode coefficients of one exponential step of length τ into ``table`` (3N, 16):
+    columns 0-3 e^{Lτ/2} (a 2×2 block, row-major), 4-5 (τ/2)φ₁(Lτ/2) on a force, 6-9 e^{Lτ},
+    10-11 τ(φ₁−3φ₂+4φ₃)(Lτ), 12-13 2τ(φ₂−2φ₃)(Lτ), 14-15 τ(4φ₃−φ₂)(Lτ) on a force."""
+    for j in range(km.modal_omega.size):
+        w = km.modal_omega[j]
+        zeta = km.modal_zeta[j]
+        c = zeta * w
+        b = w * np.sqrt(1.0 - zeta * zeta)
+        lam = complex(-c, b)
+        row = table[j]
+        h0, h1, _h2, _h3 = _phi_functions(lam * (0.5 * tau))
+        _block(h0, -c, b, c, w * w, row, 0, True)
+        _block(0.5 * tau * h1, -c, b, c, w * w, row, 4, False)
+        f0, f1, f2, f3 = _phi_functions(lam * tau)
+        _block(f0, -c, b, c, w * w, row, 6, True)
+        _block(tau * (f1 - 3.0 * f2 + 4.0 * f3), -c, b, c, w * w, row, 10, False)
+        _block(2.0 * tau * (f2 - 2.0 * f3), -c, b, c, w * w, row, 12, False)
+        _block(tau * (4.0 * f3 - f2), -c, b, c, w * w, row, 14, False)
+
+
+@njit(**_INLINE)
+def _modal_force(km: KernelModel, ydot: FloatArray, z: FloatArray, out: FloatArray) -> None:
+    """The structural part of N = ẏ − L y in modal coordinates: Xᵀ M q̈ + ω²η + 2ζω η̇ (the
+    displacement rows of N are zero), for the stage whose modal state is ``z`` = (η, η̇)."""
+    n3 = 3 * km.n
+    projection, omega, zeta = km.modal_projection, km.modal_omega, km.modal_zeta
+    for j in range(n3):
+        acc = 0.0
+        for i in range(n3):
+            acc += projection[j, i] * ydot[n3 + i]
+        w = omega[j]
+        out[j] = acc + w * w * z[j] + 2.0 * zeta[j] * w * z[n3 + j]
+
+
+@njit(**_INLINE)
+def _to_physical(km: KernelModel, z: FloatArray, y: FloatArray) -> None:
+    """(q, q̇) = (X η, X η̇) into the first 6N entries of ``y``."""
+    n3 = 3 * km.n
+    shapes = km.modal_shapes
+    for i in range(n3):
+        acc_q = 0.0
+        acc_v = 0.0
+        for j in range(n3):
+            x = shapes[i, j]
+            acc_q += x * z[j]
+            acc_v += x * z[n3 + j]
+        y[i] = acc_q
+        y[n3 + i] = acc_v
+
+
+@njit(**_INLINE)
+def _to_modal(km: KernelModel, y: FloatArray, z: FloatArray) -> None:
+    """(η, η̇) = Xᵀ M (q, q̇)."""
+    n3 = 3 * km.n
+    projection = km.modal_projection
+    for j in range(n3):
+        acc_q = 0.0
+        acc_v = 0.0
+        for i in range(n3):
+            p = projection[j, i]
+            acc_q += p * y[i]
+            acc_v += p * y[n3 + i]
+        z[j] = acc_q
+        z[n3 + j] = acc_v
+
+
+@njit(**_INLINE)
+def _propagate(table: FloatArray, column: int, z: FloatArray, n3: int, out: FloatArray) -> None:
+    """out = e^{L·} z with the 2×2 blocks at ``column`` (η, η̇ halves of length 3N)."""
+    for j in range(n3):
+        eta, rate = z[j], z[n3 + j]
+        out[j] = table[j, column] * eta + table[j, column + 1] * rate
+        out[n3 + j] = table[j, column + 2] * eta + table[j, column + 3] * rate
+
+
+@njit(**_INLINE)
+def _add_force(table: FloatArray, column: int, force: FloatArray, n3: int, out: FloatArray
+               ) -> None:
+    """out += φ(L·) (0, force) with the two entries at ``column``."""
+    for j in range(n3):
+        out[j] += table[j, column] * force[j]
+        out[n3 + j] += table[j, column + 1] * force[j]
+
+
+@njit(**_JIT)
+def _etd_into(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArray,
+              out: FloatArray, stages: FloatArray, work: FloatArray, table: FloatArray) -> None:
+    """One ETDRK4 step into ``out`` (see the section comment); ``table`` is
+    :func:`etd_coefficients` for this h, ``stages`` (8, size) scratch, ``exc`` as in
+    :func:`rk4_step`.
+
+    The ONERA states take the L = 0 limit of the same formulas, which is classical RK4."""
+    size = y.size
+    n3 = 3 * km.n
+    s6 = 2 * n3
+    n1, na, nb, nc, tmp = stages[0], stages[1], stages[2], stages[3], stages[4]
+    z0, za, zs = stages[5], stages[6], stages[7]      # modal (η, η̇) in the first 6N entries
+    _to_modal(km, y, z0)
+    # N(y, t)
+    rhs_into(km, U, y, exc[0, 0], exc[0, 1], exc[0, 2], tmp, work, exc[0, 3])
+    _modal_force(km, tmp, z0, n1)
+    for i in range(s6, size):
+        n1[i] = tmp[i]
+    # a = e^{Lh/2} y + (h/2)φ₁ N(y)
+    _propagate(table, 0, z0, n3, za)
+    _add_force(table, 4, n1, n3, za)
+    _to_physical(km, za, tmp)
+    for i in range(s6, size):
+        tmp[i] = y[i] + 0.5 * h * n1[i]
+    rhs_into(km, U, tmp, exc[1, 0], exc[1, 1], exc[1, 2], out, work, exc[1, 3])
+    _modal_force(km, out, za, na)
+    for i in range(s6, size):
+        na[i] = out[i]
+    # b = e^{Lh/2} y + (h/2)φ₁ N(a)
+    _propagate(table, 0, z0, n3, zs)
+    _add_force(table, 4, na, n3, zs)
+    _to_physical(km, zs, tmp)
+    for i in range(s6, size):
+        tmp[i] = y[i] + 0.5 * h * na[i]
+    rhs_into(km, U, tmp, exc[1, 0], exc[1, 1], exc[1, 2], out, work, exc[1, 3])
+    _modal_force(km, out, zs, nb)
+    for i in range(s6, size):
+        nb[i] = out[i]
+    # c = e^{Lh/2} a + (h/2)φ₁ (2N(b) − N(y))
+    for j in range(n3):
+        nc[j] = 2.0 * nb[j] - n1[j]
+    _propagate(table, 0, za, n3, zs)
+    _add_force(table, 4, nc, n3, zs)
+    _to_physical(km, zs, tmp)
+    for i in range(s6, size):
+        tmp[i] = y[i] + h * nb[i]
+    rhs_into(km, U, tmp, exc[2, 0], exc[2, 1], exc[2, 2], out, work, exc[2, 3])
+    _modal_force(km, out, zs, nc)
+    for i in range(s6, size):
+        nc[i] = out[i]
+    # y⁺ = e^{Lh} y + h[f₁ N(y) + 2f₂ (N(a) + N(b)) + f₃ N(c)]
+    for j in range(n3):
+        na[j] += nb[j]
+    _propagate(table, 6, z0, n3, zs)
+    _add_force(table, 10, n1, n3, zs)
+    _add_force(table, 12, na, n3, zs)
+    _add_force(table, 14, nc, n3, zs)
+    _to_physical(km, zs, out)
+    for i in range(s6, size):
+        out[i] = y[i] + (h / 6.0) * (n1[i] + 2.0 * (na[i] + nb[i]) + nc[i])
+
+
+@njit(**_JIT)
+def step_into(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArray,
+              out: FloatArray, stages: FloatArray, work: FloatArray, tables: FloatArray,
+              table_steps: FloatArray) -> None:
+    """One step of the packed method (:func:`pack`) into ``out``. ``tables`` (2, 3N, 16) caches
+    :func:`etd_coefficients`: slot 0 for the step of the sample grid, slot 1 for the last other
+    step (a partial step at a band edge); ``table_steps`` holds their h."""
+    if not km.exponential:
+        _rk4_into(km, U, y, h, exc, out, stages, work)
+        return
+    if h == table_steps[0]:
+        slot = 0
+    else:
+        slot = 1
+        if h != table_steps[1]:
+            etd_coefficients(km, h, tables[1])
+            table_steps[1] = h
+    _etd_into(km, U, y, h, exc, out, stages, work, tables[slot])
+
+
+@njit(**_JIT)
+def new_tables(km: KernelModel, h: float) -> tuple[FloatArray, FloatArray]:
+    """The (tables, table_steps) cache of :func:`step_into`, slot 0 filled for step h."""
+    tables = np.zeros((2, 3 * km.n, ETD_COLUMNS))
+    table_steps = np.array([h, np.nan])
+    if km.exponential:
+        etd_coefficients(km, h, tables[0])
+    return tables, table_steps
+
+
 @njit(**_JIT)
 def rk4_step(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArray) -> FloatArray:
-    """One RK4 step; ``exc`` is (3 stages: t, t+h/2, t+h) × (θ, v̇_b, v̈_b, w_g)."""
+    """One step of the packed method (RK4 or exponential, :func:`pack`; the name is historic);
+    ``exc`` is (3 stages: t, t+h/2, t+h) × (θ, v̇_b, v̈_b, w_g)."""
     work = new_workspace(km)
-    stages = np.empty((5, y.size))
+    stages = np.empty((8, y.size))
     out = np.empty(y.size)
-    _rk4_into(km, U, y, h, exc, out, stages, work)
+    tables, table_steps = new_tables(km, h)
+    step_into(km, U, y, h, exc, out, stages, work, tables, table_steps)
     return out
 
 
@@ -468,8 +729,9 @@ def _band_offsets(km: KernelModel, y: FloatArray, cam_pitch: float, g: FloatArra
 @njit(**_JIT)
 def _edge_time(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArray, span: float,
                offset: float, edge: int, g_start: float, g_end: float, trial: FloatArray,
-               stages: FloatArray, work: FloatArray, part: FloatArray, g: FloatArray) -> float:
-    """Zero in (0, span) of band offset ``edge`` along the RK4 map from ``y``, which starts
+               stages: FloatArray, work: FloatArray, part: FloatArray, g: FloatArray,
+               tables: FloatArray, table_steps: FloatArray) -> float:
+    """Zero in (0, span) of band offset ``edge`` along the step map from ``y``, which starts
     ``offset`` into the substep of length h whose excitation is ``exc``. Brent's method, a line
     by line port of scipy.optimize.brentq (scipy/optimize/Zeros/brentq.c) with the Python path's
     tolerance, xtol = 1e-13·h + 1e-15 and rtol = 4ε, so both backends take the same iterates."""
@@ -521,7 +783,7 @@ def _edge_time(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArr
         else:
             xcur += delta if sbis > 0.0 else -delta
         _sub_excitation(exc, offset / h, (offset + xcur) / h, part)
-        _rk4_into(km, U, y, xcur, part, trial, stages, work)
+        step_into(km, U, y, xcur, part, trial, stages, work, tables, table_steps)
         _band_offsets(km, trial, part[2, 0], g)
         fcur = g[edge]
     return xcur
@@ -544,8 +806,9 @@ def _sub_excitation(exc: FloatArray, start: float, end: float, out: FloatArray) 
 def _substep_with_events(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArray,
                          out: FloatArray, trial: FloatArray, stages: FloatArray,
                          work: FloatArray, part: FloatArray, g0: FloatArray,
-                         g1: FloatArray, end_known: bool) -> int:
-    """One RK4 substep into ``out``, cut at every freeplay band-edge crossing (the compiled
+                         g1: FloatArray, tables: FloatArray, table_steps: FloatArray,
+                         end_known: bool) -> int:
+    """One substep into ``out``, cut at every freeplay band-edge crossing (the compiled
     twin of ``Integrator._substep``): returns the crossings located, or -1 if more than 16.
 
     With ``end_known``, ``trial`` already holds the uncut step from ``y`` (the caller took it to
@@ -560,7 +823,7 @@ def _substep_with_events(km: KernelModel, U: float, y: FloatArray, h: float, exc
     for attempt in range(16):
         _sub_excitation(exc, offset / h, (offset + remaining) / h, part)
         if not (end_known and attempt == 0):
-            _rk4_into(km, U, out, remaining, part, trial, stages, work)
+            step_into(km, U, out, remaining, part, trial, stages, work, tables, table_steps)
         _band_offsets(km, trial, part[2, 0], g1)
         crossed_lo = abs(g0[0]) > 1e-13 and (g0[0] > 0.0) != (g1[0] > 0.0)
         crossed_hi = abs(g0[1]) > 1e-13 and (g0[1] > 0.0) != (g1[1] > 0.0)
@@ -573,12 +836,12 @@ def _substep_with_events(km: KernelModel, U: float, y: FloatArray, h: float, exc
         # the root finder reuses trial and g1 (the end values are kept above)
         if crossed_lo:
             tau = min(tau, _edge_time(km, U, out, h, exc, remaining, offset, 0, g0[0], end_lo,
-                                      trial, stages, work, part, g1))
+                                      trial, stages, work, part, g1, tables, table_steps))
         if crossed_hi:
             tau = min(tau, _edge_time(km, U, out, h, exc, remaining, offset, 1, g0[1], end_hi,
-                                      trial, stages, work, part, g1))
+                                      trial, stages, work, part, g1, tables, table_steps))
         _sub_excitation(exc, offset / h, (offset + tau) / h, part)
-        _rk4_into(km, U, out, tau, part, trial, stages, work)
+        step_into(km, U, out, tau, part, trial, stages, work, tables, table_steps)
         for i in range(y.size):
             out[i] = trial[i]
         offset += tau
@@ -591,14 +854,15 @@ def _substep_with_events(km: KernelModel, U: float, y: FloatArray, h: float, exc
 
 
 @njit(**_JIT)
-def new_step_scratch(km: KernelModel, size: int
+def new_step_scratch(km: KernelModel, size: int, h: float
                      ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
-                                FloatArray]:
-    """Scratch of :func:`_rk4_into` and :func:`_substep_with_events` for one trajectory:
-    (trial state, RK4 stages, right-hand-side workspace, partial-step excitation, band offsets
-    at the start, band offsets at the end)."""
-    return (np.empty(size), np.empty((5, size)), new_workspace(km), np.empty((3, 4)),
-            np.empty(2), np.empty(2))
+                                FloatArray, FloatArray, FloatArray]:
+    """Scratch of :func:`step_into` and :func:`_substep_with_events` for one trajectory on the
+    step h: (trial state, stages, right-hand-side workspace, partial-step excitation, band
+    offsets at the start, band offsets at the end, coefficient tables, their steps)."""
+    tables, table_steps = new_tables(km, h)
+    return (np.empty(size), np.empty((8, size)), new_workspace(km), np.empty((3, 4)),
+            np.empty(2), np.empty(2), tables, table_steps)
 
 
 @njit(**_JIT)
@@ -633,19 +897,19 @@ def integrate_block(km: KernelModel, airspeeds: FloatArray, y0: FloatArray, h: f
     size = y0.size
     y = y0.copy()
     y_new = np.empty(size)
-    trial, stages, work, part, g0, g1 = new_step_scratch(km, size)
+    trial, stages, work, part, g0, g1, tables, table_steps = new_step_scratch(km, size, h)
     out = np.empty(km.output_matrix.shape[0])
     crossings = 0
     for s in range(samples):
         U = airspeeds[s]
         for k in range(substeps):
             e = exc[s * substeps + k]
-            _rk4_into(km, U, y, h, e, y_new, stages, work)
+            step_into(km, U, y, h, e, y_new, stages, work, tables, table_steps)
             if check_events and _crosses_edge(km, y, y_new, e):
                 for i in range(size):
                     trial[i] = y_new[i]
                 located = _substep_with_events(km, U, y, h, e, y_new, trial, stages, work,
-                                               part, g0, g1, True)
+                                               part, g0, g1, tables, table_steps, True)
                 if located < 0:
                     return s, STATUS_EVENT, crossings
                 crossings += located

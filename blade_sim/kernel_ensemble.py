@@ -90,8 +90,10 @@ def new_rows(km: KernelModel, width: int) -> FloatArray:
 @njit(**_JIT)
 def rhs_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, cam_pitch: float,
               table_velocity: float, table_acceleration: float, ydot: FloatArray,
-              mass: FloatArray, j_alpha: FloatArray, rows: FloatArray) -> None:
-    """ẏ[:, b] of kernel.rhs for the columns y[:, b] (b < width), written into ``ydot``.
+              mass: FloatArray, j_alpha: FloatArray, rows: FloatArray, gust: float = 0.0
+              ) -> None:
+    """ẏ[:, b] of kernel.rhs for the columns y[:, b] (b < width), written into ``ydot``;
+    ``gust`` is the vertical gust w_g [m/s], shared by the batch.
 
     The statements of kernel.rhs_into in the same order, each a loop over the batch (innermost,
     branch-free, so it vectorises). Scratch: ``mass`` (3N, 3N, B), ``j_alpha`` (NN, 3N, B),
@@ -193,7 +195,7 @@ def rhs_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, cam_pitch: f
         phi_dot = phi_dot_arr[l]
         for b in range(width):
             vdot[b] = table_velocity
-            wdot[b] = 0.0
+            wdot[b] = -gust
             phi_l[b] = 0.0
             phi_dot[b] = 0.0
         for j in range(n):
@@ -350,22 +352,164 @@ def _rk4_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, h: float, e
     """One RK4 step of every column; ``stages`` is (5, size, B) scratch."""
     size, width = y.shape
     k1, k2, k3, k4, tmp = stages[0], stages[1], stages[2], stages[3], stages[4]
-    rhs_batch(km, airspeed, y, exc[0, 0], exc[0, 1], exc[0, 2], k1, mass, j_alpha, rows)
+    rhs_batch(km, airspeed, y, exc[0, 0], exc[0, 1], exc[0, 2], k1, mass,
+              j_alpha, rows, exc[0, 3])
     for i in range(size):
         for b in range(width):
             tmp[i, b] = y[i, b] + 0.5 * h * k1[i, b]
-    rhs_batch(km, airspeed, tmp, exc[1, 0], exc[1, 1], exc[1, 2], k2, mass, j_alpha, rows)
+    rhs_batch(km, airspeed, tmp, exc[1, 0], exc[1, 1], exc[1, 2], k2, mass,
+              j_alpha, rows, exc[1, 3])
     for i in range(size):
         for b in range(width):
             tmp[i, b] = y[i, b] + 0.5 * h * k2[i, b]
-    rhs_batch(km, airspeed, tmp, exc[1, 0], exc[1, 1], exc[1, 2], k3, mass, j_alpha, rows)
+    rhs_batch(km, airspeed, tmp, exc[1, 0], exc[1, 1], exc[1, 2], k3, mass,
+              j_alpha, rows, exc[1, 3])
     for i in range(size):
         for b in range(width):
             tmp[i, b] = y[i, b] + h * k3[i, b]
-    rhs_batch(km, airspeed, tmp, exc[2, 0], exc[2, 1], exc[2, 2], k4, mass, j_alpha, rows)
+    rhs_batch(km, airspeed, tmp, exc[2, 0], exc[2, 1], exc[2, 2], k4, mass,
+              j_alpha, rows, exc[2, 3])
     for i in range(size):
         for b in range(width):
             out[i, b] = y[i, b] + (h / 6.0) * (k1[i, b] + 2.0 * (k2[i, b] + k3[i, b]) + k4[i, b])
+
+
+@njit(**_JIT)
+def _modal_batch(km: KernelModel, y: FloatArray, z: FloatArray, width: int) -> None:
+    """(η, η̇) = Xᵀ M (q, q̇) of every column (kernel._to_modal)."""
+    n3 = 3 * km.n
+    projection = km.modal_projection
+    for j in range(n3):
+        for b in range(width):
+            z[j, b] = 0.0
+            z[n3 + j, b] = 0.0
+        for i in range(n3):
+            p = projection[j, i]
+            for b in range(width):
+                z[j, b] += p * y[i, b]
+                z[n3 + j, b] += p * y[n3 + i, b]
+
+
+@njit(**_JIT)
+def _physical_batch(km: KernelModel, z: FloatArray, y: FloatArray, width: int) -> None:
+    """(q, q̇) = X (η, η̇) of every column into the first 6N rows of ``y`` (kernel._to_physical)."""
+    n3 = 3 * km.n
+    shapes = km.modal_shapes
+    for i in range(n3):
+        for b in range(width):
+            y[i, b] = 0.0
+            y[n3 + i, b] = 0.0
+        for j in range(n3):
+            x = shapes[i, j]
+            for b in range(width):
+                y[i, b] += x * z[j, b]
+                y[n3 + i, b] += x * z[n3 + j, b]
+
+
+@njit(**_JIT)
+def _modal_force_batch(km: KernelModel, ydot: FloatArray, z: FloatArray, out: FloatArray,
+                       width: int) -> None:
+    """Xᵀ M q̈ + ω²η + 2ζω η̇ of every column (kernel._modal_force); the ONERA rows copied."""
+    n3 = 3 * km.n
+    projection, omega, zeta = km.modal_projection, km.modal_omega, km.modal_zeta
+    for j in range(n3):
+        w = omega[j]
+        w2, c2 = w * w, 2.0 * zeta[j] * w
+        for b in range(width):
+            out[j, b] = w2 * z[j, b] + c2 * z[n3 + j, b]
+        for i in range(n3):
+            p = projection[j, i]
+            for b in range(width):
+                out[j, b] += p * ydot[n3 + i, b]
+    for i in range(2 * n3, ydot.shape[0]):
+        for b in range(width):
+            out[i, b] = ydot[i, b]
+
+
+@njit(**_JIT)
+def _propagate_batch(table: FloatArray, column: int, z: FloatArray, n3: int, out: FloatArray,
+                     width: int) -> None:
+    """out = e^{L·} z with the 2×2 blocks at ``column``, per column (kernel._propagate)."""
+    for j in range(n3):
+        e0, e1 = table[j, column], table[j, column + 1]
+        e2, e3 = table[j, column + 2], table[j, column + 3]
+        for b in range(width):
+            eta, rate = z[j, b], z[n3 + j, b]
+            out[j, b] = e0 * eta + e1 * rate
+            out[n3 + j, b] = e2 * eta + e3 * rate
+
+
+@njit(**_JIT)
+def _add_force_batch(table: FloatArray, column: int, force: FloatArray, n3: int,
+                     out: FloatArray, width: int) -> None:
+    """out += φ(L·) (0, force) with the two entries at ``column`` (kernel._add_force)."""
+    for j in range(n3):
+        p0, p1 = table[j, column], table[j, column + 1]
+        for b in range(width):
+            out[j, b] += p0 * force[j, b]
+            out[n3 + j, b] += p1 * force[j, b]
+
+
+@njit(**_JIT)
+def _etd_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, h: float, exc: FloatArray,
+               out: FloatArray, stages: FloatArray, mass: FloatArray, j_alpha: FloatArray,
+               rows: FloatArray, table: FloatArray) -> None:
+    """One ETDRK4 step of every column (kernel._etd_into, statement for statement);
+    ``stages`` is (9, size, B) scratch, ``table`` the coefficients of step h."""
+    size, width = y.shape
+    n3 = 3 * km.n
+    s6 = 2 * n3
+    n1, na, nb, nc = stages[0], stages[1], stages[2], stages[3]
+    tmp, z0, za, zs, ydot = stages[4], stages[5], stages[6], stages[7], stages[8]
+    _modal_batch(km, y, z0, width)
+    rhs_batch(km, airspeed, y, exc[0, 0], exc[0, 1], exc[0, 2], ydot, mass, j_alpha, rows,
+              exc[0, 3])
+    _modal_force_batch(km, ydot, z0, n1, width)
+    # a = e^{Lh/2} y + (h/2)φ₁ N(y)
+    _propagate_batch(table, 0, z0, n3, za, width)
+    _add_force_batch(table, 4, n1, n3, za, width)
+    _physical_batch(km, za, tmp, width)
+    for i in range(s6, size):
+        for b in range(width):
+            tmp[i, b] = y[i, b] + 0.5 * h * n1[i, b]
+    rhs_batch(km, airspeed, tmp, exc[1, 0], exc[1, 1], exc[1, 2], ydot, mass, j_alpha, rows,
+              exc[1, 3])
+    _modal_force_batch(km, ydot, za, na, width)
+    # b = e^{Lh/2} y + (h/2)φ₁ N(a)
+    _propagate_batch(table, 0, z0, n3, zs, width)
+    _add_force_batch(table, 4, na, n3, zs, width)
+    _physical_batch(km, zs, tmp, width)
+    for i in range(s6, size):
+        for b in range(width):
+            tmp[i, b] = y[i, b] + 0.5 * h * na[i, b]
+    rhs_batch(km, airspeed, tmp, exc[1, 0], exc[1, 1], exc[1, 2], ydot, mass, j_alpha, rows,
+              exc[1, 3])
+    _modal_force_batch(km, ydot, zs, nb, width)
+    # c = e^{Lh/2} a + (h/2)φ₁ (2N(b) − N(y)); the force is formed in nc (free until N(c))
+    for j in range(n3):
+        for b in range(width):
+            nc[j, b] = 2.0 * nb[j, b] - n1[j, b]
+    _propagate_batch(table, 0, za, n3, zs, width)
+    _add_force_batch(table, 4, nc, n3, zs, width)
+    _physical_batch(km, zs, tmp, width)
+    for i in range(s6, size):
+        for b in range(width):
+            tmp[i, b] = y[i, b] + h * nb[i, b]
+    rhs_batch(km, airspeed, tmp, exc[2, 0], exc[2, 1], exc[2, 2], ydot, mass, j_alpha, rows,
+              exc[2, 3])
+    _modal_force_batch(km, ydot, zs, nc, width)
+    # y⁺ = e^{Lh} y + h[f₁ N(y) + 2f₂ (N(a) + N(b)) + f₃ N(c)]
+    for j in range(n3):
+        for b in range(width):
+            na[j, b] += nb[j, b]
+    _propagate_batch(table, 6, z0, n3, zs, width)
+    _add_force_batch(table, 10, n1, n3, zs, width)
+    _add_force_batch(table, 12, na, n3, zs, width)
+    _add_force_batch(table, 14, nc, n3, zs, width)
+    _physical_batch(km, zs, out, width)
+    for i in range(s6, size):
+        for b in range(width):
+            out[i, b] = y[i, b] + (h / 6.0) * (n1[i, b] + 2.0 * (na[i, b] + nb[i, b]) + nc[i, b])
 
 
 @njit(**_JIT)
@@ -383,14 +527,14 @@ def _run_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, h: float, s
     last = y.copy()
     n3, nn = 3 * km.n, km.nn
     y_new = np.empty((size, width))
-    stages = np.empty((5, size, width))
+    stages = np.empty((9 if km.exponential else 5, size, width))
     mass = np.empty((n3, n3, width))
     j_alpha = np.empty((nn, n3, width))
     rows = new_rows(km, width)
     # single-trajectory scratch for the substeps cut at band edges
     y1 = np.empty(size)
     out1 = np.empty(size)
-    trial, stages1, work1, part, g0, g1 = new_step_scratch(km, size)
+    trial, stages1, work1, part, g0, g1, tables, table_steps = new_step_scratch(km, size, h)
     channels = km.output_matrix.shape[0]
     twist0 = np.empty(width)
     twist1 = np.empty(width)
@@ -398,7 +542,10 @@ def _run_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, h: float, s
     for s in range(samples):
         for k in range(substeps):
             e = exc[s * substeps + k]
-            _rk4_batch(km, airspeed, y, h, e, y_new, stages, mass, j_alpha, rows)
+            if km.exponential:
+                _etd_batch(km, airspeed, y, h, e, y_new, stages, mass, j_alpha, rows, tables[0])
+            else:
+                _rk4_batch(km, airspeed, y, h, e, y_new, stages, mass, j_alpha, rows)
             if check_events:
                 for b in range(width):
                     twist0[b] = -e[0, 0]
@@ -420,7 +567,8 @@ def _run_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, h: float, s
                         y1[i] = y[i, b]
                         trial[i] = y_new[i, b]
                     located = _substep_with_events(km, airspeed[b], y1, h, e, out1, trial,
-                                                   stages1, work1, part, g0, g1, True)
+                                                   stages1, work1, part, g0, g1, tables,
+                                                   table_steps, True)
                     if located < 0:
                         status[b] = STATUS_EVENT
                         continue

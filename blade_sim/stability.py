@@ -62,7 +62,7 @@ def _kept_states(system: BladeSystem) -> NDArray[np.int64]:
 def jacobian(system: BladeSystem, state: FloatArray) -> FloatArray:
     """A = ∂ẏ/∂y at ``state`` (central differences of the compiled right-hand side, step
     1e-6 · max(1, |y_j|), all columns in one compiled call: kernel.rhs_jacobian)."""
-    km = kernel.pack(system)
+    km = kernel.pack(system, method="rk4")   # the right-hand side only: no step is taken
     y = np.ascontiguousarray(state, dtype=float)
     steps = 1e-6 * np.maximum(1.0, np.abs(y))
     return kernel.rhs_jacobian(km, float(system.airspeed), y, steps)

@@ -103,12 +103,20 @@ class StructuralModel:
         n = self.n
         return slice(0, n), slice(n, 2 * n), slice(2 * n, 3 * n)
 
+    def modal_basis(self) -> tuple[FloatArray, FloatArray]:
+        """(ω [rad/s], X): the in-vacuo modes of (K, M), mass-normalised (Xᵀ M X = I), with the
+        root spring engaged. ω is NaN for a mode with K-eigenvalue ≤ 0 (a statically unstable
+        structure, e.g. gravity beyond buckling)."""
+        lam, vec = scipy.linalg.eigh(self.stiffness, self.mass)
+        omega = np.where(lam > 0.0, np.sqrt(np.abs(lam)), np.nan)
+        return omega, vec
+
     def _modal_damping(self, zeta: float) -> FloatArray:
         """C = M X diag(2ζω) Xᵀ M with mass-normalised modes X of (K, M)."""
         if zeta == 0.0:
             return np.zeros_like(self.mass)
-        lam, vec = scipy.linalg.eigh(self.stiffness, self.mass)
-        omega = np.sqrt(np.clip(lam, 0.0, None))
+        omega, vec = self.modal_basis()
+        omega = np.nan_to_num(omega)
         mx = self.mass @ vec
         return mx @ np.diag(2.0 * zeta * omega) @ mx.T
 

@@ -274,7 +274,7 @@ RESPONSE_CHANNELS = ("tip_flap", "tip_lag", "tip_twist", "root_pitch")
 def _input_vectors(system: BladeSystem, state: FloatArray, keep: NDArray[np.int64]
                    ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """∂ẏ/∂θ, ∂ẏ/∂v̇_b, ∂ẏ/∂v̈_b at ``state`` (central differences of the compiled rhs)."""
-    km = kernel.pack(system)
+    km = kernel.pack(system, method="rk4")   # the right-hand side only: no step is taken
     U = float(system.airspeed)
     out = []
     for col in range(3):

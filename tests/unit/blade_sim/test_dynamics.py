@@ -31,8 +31,10 @@ def _large_free_vibration_state(system: BladeSystem) -> np.ndarray:
     return y
 
 
-def _energy_drift(system: BladeSystem, y0: np.ndarray, substeps: int) -> float:
-    result = simulate(system, 0.5, initial_state=y0, substeps=substeps, record_states=True)
+def _energy_drift(system: BladeSystem, y0: np.ndarray, substeps: int, method: str = "rk4"
+                  ) -> float:
+    result = simulate(system, 0.5, initial_state=y0, substeps=substeps, record_states=True,
+                      method=method)
     lay = system.layout
     energy = np.array([system.structure.energy(y[lay.displacements], y[lay.velocities])
                        for y in result.states])
@@ -45,6 +47,12 @@ def _energy_drift(system: BladeSystem, y0: np.ndarray, substeps: int) -> float:
 # 3.2e-4 (freeplay); each halving of the step divides it by ≈ 32.
 ENERGY_TOL = 2e-3
 MIN_CONVERGENCE_RATIO = 20.0   # 2⁵ = 32 for fifth order; < 8 would mean an error of low order
+
+# The exponential step (the default) integrates the linear structure exactly: type 0 in vacuo
+# keeps T + U to round-off (measured 3e-13) at one step per sample. With the cubic term or the
+# freeplay switches (in its nonlinear part) the drift at 1 → 2 steps per sample measured
+# 3.5e-4 → 7.1e-6 (type 1) and 7.5e-5 → 2.6e-6 (freeplay).
+EXACT_ENERGY_TOL = 1e-10
 
 
 @pytest.mark.parametrize("geometric", [False, True], ids=["type0", "type1"])
@@ -59,6 +67,13 @@ def test_free_vibration_conserves_structural_energy(model_ii, geometric):
     coarse, fine = _energy_drift(system, y0, 4), _energy_drift(system, y0, 8)
     assert coarse < ENERGY_TOL
     assert coarse / fine > MIN_CONVERGENCE_RATIO
+    coarse, fine = (_energy_drift(system, y0, 1, "exponential"),
+                    _energy_drift(system, y0, 2, "exponential"))
+    if geometric:
+        assert coarse < ENERGY_TOL
+        assert coarse / fine > MIN_CONVERGENCE_RATIO
+    else:
+        assert coarse < EXACT_ENERGY_TOL
 
 
 def test_energy_is_conserved_through_freeplay_switches(model_ii):
@@ -67,9 +82,11 @@ def test_energy_is_conserved_through_freeplay_switches(model_ii):
     system = BladeSystem(model, IN_VACUO)
     y0 = system.pluck_state(math.radians(5.0))
     assert simulate(system, 0.5, initial_state=y0).freeplay_crossings > 20
-    coarse, fine = _energy_drift(system, y0, 4), _energy_drift(system, y0, 8)
-    assert coarse < ENERGY_TOL
-    assert coarse / fine > MIN_CONVERGENCE_RATIO
+    for method, substeps in (("rk4", 4), ("exponential", 1)):
+        coarse = _energy_drift(system, y0, substeps, method)
+        fine = _energy_drift(system, y0, 2 * substeps, method)
+        assert coarse < ENERGY_TOL
+        assert coarse / fine > MIN_CONVERGENCE_RATIO
 
 
 def test_single_dof_freeplay_period_matches_closed_form(model_ii):

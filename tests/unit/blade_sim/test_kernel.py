@@ -76,21 +76,26 @@ def test_free_runs_with_freeplay_events_agree_between_backends_to_round_off():
 def test_whole_runs_agree_between_backends():
     """Stall + freeplay + cam sweep + table sine, with event location. Within a substep cut at
     an edge the kernel interpolates the excitation (quadratic through the substep's stage
-    values), the Python path evaluates it: agreement to ~1e-10 of outputs of order 1."""
+    values, error O(h³)), the Python path evaluates it: agreement to ~1e-10 of outputs of order
+    1 at RK4's h = 0.25 ms, and to ~1e-7 at the exponential step's h = 1 ms (measured 2.3e-7;
+    the cam's third derivative is ~4e3 rad/s³)."""
     model = load_blade("model_II", {"root.freeplay_half_width": math.radians(1.5)})
     excitation = Excitation(pitch=LinearSweep(math.radians(0.5), 3.0, 12.0, duration=0.6, ramp=0.05),
                             lateral=Sine(0.001, 9.0, ramp=0.05))
     runs = {}
-    for backend in ("numba", "numpy"):
-        system = BladeSystem(model, OperatingPoint(airspeed=12.0, setting_angle=math.radians(10)),
-                             excitation)
-        runs[backend] = simulate(system, 0.6, initial_state=system.pluck_state(math.radians(2)),
-                                 backend=backend)
-    fast, ref = runs["numba"], runs["numpy"]
-    assert fast.freeplay_crossings == ref.freeplay_crossings > 5
-    np.testing.assert_array_equal(fast.time, ref.time)
-    np.testing.assert_allclose(fast.outputs, ref.outputs, rtol=0, atol=5e-9)
-    np.testing.assert_allclose(fast.excitation, ref.excitation, rtol=0, atol=1e-15)
+    for method, tolerance in (("rk4", 5e-9), ("exponential", 1e-6)):
+        for backend in ("numba", "numpy"):
+            system = BladeSystem(model, OperatingPoint(airspeed=12.0,
+                                                       setting_angle=math.radians(10)),
+                                 excitation)
+            runs[backend] = simulate(system, 0.6,
+                                     initial_state=system.pluck_state(math.radians(2)),
+                                     backend=backend, method=method)
+        fast, ref = runs["numba"], runs["numpy"]
+        assert fast.freeplay_crossings == ref.freeplay_crossings > 5
+        np.testing.assert_array_equal(fast.time, ref.time)
+        np.testing.assert_allclose(fast.outputs, ref.outputs, rtol=0, atol=tolerance)
+        np.testing.assert_allclose(fast.excitation, ref.excitation, rtol=0, atol=1e-15)
 
 
 def test_divergence_is_reported_identically_by_both_backends():
