@@ -11,16 +11,19 @@ speed benchmark.)
 
 Paths, all in this process on the same equations:
 
-* ``numba``: the compiled kernel (blade_sim.kernel), fixed-step RK4 with the default substeps
-  (ω_max h ≤ 0.3: 4 per 1 kHz sample) and event location in the kernel;
-* ``numba, 1 substep``: the same kernel at h = 1 ms (ω_max h = 1.05; the 167 Hz mode is then
-  numerically damped by ζ ≈ 0.009, the LCO is not, see the accuracy lines);
-* ``numpy``: the readable reference right-hand side with the same integrator;
+* ``numba``: the compiled kernel (blade_sim.kernel) with the default exponential step, one per
+  1 kHz sample (the linear structure exact), and event location in the kernel;
+* ``numba, RK4``: the same kernel with classical RK4 at its default 4 substeps (ω_max h ≤ 0.3;
+  the default until issue 18);
+* ``numba, RK4 1 substep``: RK4 at h = 1 ms (ω_max h = 1.05; the 167 Hz mode is then
+  numerically damped by ζ ≈ 0.0075, see tests/unit/blade_sim/test_exponential.py);
+* ``numpy``: the readable reference right-hand side with the default step;
 * baseline: scipy ``solve_ivp`` RK45, rtol 1e-8, atol 1e-10, on the reference right-hand side
   (no event location; dense output not requested).
 
 Accuracy: LCO frequency (mean period of zero up-crossings) and amplitude (mean per-cycle
-peak-to-peak) of the tip twist over the last 10 s of 20 s, against a tight run (16 substeps).
+peak-to-peak) of the tip twist over the last 10 s of 20 s, against a tight run (RK4, 16
+substeps).
 
 Run:  ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python benchmarks/bench_core.py
 """
@@ -59,7 +62,7 @@ def lco_frequency_and_amplitude(x: np.ndarray, sample_rate: float) -> tuple[floa
 @njit
 def _rhs_loop(km, airspeed, y, calls, ydot, work):
     for _ in range(calls):
-        kernel.rhs_into(km, airspeed, y, 0.0, 0.0, 0.0, ydot, work)
+        kernel.rhs_into(km, airspeed, y, 0.0, 0.0, 0.0, ydot, work, 0.0)
     return ydot[0]
 
 
@@ -82,14 +85,16 @@ def main() -> None:
         y0 = ref_sys.pluck_state(2 * DEG)
         print(f"\ncase: model II, stall + freeplay 1.5 deg, theta0 = {theta0:g} deg, U = {U:g} m/s, "
               "pluck 2 deg, 1 kHz grid")
-        tight = simulate(system(U, theta0), 20.0, initial_state=y0, substeps=16)
+        tight = simulate(system(U, theta0), 20.0, initial_state=y0, substeps=16, method="rk4")
         f_ref, a_ref = lco_frequency_and_amplitude(tight.channel("tip_twist")[-10000:], 1000.0)
         rows = {}
-        for label, backend, substeps, duration in (("numba", "numba", None, 20.0),
-                                                   ("numba, 1 substep", "numba", 1, 20.0),
-                                                   ("numpy", "numpy", None, 2.0)):
+        for label, backend, method, substeps, duration in (
+                ("numba", "numba", "exponential", None, 20.0),
+                ("numba, RK4", "numba", "rk4", None, 20.0),
+                ("numba, RK4 1 substep", "numba", "rk4", 1, 20.0),
+                ("numpy", "numpy", "exponential", None, 2.0)):
             rows[label] = simulate(system(U, theta0), duration, initial_state=y0,
-                                   backend=backend, substeps=substeps)
+                                   backend=backend, substeps=substeps, method=method)
 
         base_duration = 0.5
         counter = {"n": 0}
@@ -104,14 +109,14 @@ def main() -> None:
         print(f"  baseline solve_ivp RK45 rtol 1e-8: {baseline:.3f} simulated s per wall s "
               f"({counter['n']} rhs calls for {base_duration:g} s, status {sol.status})")
         for label, result in rows.items():
-            line = (f"  {label:17s}: {result.realtime_factor:8.2f} simulated s per wall s, "
+            line = (f"  {label:20s}: {result.realtime_factor:8.2f} simulated s per wall s, "
                     f"{result.realtime_factor / baseline:6.0f}x baseline "
                     f"({result.time[-1]:g} s simulated, {result.substeps} substeps/sample, "
                     f"{result.freeplay_crossings} freeplay events, {result.status})")
             print(line)
             if result.time[-1] >= 20.0:
                 f, a = lco_frequency_and_amplitude(result.channel("tip_twist")[-10000:], 1000.0)
-                print(f"  {'':17s}  accuracy against 16 substeps: LCO frequency {f:.4f} Hz "
+                print(f"  {'':20s}  accuracy against RK4 at 16 substeps: LCO frequency {f:.4f} Hz "
                       f"({(f - f_ref) / f_ref * 100:+.4f} %), amplitude {a / DEG:.4f} deg "
                       f"({(a - a_ref) / a_ref * 100:+.4f} %)")
 

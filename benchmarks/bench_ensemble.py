@@ -6,11 +6,12 @@ freeplay φ_a = 1.5° over 9-16 m/s (freeplay LCOs with band-edge events), and w
 over 19-26 m/s (decays, then stall LCOs past the onset). Paths:
 
 * baseline: :func:`blade_sim.simulate` per trajectory, one after another (one core);
-* ``simulate_ensemble``: the vectorised ensemble kernel on 1 and on all threads, at the default
-  substeps (4 per sample) and at 1 substep (h = 1 ms).
+* ``simulate_ensemble``: the vectorised ensemble kernel on 1 and on all threads, with the
+  default exponential step (one per sample) and with RK4 at 4 substeps (the default until
+  issue 18) and at 1 substep (h = 1 ms).
 
 Accuracy: LCO frequency and amplitude of the tip twist over the last 3 s, against the same
-ensemble at 16 substeps: the largest error over the trajectories in LCO, and the median.
+ensemble with RK4 at 16 substeps: the largest error over the trajectories in LCO, and the median.
 
 Then what a user waits for: :func:`blade_sim.sweeps.lco_sweep` over 32 airspeeds (statics at
 each, then the runs), the ensemble (default) against one process per core running one trajectory
@@ -66,23 +67,25 @@ def main() -> None:
         print(f"  baseline, simulate() one at a time ({subset} of them): "
               f"{baseline:7.0f} trajectory-s per wall s")
         results = {}
-        for substeps in (None, 1):
+        for method, substeps in (("exponential", None), ("rk4", None), ("rk4", 1)):
             for n_threads in sorted({1, threads}):
                 numba.set_num_threads(n_threads)
                 result = simulate_ensemble(shared, DURATION, airspeeds=speeds,
-                                           initial_states=starts, substeps=substeps)
-                results[(result.substeps, n_threads)] = result
+                                           initial_states=starts, substeps=substeps,
+                                           method=method)
+                results[(method, result.substeps, n_threads)] = result
                 rate = result.trajectory_seconds_per_second
-                print(f"  simulate_ensemble, {result.substeps} substeps, {n_threads} thread(s): "
+                print(f"  simulate_ensemble, {method}, {result.substeps} substeps, "
+                      f"{n_threads} thread(s): "
                       f"{rate:7.0f} trajectory-s per wall s = {rate / baseline:5.1f}x baseline "
                       f"({result.status.count('diverged')} diverged, "
                       f"{int(result.freeplay_crossings.sum())} freeplay events)")
         numba.set_num_threads(threads)
         tight = simulate_ensemble(shared, DURATION, airspeeds=speeds, initial_states=starts,
-                                  substeps=16)
+                                  substeps=16, method="rk4")
         window = int(3.0 * 1000)
-        for substeps in (4, 1):
-            fast = results[(substeps, threads)]
+        for method, substeps in (("exponential", 1), ("rk4", 4), ("rk4", 1)):
+            fast = results[(method, substeps, threads)]
             errors_f, errors_a = [], []
             for m in range(TRAJECTORIES):
                 x_ref = tight.channel("tip_twist")[m, -window:]
@@ -93,7 +96,8 @@ def main() -> None:
                 errors_f.append(abs(f - f_ref) / f_ref * 100)
                 errors_a.append(abs(a - a_ref) / a_ref * 100)
             if errors_f:
-                print(f"  accuracy of {substeps} substeps against 16, {len(errors_f)} trajectories "
+                print(f"  accuracy of {method}, {substeps} substeps against RK4 at 16, "
+                      f"{len(errors_f)} trajectories "
                       f"in LCO (> 0.5 deg peak-to-peak): LCO frequency worst "
                       f"{max(errors_f):.4f} % (median {np.median(errors_f):.4f} %), amplitude "
                       f"worst {max(errors_a):.4f} % (median {np.median(errors_a):.4f} %)")

@@ -1,11 +1,20 @@
 """Time integration of Eq. (20) on an exact sample grid.
 
-Classical fourth-order Runge-Kutta with a fixed number of substeps per output sample, so every
-sample lands exactly on t₀ + k/f_s (what the simulator node publishes). The freeplay law makes
-the right-hand side non-smooth at the band edges Δ = Δ±; a substep that crosses an edge is cut
-at the crossing, found by Brent's method on the switching function of the RK4 map, so each
-RK4 step integrates a smooth field and keeps its fourth order (the paper switches torsion bases
-at the same instants, "in a time step fashion").
+A fixed number of steps per output sample, so every sample lands exactly on t₀ + k/f_s (what
+the simulator node publishes). Two methods:
+
+* ``"exponential"`` (default): ETDRK4 with the linear in-vacuo structure integrated exactly in
+  its modal coordinates (:mod:`blade_sim.kernel`, "The exponential step"). One step per 1 kHz
+  sample: the highest structural mode (167 Hz on model II, ω h = 1.05) is neither damped nor
+  detuned, and stalled freeplay LCOs match RK4 at 16 substeps within 0.05 %
+  (tests/unit/blade_sim/test_exponential.py).
+* ``"rk4"``: classical fourth-order Runge-Kutta, ω_max h ≤ 0.3 by default (4 substeps at
+  1 kHz), which it needs because it damps the highest mode by ζ ≈ 0.0075 at h = 1 ms.
+
+The freeplay law makes the right-hand side non-smooth at the band edges Δ = Δ±; a substep that
+crosses an edge is cut at the crossing, found by Brent's method on the switching function of
+the step map, so each step integrates a smooth field and keeps its order (the paper switches
+torsion bases at the same instants, "in a time step fashion").
 
 Two backends run the same equations: ``"numba"`` (default) integrates blocks of samples in the
 compiled kernel of :mod:`blade_sim.kernel`; ``"numpy"`` steps the readable

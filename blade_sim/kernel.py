@@ -1,5 +1,5 @@
-"""Compiled fast path: the right-hand side of :class:`blade_sim.system.BladeSystem` and the RK4
-sample loop in numba.
+"""Compiled fast path: the right-hand side of :class:`blade_sim.system.BladeSystem` and the
+sample loop (the exponential step, or RK4) in numba.
 
 This is the same model, not another one. :func:`pack` copies the matrices, mode values and
 coefficients that :class:`~blade_sim.system.BladeSystem` has already assembled (so parameters and

@@ -117,7 +117,8 @@ class RigConfig:
     """What the rig is at its first sample (SI, radians).
 
     ``airspeed`` is the tunnel's airspeed and setpoint at sample 0 (the blade starts at rest
-    there, or plucked by ``initial_root_pitch``).
+    there, or plucked by ``initial_root_pitch``). ``method`` and ``substeps`` are those of
+    :class:`blade_sim.integrate.Integrator` (default: one exponential step per sample).
     """
 
     model: BladeModel
@@ -133,6 +134,7 @@ class RigConfig:
     initial_root_pitch: float = 0.0
     on_trip: str = "continue"
     substeps: int | None = None
+    method: str = "exponential"
     turbulence: Turbulence = field(default_factory=Turbulence)
 
     def __post_init__(self) -> None:
@@ -254,6 +256,7 @@ class Rig:
                 raise SimulationError("initial_root_pitch needs a spring root")
             initial = self.system.pluck_state(config.initial_root_pitch)
         self.integrator = Integrator(self.system, sample_rate=self.fs, substeps=config.substeps,
+                                     method=config.method,
                                      initial_state=initial, limits=config.limits,
                                      backend=backend)
         self.tunnel = Tunnel(config.airspeed, config.ramp_rate, sample_rate=self.fs)
