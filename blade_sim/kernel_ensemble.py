@@ -46,6 +46,9 @@ def batch_width(trajectories: int, threads: int) -> int:
     return max(1, min(MAX_BATCH, per_thread))
 
 _JIT = {"cache": True, "error_model": "numpy"}
+#: The small helpers of the batch step, inlined into it (a call passing the KernelModel costs
+#: about as much as the helper's loops over a batch).
+_INLINE = {**_JIT, "inline": "always"}
 
 
 @njit(**_JIT)
@@ -374,7 +377,7 @@ def _rk4_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, h: float, e
             out[i, b] = y[i, b] + (h / 6.0) * (k1[i, b] + 2.0 * (k2[i, b] + k3[i, b]) + k4[i, b])
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _modal_batch(km: KernelModel, y: FloatArray, z: FloatArray, width: int) -> None:
     """(η, η̇) = Xᵀ M (q, q̇) of every column (kernel._to_modal)."""
     n3 = 3 * km.n
@@ -390,7 +393,7 @@ def _modal_batch(km: KernelModel, y: FloatArray, z: FloatArray, width: int) -> N
                 z[n3 + j, b] += p * y[n3 + i, b]
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _physical_batch(km: KernelModel, z: FloatArray, y: FloatArray, width: int) -> None:
     """(q, q̇) = X (η, η̇) of every column into the first 6N rows of ``y`` (kernel._to_physical)."""
     n3 = 3 * km.n
@@ -406,7 +409,7 @@ def _physical_batch(km: KernelModel, z: FloatArray, y: FloatArray, width: int) -
                 y[n3 + i, b] += x * z[n3 + j, b]
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _modal_force_batch(km: KernelModel, ydot: FloatArray, z: FloatArray, out: FloatArray,
                        width: int) -> None:
     """Xᵀ M q̈ + ω²η + 2ζω η̇ of every column (kernel._modal_force); the ONERA rows copied."""
@@ -426,7 +429,7 @@ def _modal_force_batch(km: KernelModel, ydot: FloatArray, z: FloatArray, out: Fl
             out[i, b] = ydot[i, b]
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _propagate_batch(table: FloatArray, column: int, z: FloatArray, n3: int, out: FloatArray,
                      width: int) -> None:
     """out = e^{L·} z with the 2×2 blocks at ``column``, per column (kernel._propagate)."""
@@ -439,7 +442,7 @@ def _propagate_batch(table: FloatArray, column: int, z: FloatArray, n3: int, out
             out[n3 + j, b] = e2 * eta + e3 * rate
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _add_force_batch(table: FloatArray, column: int, force: FloatArray, n3: int,
                      out: FloatArray, width: int) -> None:
     """out += φ(L·) (0, force) with the two entries at ``column`` (kernel._add_force)."""
