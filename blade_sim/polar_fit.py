@@ -68,11 +68,23 @@ def inline_polar(**fit: float) -> dict[str, list[float]]:
             "cd": rows[:, 2].tolist(), "cm": rows[:, 3].tolist()}
 
 
-def main() -> None:
-    """Write the table as CSV to standard output."""
-    sys.stdout.write("# NACA 0012 static polar, parametric fit of blade_sim.polar_fit (about c/4)\n")
+def main(argv: list[str] | None = None) -> None:
+    """Write the table as CSV to standard output; ``--stall-angle DEG``, ``--stall-width DEG``
+    and ``--lift-drop DL`` vary the fit (the low-Reynolds-number variant of
+    ``model_II_low_re_stall.yaml`` is ``--stall-angle 10 --stall-width 4``)."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m blade_sim.polar_fit")
+    parser.add_argument("--stall-angle", type=float, default=STALL_ANGLE_DEG, metavar="DEG")
+    parser.add_argument("--stall-width", type=float, default=STALL_WIDTH_DEG, metavar="DEG")
+    parser.add_argument("--lift-drop", type=float, default=LIFT_DROP, metavar="DL")
+    args = parser.parse_args(argv)
+    fit = {"stall_angle_deg": args.stall_angle, "stall_width_deg": args.stall_width,
+           "lift_drop": args.lift_drop}
+    sys.stdout.write("# NACA 0012 static polar, parametric fit of blade_sim.polar_fit (about c/4): "
+                     + ", ".join(f"{k} = {v:g}" for k, v in fit.items()) + "\n")
     sys.stdout.write("# alpha_deg,cl,cd,cm\n")
-    np.savetxt(sys.stdout, table_rows(), delimiter=",", fmt="%.10g")
+    np.savetxt(sys.stdout, table_rows(**fit), delimiter=",", fmt="%.10g")
 
 
 if __name__ == "__main__":
