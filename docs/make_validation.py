@@ -380,8 +380,9 @@ def freeplay_section(out: dict, lines: list[str]) -> None:
         "## 4. Freeplay (Figs. 8-14)",
         "",
         "The paper's φ_a = 1.5° is read as the **half-width** of the dead band by default "
-        "(physics.md §5, U8). The alternative reading, φ_a as the full dead space (half-width "
-        "0.75°), is reported beside it where it changes the outcome.",
+        "(physics.md §5, U8): the paper's Eq. 4 puts the band at φ_p ± φ_a and its Eq. 17 the "
+        "rest positions φ_p± at ±φ_a beside it. The alternative reading, φ_a as the full dead "
+        "space (half-width 0.75°), is reported beside it where it changes the outcome.",
         "",
         "### Describing function, θ₀ = 0, type 1 (Fig. 8)",
         "",
@@ -428,10 +429,14 @@ def freeplay_section(out: dict, lines: list[str]) -> None:
         "the start-up transient and the response is linear (only 4.3 Hz). With the full-width "
         "reading the gap opens every cycle and the freeplay LCO dominates the spectrum, as in the "
         "paper, at a frequency about 9 % below the paper's theory (the linear flutter frequency is "
-        "12 % low as well, section 1). **Both freeplay observations of the paper (the 1.5° pluck "
-        "threshold and the Fig. 14 spectrum) favour the full-width reading of φ_a.** The default "
-        "stays at the half-width of physics.md §5 until the original Ref. 15 can settle it; "
-        "campaigns that reproduce Figs. 8-14 should state which they use.",
+        "12 % low as well, section 1). **The evidence splits.** The pluck threshold (Fig. 8) and "
+        "the Fig. 14 spectrum favour the full-width reading; the paper's own Eqs. 4 and 17, the "
+        "rest position of Fig. 12 (closer with the half-width, §9) and the aperiodic motion of "
+        "Figs. 9-12, which the map search finds with the half-width reading only "
+        "([maps/chaos_search.md](maps/chaos_search.md)), favour the half-width. No single reading "
+        "reproduces Figs. 8, 12 and 14 together in this model (§9 has the rows). The equations "
+        "decide the default (half-width); the campaigns (03, 04) and maps that reproduce Figs. 8 "
+        "and 14 use the full width and say so.",
         "",
         "### Aperiodic and chaotic motion (Figs. 9-12), φ_r(0) = 2°",
         "",
@@ -809,9 +814,30 @@ def observations_section(out: dict, lines: list[str]) -> None:
                  for u, status, *_ in pts]
     found = any(status in ("chaotic", "quasi-periodic", "random") for pts in chaos.values()
                 for _u, status, *_ in pts)
-    rows.append(("freeplay, θ₀ = 0, φ_r(0) = 2°, 9.5 and 10.5 m/s: aperiodic / chaotic "
+    rows.append(("freeplay, θ₀ = 0, φ_r(0) = 2°, 9.5 and 10.5 m/s exactly: aperiodic / chaotic "
                  "(Figs. 9-12)", "aperiodic, chaotic", "the same", "; ".join(aperiodic),
                  "pass" if found else "fail"))
+    search_file = DOCS / "maps" / "chaos_search.json"
+    if search_file.exists() and BLADE == "model_II":
+        search = json.loads(search_file.read_text())
+        where = []
+        for key, value in search.items():
+            odd = [u for u in value["unusual"] if u["motion_class"] in
+                   ("quasi-periodic", "chaotic", "random")]
+            if odd:
+                speeds = sorted({u["airspeed"] for u in odd})
+                plucks = sorted({u["initial_root_pitch_deg"] for u in odd})
+                where.append(f"type {value['type']}, {value['reading']}: {len(odd)} "
+                             f"{'/'.join(sorted({u['motion_class'] for u in odd}))} at "
+                             f"{speeds[0]:g}-{speeds[-1]:g} m/s, φ_r(0) {plucks[0]:g}-{plucks[-1]:g}°")
+        type1 = sum(v["aperiodic"] for v in search.values() if v["type"] == 1)
+        type0 = sum(v["aperiodic"] for v in search.values() if v["type"] == 0)
+        rows.append(("freeplay, θ₀ = 0: aperiodic motion in the neighbourhood (U 9-11 m/s × "
+                     "φ_r(0) 1-3°), more in type 1 than type 0 (Figs. 9-12; "
+                     "[maps/chaos_search.md](maps/chaos_search.md))", "aperiodic, chaotic",
+                     "the same", ("; ".join(where) if where else "none")
+                     + f" (type 1: {type1}, type 0: {type0})",
+                     "pass" if type1 > 0 and type1 >= type0 else "fail"))
     twist = out["forced"]["twist_peak_hz"]
     rows.append(("forced pitch, θ₀ = 5°, 15.6 m/s: first twist frequency (Fig. 4)",
                  "17.2-18.3 Hz", "no data there", num(twist, "Hz"),
