@@ -84,3 +84,21 @@ def test_low_re_stall_variant_puts_theta0_10_within_15_percent(geometric, paper_
     shipped = lco_sweep(load_blade("model_II"), [paper_onset], setting_angle=10 * DEG,
                         geometric_nonlinearity=geometric, duration=6.0, settle=4.0)
     assert shipped[0].status not in ("lco", "diverged")
+
+
+def test_aperiodic_freeplay_motion_near_figs_9_to_12_is_type_1_only():
+    """docs/maps/chaos_search.md: with the half-width reading, θ₀ = 0, U = 10.8 m/s and
+    φ_r(0) = 2.1° (the neighbourhood of Figs. 9-11), the analyzer classifies the type 1 motion
+    about the rest position beside the band edge as quasi-periodic, and the type 0 motion as
+    periodic or static (paper: more chaotic motion in type 1, Fig. 12)."""
+    model = load_blade("model_II", {"root.freeplay_half_width": PAPER_PHI_A})
+    classes = {}
+    for geometric in (True, False):
+        point, = lco_sweep(model, [10.8], initial_root_pitch=2.1 * DEG, duration=16.0, settle=6.0,
+                           channel="root_pitch", geometric_nonlinearity=geometric)
+        classes[geometric] = point.motion_class
+        if geometric:
+            assert 1.2 * DEG < abs(point.mean) < 1.5 * DEG    # beside the band edge
+            assert point.amplitude < 0.3 * DEG
+    assert classes[True] == "quasi-periodic"
+    assert classes[False] in ("static", "period-1")
