@@ -340,6 +340,16 @@ def freeplay_section(out: dict, lines: list[str]) -> None:
                         duration=6.0, settle=4.0, channel="root_pitch")
         ic[label] = [(math.degrees(p.initial_root_pitch), p.status, math.degrees(p.amplitude),
                       math.degrees(p.mean)) for p in pts]
+    # the rest position φ_p+ of Fig. 12 (Eq. 17: the static solution beside the upper band edge),
+    # θ₀ = 0, type 1, 9.5 m/s: solved on the upper branch (started from a twist above the band)
+    rest = {}
+    for label, model, half_width in (("half-width 1.5° (default reading)", m_half, PAPER_PHI_A),
+                                     ("full width 1.5° (U8 alternative)", m_full,
+                                      0.5 * PAPER_PHI_A)):
+        system = BladeSystem(model, OperatingPoint(airspeed=9.5, setting_angle=0.0))
+        n3 = 3 * system.structure.n
+        eq = solve_static(system, initial=system.pluck_state(2.0 * half_width)[:n3])
+        rest[label] = math.degrees(eq.root_pitch)
     # forced freeplay response, Fig. 14
     spectra = {}
     peaks = {}
@@ -366,6 +376,7 @@ def freeplay_section(out: dict, lines: list[str]) -> None:
     out["freeplay"] = {"lowest_lco_speed": lowest, "stable_mu_10.5": stable_mu,
                        "unstable_amplitude_10.5_deg": None if unstable_amp is None else math.degrees(unstable_amp),
                        "simulated_mu": simulated, "initial_condition": ic, "forced_peaks": peaks,
+                       "rest_position_deg": rest,
                        "chaos": {str(k): v for k, v in chaos.items()}}
 
     def ic_rows() -> list[str]:
@@ -445,6 +456,9 @@ def freeplay_section(out: dict, lines: list[str]) -> None:
         *[f"| {typ} | {u:g} m/s | {st} | {mean:.3f}° | {amp:.3f}° | {sc:.3f} |"
           for typ, rows in chaos.items() for (u, st, mean, amp, sc) in rows],
         "",
+        "The rest position of Eq. 17, the static solution beside the upper band edge at 9.5 m/s "
+        "(type 1): " + ", ".join(f"{k}: {v:.3f}°" for k, v in rest.items())
+        + " (paper: φ_p+ = 1.6°). "
         "The motion stays about the rest point next to the band edge (paper: φ_p+ = 1.6°). The "
         "signal-analysis issue adds the spectral and chaos metrics needed to compare type 0 and "
         "type 1 as the paper's Fig. 12 does.",
@@ -800,9 +814,9 @@ def observations_section(out: dict, lines: list[str]) -> None:
         rows.append((f"freeplay, 10.5 m/s, {reading}: φ_r(0) = 1° decays, 2° gives an LCO "
                      "(Fig. 8)", "1°: static, 2°: LCO", "the same",
                      f"1°: {got.get(1.0)}, 2°: {got.get(2.0)}", "pass" if same else "fail"))
-        rest = max((mean for pluck, status, _amp, mean in entries if status == "static"),
-                   default=None)
-        rows.append((f"freeplay, {reading}: rest position φ_p+ beside the band (Fig. 12)",
+        rest = fp["rest_position_deg"][reading]
+        rows.append((f"freeplay, {reading}: rest position φ_p+ beside the band, the static "
+                     "solution of Eq. 17 at 9.5 m/s (Fig. 12)",
                      "—", "1.6°", num(rest, "°"), verdict(rest, [1.6])))
     for reading in ("half-width reading", "full-width reading"):
         peaks = fp["forced_peaks"][reading]

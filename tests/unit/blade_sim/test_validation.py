@@ -102,3 +102,21 @@ def test_aperiodic_freeplay_motion_near_figs_9_to_12_is_type_1_only():
             assert point.amplitude < 0.3 * DEG
     assert classes[True] == "quasi-periodic"
     assert classes[False] in ("static", "period-1")
+
+
+def test_fig12_rest_position_is_the_static_solution_beside_the_half_width_band():
+    """Eq. 17: φ_p+ is the static solution beside the upper band edge. θ₀ = 0, 9.5 m/s, type 1:
+    1.51° with φ_a read as the half-width (paper: 1.6°, within 10 %), 0.75° with the full-width
+    reading (outside)."""
+    from blade_sim.statics import solve_static
+
+    rest = {}
+    for half_width in (PAPER_PHI_A, 0.5 * PAPER_PHI_A):
+        system = BladeSystem(load_blade("model_II", {"root.freeplay_half_width": half_width}),
+                             OperatingPoint(airspeed=9.5))
+        n3 = 3 * system.structure.n
+        eq = solve_static(system, initial=system.pluck_state(2 * half_width)[:n3])
+        assert eq.root_pitch > half_width              # on the spring, beside the edge
+        rest[half_width] = eq.root_pitch
+    assert rest[PAPER_PHI_A] == pytest.approx(1.6 * DEG, rel=0.10)
+    assert rest[0.5 * PAPER_PHI_A] < 0.9 * 1.6 * DEG
