@@ -9,7 +9,18 @@ its uncertainty σ and its source:
   (:func:`blade_sim.stability.flutter_search` over ``speeds``, about the static equilibrium);
 * ``mode_frequency`` [Hz] — the frequency of the lowest mode labelled ``mode`` (``"torsion
   1"``, ``"flap 1"``, …; labelled by kinetic energy as in the flutter search) at ``airspeed``;
-* ``static_tip_twist`` [deg] — the static elastic tip twist at ``airspeed`` and θ₀.
+* ``static_tip_twist`` [deg] — the static elastic tip twist at ``airspeed`` and θ₀;
+* ``stall_lco_onset`` and ``divergence_speed`` [m/s] — the first airspeed of a sustained
+  oscillation (or of a divergence, where none comes first), and the first that passes the rig's
+  divergence limits, in time integration from
+  the static equilibrium plucked by ``initial_root_pitch_deg`` (stall on; validation.md §3):
+  a sweep over the target's ``speeds`` (one compiled ensemble), refined by bisection between
+  grid points to 1/32 of the grid step. These are piecewise constant in the parameters, so a
+  calibration with them differentiates with steps of 2 % of each parameter's range.
+
+Besides blade-file fields, the parameters may be those of the parametric static polar
+(:mod:`blade_sim.polar_fit`): ``polar.stall_angle_deg``, ``polar.stall_width_deg`` and
+``polar.lift_drop``; the polar table and ``airfoil.stall_angle`` are then regenerated.
 
 A target may carry its own ``overrides`` (e.g. ``discretisation.modes: 3``: the paper's
 three-mode result), ``setting_angle_deg``, ``stall`` and ``geometric_nonlinearity``.
@@ -41,7 +52,14 @@ from .errors import BladeSimError
 __all__ = ["CalibrationError", "Parameter", "Target", "CalibrationSpec", "load_calibration",
            "calibration_from_dict", "evaluate", "calibrate", "QUANTITIES"]
 
-QUANTITIES = ("flutter_speed", "flutter_frequency", "mode_frequency", "static_tip_twist")
+QUANTITIES = ("flutter_speed", "flutter_frequency", "mode_frequency", "static_tip_twist",
+              "stall_lco_onset", "divergence_speed")
+#: Targets from time integration over a speed grid (piecewise constant in the parameters).
+SWEEP_QUANTITIES = ("stall_lco_onset", "divergence_speed")
+#: Parameters of the parametric polar (blade_sim.polar_fit), with their defaults.
+POLAR_PARAMETERS = ("polar.stall_angle_deg", "polar.stall_width_deg", "polar.lift_drop")
+#: Relative differencing step of a calibration with sweep targets.
+SWEEP_DIFF_STEP = 0.02
 Z90 = 1.6448536269514722
 #: Condition number of JᵀJ above which the fit does not identify its parameters.
 IDENTIFIABLE_CONDITION = 1e8
@@ -72,12 +90,17 @@ class Target:
     stall: bool = False
     geometric_nonlinearity: bool = True
     overrides: dict[str, Any] = field(default_factory=dict)
+    speeds: tuple[float, ...] = ()               # the sweep grid of a sweep quantity
+    initial_root_pitch_deg: float = 1.0
 
     @property
     def label(self) -> str:
         where = f" {self.mode}" if self.mode else ""
         at = f" at {self.airspeed:g} m/s" if self.quantity in ("mode_frequency",
                                                              "static_tip_twist") else ""
+        if self.quantity in SWEEP_QUANTITIES:
+            at = (f", θ₀ = {self.setting_angle_deg:g}°, type "
+                  f"{1 if self.geometric_nonlinearity else 0}")
         extra = f" ({', '.join(f'{k}={v}' for k, v in self.overrides.items())})" \
             if self.overrides else ""
         return f"{self.quantity}{where}{at}{extra}"
@@ -106,7 +129,7 @@ def _target(data: Any, where: str) -> Target:
     if not isinstance(data, Mapping):
         raise CalibrationError(f"{where}: a mapping")
     known = {"quantity", "value", "sigma", "source", "mode", "airspeed", "setting_angle_deg",
-             "stall", "geometric_nonlinearity", "overrides"}
+             "stall", "geometric_nonlinearity", "overrides", "speeds", "initial_root_pitch_deg"}
     if set(data) - known:
         raise CalibrationError(f"{where}: unknown keys {sorted(set(data) - known)}")
     quantity = data.get("quantity")
@@ -117,12 +140,23 @@ def _target(data: Any, where: str) -> Target:
         raise CalibrationError(f"{where}.sigma: must be > 0")
     if quantity == "mode_frequency" and not data.get("mode"):
         raise CalibrationError(f"{where}: mode_frequency needs a mode label, e.g. 'torsion 1'")
+    grid: tuple[float, ...] = ()
+    if quantity in SWEEP_QUANTITIES:
+        speeds = data.get("speeds")
+        if not isinstance(speeds, Mapping) or set(speeds) != {"start", "stop", "step"}:
+            raise CalibrationError(f"{where}: {quantity} needs speeds: {{start, stop, step}}")
+        start, stop, step = (_num(speeds[k], f"{where}.speeds.{k}") for k in ("start", "stop", "step"))
+        if not (0 < start < stop and step > 0 and (stop - start) / step <= 400):
+            raise CalibrationError(f"{where}.speeds: 0 < start < stop, step > 0, ≤ 400 points")
+        grid = tuple(float(u) for u in np.arange(start, stop + 0.5 * step, step))
     return Target(quantity, _num(data.get("value"), f"{where}.value"), sigma,
                   str(data.get("source", "")), str(data.get("mode", "")),
                   _num(data.get("airspeed", 0.0), f"{where}.airspeed"),
                   _num(data.get("setting_angle_deg", 0.0), f"{where}.setting_angle_deg"),
-                  bool(data.get("stall", False)), bool(data.get("geometric_nonlinearity", True)),
-                  dict(data.get("overrides") or {}))
+                  bool(data.get("stall", quantity in SWEEP_QUANTITIES)),
+                  bool(data.get("geometric_nonlinearity", True)),
+                  dict(data.get("overrides") or {}), grid,
+                  _num(data.get("initial_root_pitch_deg", 1.0), f"{where}.initial_root_pitch_deg"))
 
 
 def calibration_from_dict(data: Any) -> CalibrationSpec:
@@ -156,10 +190,15 @@ def calibration_from_dict(data: Any) -> CalibrationSpec:
             raise CalibrationError(f"{where}.bounds: lower < upper")
         section, _, key = str(name).partition(".")
         try:
-            initial = float(base.raw[section][key]) if "initial" not in spec \
-                else _num(spec["initial"], f"{where}.initial")
+            if "initial" in spec:
+                initial = _num(spec["initial"], f"{where}.initial")
+            elif name in POLAR_PARAMETERS:
+                initial = _polar_defaults()[name]
+            else:
+                initial = float(base.raw[section][key])
         except (KeyError, TypeError, ValueError) as exc:
-            raise CalibrationError(f"{where}: not a numeric field of the blade file") from exc
+            raise CalibrationError(f"{where}: not a numeric field of the blade file "
+                                   f"(nor one of {POLAR_PARAMETERS})") from exc
         if not lower <= initial <= upper:
             raise CalibrationError(f"{where}: the initial value {initial:g} is outside the bounds")
         prior = spec.get("prior")
@@ -205,9 +244,11 @@ def _value(spec: CalibrationSpec, values: Sequence[float], target: Target,
     from .stability import _label, flutter_search, linear_modes
     from .system import BladeSystem, OperatingPoint
 
-    fields = {p.name: float(v) for p, v in zip(spec.parameters, values)}
+    fields = _fields(spec, values)
     model = load_blade(spec.blade, {**spec.overrides, **target.overrides, **fields})
     theta0 = math.radians(target.setting_angle_deg)
+    if target.quantity in SWEEP_QUANTITIES:
+        return _sweep_value(model, target, theta0, values, cache)
     if target.quantity in ("flutter_speed", "flutter_frequency"):
         key = ("flutter", tuple(values), json.dumps(target.overrides, sort_keys=True),
                target.setting_angle_deg, target.stall, target.geometric_nonlinearity)
@@ -237,6 +278,72 @@ def _value(spec: CalibrationSpec, values: Sequence[float], target: Target,
     if not found:
         raise CalibrationError(f"no {target.mode!r} mode at {target.airspeed:g} m/s")
     return float(min(found))
+
+
+def _polar_defaults() -> dict[str, float]:
+    from . import polar_fit
+
+    return {"polar.stall_angle_deg": polar_fit.STALL_ANGLE_DEG,
+            "polar.stall_width_deg": polar_fit.STALL_WIDTH_DEG,
+            "polar.lift_drop": polar_fit.LIFT_DROP}
+
+
+def _fields(spec: CalibrationSpec, values: Sequence[float]) -> dict[str, Any]:
+    """Blade-file overrides for the parameter ``values``: the polar parameters become a
+    regenerated ``airfoil.static_polar`` and ``airfoil.stall_angle``."""
+    from .polar_fit import inline_polar
+
+    fields = {p.name: float(v) for p, v in zip(spec.parameters, values)
+              if p.name not in POLAR_PARAMETERS}
+    polar = {p.name: float(v) for p, v in zip(spec.parameters, values)
+             if p.name in POLAR_PARAMETERS}
+    if polar:
+        fit = {**_polar_defaults(), **polar}
+        fields["airfoil.static_polar"] = inline_polar(
+            stall_angle_deg=fit["polar.stall_angle_deg"],
+            stall_width_deg=fit["polar.stall_width_deg"], lift_drop=fit["polar.lift_drop"])
+        fields["airfoil.stall_angle"] = math.radians(fit["polar.stall_angle_deg"])
+    return fields
+
+
+def _sweep_value(model: Any, target: Target, theta0: float, values: Sequence[float],
+                 cache: dict) -> float:
+    """Onset or divergence speed: the grid sweep (cached per case), then bisection between the
+    last grid point without and the first with the event, to 1/32 of the grid step."""
+    from .sweeps import NONPERIODIC, lco_sweep
+
+    def run(speeds: Sequence[float]) -> list:
+        return lco_sweep(model, speeds, setting_angle=theta0,
+                         geometric_nonlinearity=target.geometric_nonlinearity,
+                         stall=target.stall,
+                         initial_root_pitch=math.radians(target.initial_root_pitch_deg),
+                         duration=6.0, settle=4.0, processes=1)
+
+    def event(point: Any) -> bool:
+        if target.quantity == "divergence_speed":
+            return point.status == "diverged"
+        return point.status in ("lco", "growing", "diverged", *NONPERIODIC)
+
+    key = ("sweep", tuple(values), json.dumps(target.overrides, sort_keys=True), theta0,
+           target.stall, target.geometric_nonlinearity, target.speeds,
+           target.initial_root_pitch_deg)
+    if key not in cache:
+        cache[key] = run(target.speeds)
+    points = cache[key]
+    first = next((k for k, p in enumerate(points) if event(p)), None)
+    if first is None:
+        raise CalibrationError(f"no {target.quantity.replace('_', ' ')} within "
+                               f"{target.speeds[0]:g}-{target.speeds[-1]:g} m/s")
+    if first == 0:
+        return float(points[0].airspeed)
+    lo, hi = points[first - 1].airspeed, points[first].airspeed
+    for _ in range(5):
+        mid = 0.5 * (lo + hi)
+        if event(run([mid])[0]):
+            hi = mid
+        else:
+            lo = mid
+    return float(hi)
 
 
 def evaluate(spec: CalibrationSpec, values: Sequence[float], targets: Sequence[Target],
@@ -271,8 +378,8 @@ class CalibrationResult:
                                 "std": float(s), "interval_90": [float(v - Z90 * s),
                                                                  float(v + Z90 * s)],
                                 "bounds": [p.lower, p.upper], "prior": p.prior,
-                                "at_bound": bool(np.isclose(v, p.lower, rtol=0, atol=1e-6 * (p.upper - p.lower))
-                                                 or np.isclose(v, p.upper, rtol=0, atol=1e-6 * (p.upper - p.lower)))}
+                                "at_bound": bool(np.isclose(v, p.lower, rtol=0, atol=1e-4 * (p.upper - p.lower))
+                                                 or np.isclose(v, p.upper, rtol=0, atol=1e-4 * (p.upper - p.lower)))}
                                for n, p, v, s in zip(names, self.spec.parameters, self.values,
                                                      self.std)],
                 "correlation": self.correlation.tolist(), "condition_number": self.condition,
@@ -326,8 +433,10 @@ def calibrate(spec: CalibrationSpec) -> CalibrationResult:
         starts += list(sobol.random_base2(max(0, math.ceil(math.log2(spec.starts))))[:spec.starts])
     tried = []
     best = None
+    stepped = any(t.quantity in SWEEP_QUANTITIES for t in (*spec.targets, *spec.held_out))
+    diff_step = SWEEP_DIFF_STEP if stepped else 1e-4
     for x in starts:
-        sol = least_squares(residuals, np.clip(x, 0, 1), bounds=(0.0, 1.0), diff_step=1e-4,
+        sol = least_squares(residuals, np.clip(x, 0, 1), bounds=(0.0, 1.0), diff_step=diff_step,
                             x_scale=1.0, max_nfev=200)
         tried.append({"start": physical(x).tolist(), "value": physical(sol.x).tolist(),
                       "cost": float(sol.cost)})
@@ -349,7 +458,7 @@ def calibrate(spec: CalibrationSpec) -> CalibrationResult:
         # the linearised uncertainty of each prediction: central differences in p
         grad = np.empty((len(spec.held_out), len(params)))
         for j, p in enumerate(params):
-            h = 1e-3 * span[j]
+            h = (SWEEP_DIFF_STEP if stepped else 1e-3) * span[j]
             up, down = values.copy(), values.copy()
             up[j] = min(p.upper, values[j] + h)
             down[j] = max(p.lower, values[j] - h)

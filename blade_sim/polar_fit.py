@@ -71,7 +71,7 @@ def inline_polar(**fit: float) -> dict[str, list[float]]:
 def main(argv: list[str] | None = None) -> None:
     """Write the table as CSV to standard output; ``--stall-angle DEG``, ``--stall-width DEG``
     and ``--lift-drop DL`` vary the fit (the low-Reynolds-number variant of
-    ``model_II_low_re_stall.yaml`` is ``--stall-angle 10 --stall-width 4``)."""
+    ``model_II_low_re_stall.yaml`` is ``--stall-angle 10.21 --stall-width 5``)."""
     import argparse
 
     parser = argparse.ArgumentParser(prog="python -m blade_sim.polar_fit")

@@ -1,11 +1,11 @@
 # Model II with an early, gradual static stall, as at the rig's low Reynolds number
-# (Re = 5-15e4): alpha_st = 10 deg and stall width 4 deg in the parametric NACA 0012 fit
-# (C_l,max 1.03 at 10.5 deg, against 1.32 at 13.25 deg in model_II.yaml). Everything else is
-# model_II.yaml. Made by docs/make_stall_study.py (docs/stall_study.md): of the stall inputs
-# tried, this one brings the theta_0 = 10 deg LCO onset and divergence of Fig. 3 within 15 %
-# of the paper's theory for type 1 and type 0 and leaves the theta_0 = 1 and 5 deg rows as
-# model_II. The paper states alpha_st = 13 deg (from its static data, Ref. 14), so model_II
-# keeps 13 deg; this file is the alternative the dynamic results point to.
+# (Re = 5-15e4): alpha_st = 10.21 deg and stall width 5 deg in the parametric NACA 0012 fit
+# (C_l,max 1.05 at 10.75 deg, against 1.32 at 13.25 deg in model_II.yaml). Everything else is
+# model_II.yaml. The two polar inputs are the fit of calibrations/model_II_theta10_stall.yaml
+# (docs/calibrations/model_II_theta10_stall/report.md) to the paper's theta_0 = 10 deg type 1
+# LCO onset and divergence (Fig. 3), rounded; docs/stall_study.md has the other inputs tried.
+# The paper states alpha_st = 13 deg (from its static data, Ref. 14), so model_II keeps 13 deg;
+# this file is the alternative its theta_0 = 10 deg dynamics point to.
 name: Tang-Dowell model II, low-Re stall variant
 source: Tang & Dowell, AIAA J. 31(6), 1993, Table 1 (model II)
 blade:
@@ -32,11 +32,11 @@ environment:
 airfoil:
   name: NACA 0012
   lift_curve_slope: 5.73           # 1/rad
-  stall_angle: 0.1745329252        # rad (10 deg; the paper states 13 deg)
+  stall_angle: 0.1781981166        # rad (10.21 deg; the paper states 13 deg)
   zero_lift_drag: 0.012
   attached_drag_quadratic: 0.5     # 1/rad^2
   zero_lift_moment: 0.0
-  static_polar: naca0012_low_re_stall_fit.csv  # python -m blade_sim.polar_fit --stall-angle 10 --stall-width 4
+  static_polar: naca0012_low_re_stall_fit.csv  # python -m blade_sim.polar_fit --stall-angle 10.21 --stall-width 5
 onera:
   reference_axis: elastic_axis
   lambda_lift: 0.17

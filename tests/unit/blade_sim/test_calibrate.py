@@ -57,7 +57,41 @@ def test_a_known_stiffness_is_recovered_and_a_held_out_target_predicted(tmp_path
     ({"targets": [{"quantity": "flutter_speed", "value": 1, "sigma": 0}]}, "sigma"),
     ({"targets": [{"quantity": "mode_frequency", "value": 1, "sigma": 1}]}, "mode label"),
     ({"targets": []}, "at least one"),
+    ({"targets": [{"quantity": "stall_lco_onset", "value": 14, "sigma": 1}]}, "needs speeds"),
+    ({"targets": [{"quantity": "divergence_speed", "value": 14, "sigma": 1,
+                   "speeds": {"start": 20, "stop": 10, "step": 1}}]}, "start < stop"),
+    ({"parameters": {"polar.no_such": {"bounds": [0, 1]}}}, "not a numeric field"),
 ])
 def test_bad_calibration_files_are_refused(change, message):
     with pytest.raises(CalibrationError, match=message):
         _spec(**change)
+
+
+def test_sweep_targets_refine_the_grid_and_the_polar_parameters_regenerate_the_polar():
+    """stall_lco_onset / divergence_speed at θ₀ = 10°, type 1, on a 1 m/s grid: each lies
+    within the grid step above the sweep's own first event and is refined to 1/32 of it; the
+    polar parameters move them (the shipped α_st = 13° has no event below 18 m/s)."""
+    from blade_sim.sweeps import lco_sweep, onset_and_divergence
+
+    grid = {"start": 10.0, "stop": 18.0, "step": 1.0}
+    targets = [{"quantity": q, "value": 14.0, "sigma": 0.5, "setting_angle_deg": 10.0,
+                "speeds": grid} for q in ("stall_lco_onset", "divergence_speed")]
+    spec = calibration_from_dict({"blade": "model_II", "targets": targets, "parameters": {
+        "polar.stall_angle_deg": {"bounds": [9.0, 13.0]},
+        "polar.stall_width_deg": {"bounds": [1.0, 5.0]}}})
+    assert [p.initial for p in spec.parameters] == [13.0, 2.0]
+    onset, divergence = evaluate(spec, [10.0, 4.0], spec.targets)
+    assert onset < divergence
+    for value in (onset, divergence):
+        assert (value * 32) % 1.0 == pytest.approx(0.0, abs=1e-9)     # on the 1/32 m/s grid
+    from blade_sim.calibrate import _fields
+    from blade_sim.params import load_blade
+
+    model = load_blade("model_II", _fields(spec, [10.0, 4.0]))
+    points = lco_sweep(model, [10.0 + k for k in range(9)], setting_angle=0.17453292519943295,
+                       duration=6.0, settle=4.0)
+    grid_onset, grid_divergence = onset_and_divergence(points)
+    assert grid_onset - 1.0 < onset <= grid_onset
+    assert grid_divergence - 1.0 < divergence <= grid_divergence
+    with pytest.raises(CalibrationError, match="no stall lco onset"):
+        evaluate(spec, [13.0, 2.0], spec.targets[:1])

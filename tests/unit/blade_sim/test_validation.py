@@ -70,10 +70,10 @@ def test_theta0_5_type1_band_is_within_ten_percent_of_the_paper(model_ii):
                          [(True, 14.0, 16.25), (False, 14.2, 17.3)], ids=["type1", "type0"])
 def test_low_re_stall_variant_puts_theta0_10_within_15_percent(geometric, paper_onset,
                                                                paper_divergence):
-    """model_II_low_re_stall (α_st 10°, stall width 4°; docs/stall_study.md): the θ₀ = 10° stall
-    LCO band of Fig. 3 within 15 % of the paper's theory, with an LCO between onset and
-    divergence; the shipped model_II has none there (onset 20.5/25.5 m/s). Measured: type 1
-    13.0 and 15.0 m/s, type 0 13.5 and 15.0 m/s."""
+    """model_II_low_re_stall (α_st 10.21°, stall width 5°, fitted by
+    calibrations/model_II_theta10_stall.yaml): the θ₀ = 10° stall LCO band of Fig. 3 within 15 %
+    of the paper's theory, with an LCO between onset and divergence; the shipped model_II has
+    none there (onset 20.5/25.5 m/s)."""
     variant = load_blade("model_II_low_re_stall")
     points = lco_sweep(variant, np.arange(10.0, 20.01, 0.5), setting_angle=10 * DEG,
                        geometric_nonlinearity=geometric, duration=6.0, settle=4.0)
