@@ -53,7 +53,9 @@ def test_a_local_cluster_of_two_workers_gives_the_serial_table(serial_table, tmp
 
 
 def _cli(*args, **kwargs):
-    return subprocess.Popen([sys.executable, "-m", "blade_sim.cli", "map", *args],
+    # -P: the installed package, whose numba cache the install warmed (a cold cache in the
+    # source tree compiles for a minute, and the kill below waits for the first batch)
+    return subprocess.Popen([sys.executable, "-P", "-m", "blade_sim.cli", "map", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             cwd=ROOT, **kwargs)
 
