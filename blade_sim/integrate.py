@@ -289,7 +289,7 @@ class Integrator:
 
     def _exponential_step(self, t: float, y: FloatArray, h: float) -> FloatArray:
         """ETDRK4 (Cox & Matthews 2002) on ẏ = L y + N(t, y) with L the in-vacuo structure, in
-        its modal coordinates: the readable twin of ``kernel._etd_into`` (same coefficients,
+        its modal coordinates: the readable twin of ``kernel._step_core`` (same coefficients,
         :func:`blade_sim.kernel.etd_coefficients`)."""
         from . import kernel
 

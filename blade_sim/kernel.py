@@ -451,26 +451,6 @@ def rhs_into(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
             out[idv] = (forcing - damp * tt * aero[idv] - r * aero[iv]) / (tt * tt)
 
 
-@njit(**_JIT)
-def _rk4_into(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArray,
-              out: FloatArray, stages: FloatArray, work: FloatArray) -> None:
-    """One RK4 step into ``out``; ``stages`` is (5, size) scratch, ``exc`` as in :func:`rk4_step`."""
-    size = y.size
-    k1, k2, k3, k4, tmp = stages[0], stages[1], stages[2], stages[3], stages[4]
-    rhs_into(km, U, y, exc[0, 0], exc[0, 1], exc[0, 2], k1, work, exc[0, 3])
-    for i in range(size):
-        tmp[i] = y[i] + 0.5 * h * k1[i]
-    rhs_into(km, U, tmp, exc[1, 0], exc[1, 1], exc[1, 2], k2, work, exc[1, 3])
-    for i in range(size):
-        tmp[i] = y[i] + 0.5 * h * k2[i]
-    rhs_into(km, U, tmp, exc[1, 0], exc[1, 1], exc[1, 2], k3, work, exc[1, 3])
-    for i in range(size):
-        tmp[i] = y[i] + h * k3[i]
-    rhs_into(km, U, tmp, exc[2, 0], exc[2, 1], exc[2, 2], k4, work, exc[2, 3])
-    for i in range(size):
-        out[i] = y[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
-
-
 # ---------------------------------------------------------------------------------------------
 # The exponential step (issue 18, part 3)
 #
@@ -612,66 +592,81 @@ def _add_force(table: FloatArray, column: int, force: FloatArray, n3: int, out: 
 
 
 @njit(**_JIT)
-def _etd_into(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArray,
-              out: FloatArray, stages: FloatArray, work: FloatArray, table: FloatArray) -> None:
-    """One ETDRK4 step into ``out`` (see the section comment); ``table`` is
-    :func:`etd_coefficients` for this h, ``stages`` (8, size) scratch, ``exc`` as in
-    :func:`rk4_step`.
+def _step_core(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArray,
+               out: FloatArray, stages: FloatArray, work: FloatArray, table: FloatArray) -> None:
+    """One step of the packed method into ``out``: classical RK4 or ETDRK4 (the section comment
+    above; ``table`` is :func:`etd_coefficients` for this h, unused by RK4). ``stages`` is
+    (8, size) scratch, ``exc`` as in :func:`rk4_step`.
 
-    The ONERA states take the L = 0 limit of the same formulas, which is classical RK4."""
+    Both methods are one loop over the four stages with a single (inlined) right-hand side: the
+    stage loop keeps one copy of the right-hand side in the compiled code, where a stage-by-stage
+    body had four per method (the first compilation took three times as long). RK4's stages are
+    y + c h k; ETDRK4 forms its stages in modal coordinates, its ONERA states take the L = 0
+    limit (classical RK4)."""
     size = y.size
     n3 = 3 * km.n
     s6 = 2 * n3
-    n1, na, nb, nc, tmp = stages[0], stages[1], stages[2], stages[3], stages[4]
+    exponential = km.exponential
+    k1, k2, k3, k4, tmp = stages[0], stages[1], stages[2], stages[3], stages[4]
     z0, za, zs = stages[5], stages[6], stages[7]      # modal (η, η̇) in the first 6N entries
-    _to_modal(km, y, z0)
-    # N(y, t)
-    rhs_into(km, U, y, exc[0, 0], exc[0, 1], exc[0, 2], tmp, work, exc[0, 3])
-    _modal_force(km, tmp, z0, n1)
-    for i in range(s6, size):
-        n1[i] = tmp[i]
-    # a = e^{Lh/2} y + (h/2)φ₁ N(y)
-    _propagate(table, 0, z0, n3, za)
-    _add_force(table, 4, n1, n3, za)
-    _to_physical(km, za, tmp)
-    for i in range(s6, size):
-        tmp[i] = y[i] + 0.5 * h * n1[i]
-    rhs_into(km, U, tmp, exc[1, 0], exc[1, 1], exc[1, 2], out, work, exc[1, 3])
-    _modal_force(km, out, za, na)
-    for i in range(s6, size):
-        na[i] = out[i]
-    # b = e^{Lh/2} y + (h/2)φ₁ N(a)
-    _propagate(table, 0, z0, n3, zs)
-    _add_force(table, 4, na, n3, zs)
-    _to_physical(km, zs, tmp)
-    for i in range(s6, size):
-        tmp[i] = y[i] + 0.5 * h * na[i]
-    rhs_into(km, U, tmp, exc[1, 0], exc[1, 1], exc[1, 2], out, work, exc[1, 3])
-    _modal_force(km, out, zs, nb)
-    for i in range(s6, size):
-        nb[i] = out[i]
-    # c = e^{Lh/2} a + (h/2)φ₁ (2N(b) − N(y))
-    for j in range(n3):
-        nc[j] = 2.0 * nb[j] - n1[j]
-    _propagate(table, 0, za, n3, zs)
-    _add_force(table, 4, nc, n3, zs)
-    _to_physical(km, zs, tmp)
-    for i in range(s6, size):
-        tmp[i] = y[i] + h * nb[i]
-    rhs_into(km, U, tmp, exc[2, 0], exc[2, 1], exc[2, 2], out, work, exc[2, 3])
-    _modal_force(km, out, zs, nc)
-    for i in range(s6, size):
-        nc[i] = out[i]
+    if exponential:
+        _to_modal(km, y, z0)
+    for stage in range(4):
+        # the stage's state into tmp
+        if stage == 0:
+            for i in range(size):
+                tmp[i] = y[i]
+        elif not exponential:
+            c = h if stage == 3 else 0.5 * h
+            previous = stages[stage - 1]
+            for i in range(size):
+                tmp[i] = y[i] + c * previous[i]
+        else:
+            if stage == 1:      # a = e^{Lh/2} y + (h/2)φ₁ N(y)
+                _propagate(table, 0, z0, n3, za)
+                _add_force(table, 4, k1, n3, za)
+                _to_physical(km, za, tmp)
+                for i in range(s6, size):
+                    tmp[i] = y[i] + 0.5 * h * k1[i]
+            elif stage == 2:    # b = e^{Lh/2} y + (h/2)φ₁ N(a)
+                _propagate(table, 0, z0, n3, zs)
+                _add_force(table, 4, k2, n3, zs)
+                _to_physical(km, zs, tmp)
+                for i in range(s6, size):
+                    tmp[i] = y[i] + 0.5 * h * k2[i]
+            else:               # c = e^{Lh/2} a + (h/2)φ₁ (2N(b) − N(y)), formed in k4
+                for j in range(n3):
+                    k4[j] = 2.0 * k3[j] - k1[j]
+                _propagate(table, 0, za, n3, zs)
+                _add_force(table, 4, k4, n3, zs)
+                _to_physical(km, zs, tmp)
+                for i in range(s6, size):
+                    tmp[i] = y[i] + h * k3[i]
+        e = 0 if stage == 0 else (2 if stage == 3 else 1)
+        rate = stages[stage]
+        rhs_into(km, U, tmp, exc[e, 0], exc[e, 1], exc[e, 2], out, work, exc[e, 3])
+        if exponential:
+            # N = ẏ − L y: modal on the structure, ẏ itself on the ONERA states
+            _modal_force(km, out, z0 if stage == 0 else (za if stage == 1 else zs), rate)
+            for i in range(s6, size):
+                rate[i] = out[i]
+        else:
+            for i in range(size):
+                rate[i] = out[i]
+    if not exponential:
+        for i in range(size):
+            out[i] = y[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+        return
     # y⁺ = e^{Lh} y + h[f₁ N(y) + 2f₂ (N(a) + N(b)) + f₃ N(c)]
-    for j in range(n3):
-        na[j] += nb[j]
-    _propagate(table, 6, z0, n3, zs)
-    _add_force(table, 10, n1, n3, zs)
-    _add_force(table, 12, na, n3, zs)
-    _add_force(table, 14, nc, n3, zs)
-    _to_physical(km, zs, out)
     for i in range(s6, size):
-        out[i] = y[i] + (h / 6.0) * (n1[i] + 2.0 * (na[i] + nb[i]) + nc[i])
+        out[i] = y[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+    for j in range(n3):
+        k2[j] += k3[j]
+    _propagate(table, 6, z0, n3, zs)
+    _add_force(table, 10, k1, n3, zs)
+    _add_force(table, 12, k2, n3, zs)
+    _add_force(table, 14, k4, n3, zs)
+    _to_physical(km, zs, out)
 
 
 @njit(**_JIT)
@@ -681,17 +676,13 @@ def step_into(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArra
     """One step of the packed method (:func:`pack`) into ``out``. ``tables`` (2, 3N, 16) caches
     :func:`etd_coefficients`: slot 0 for the step of the sample grid, slot 1 for the last other
     step (a partial step at a band edge); ``table_steps`` holds their h."""
-    if not km.exponential:
-        _rk4_into(km, U, y, h, exc, out, stages, work)
-        return
-    if h == table_steps[0]:
-        slot = 0
-    else:
+    slot = 0
+    if km.exponential and h != table_steps[0]:
         slot = 1
         if h != table_steps[1]:
             etd_coefficients(km, h, tables[1])
             table_steps[1] = h
-    _etd_into(km, U, y, h, exc, out, stages, work, tables[slot])
+    _step_core(km, U, y, h, exc, out, stages, work, tables[slot])
 
 
 @njit(**_JIT)

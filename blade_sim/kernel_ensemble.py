@@ -457,7 +457,7 @@ def _add_force_batch(table: FloatArray, column: int, force: FloatArray, n3: int,
 def _etd_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, h: float, exc: FloatArray,
                out: FloatArray, stages: FloatArray, mass: FloatArray, j_alpha: FloatArray,
                rows: FloatArray, table: FloatArray) -> None:
-    """One ETDRK4 step of every column (kernel._etd_into, statement for statement);
+    """One ETDRK4 step of every column (the exponential branch of kernel._step_core);
     ``stages`` is (9, size, B) scratch, ``table`` the coefficients of step h."""
     size, width = y.shape
     n3 = 3 * km.n
