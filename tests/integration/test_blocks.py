@@ -21,7 +21,9 @@ pytestmark = pytest.mark.timeout(180)
 
 def test_blocks_carry_the_same_samples_as_the_per_sample_topic(ros):
     sim = ros.add(SimulatorNode, airspeed=15.0, initial_root_pitch=math.radians(1.0),
-                  wait_for_subscribers=2, noise_angle=1e-4, rate_factor=2.0, block_samples=20)
+                  wait_for_subscribers=2, noise_angle=1e-4, rate_factor=0.5, block_samples=20)
+    # half real time: the per-sample topic at 1 kHz through one Python process lost messages
+    # on a slow VM (the blocks are what make a fast run lossless, tested below)
     probe = ros.probe()
     samples, blocks = [], []
     probe.create_subscription(JointState, itf.MEASUREMENTS, samples.append, itf.MEASUREMENT_QOS)

@@ -23,8 +23,10 @@ pytestmark = pytest.mark.timeout(120)
 @pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
 def test_recording_is_complete_and_offline_analysis_equals_live(ros, tmp_path, storage):
     bag = tmp_path / "run"
+    # half real time: 500 per-sample messages a second through one Python process (simulator,
+    # analyzer, recorder, probe); at 1 kHz a slow VM fell behind the recorder's 1000-deep queue
     sim = ros.add(SimulatorNode, airspeed=15.0, initial_root_pitch=math.radians(1.0),
-                  wait_for_subscribers=2)
+                  wait_for_subscribers=2, rate_factor=0.5)
     analyzer = ros.add(AnalyzerNode, use_sim_time=True, window=1.0, update_period=0.5)
     recorder = ros.add(RecorderNode, use_sim_time=True, output=str(bag), storage=storage,
                        topics=[itf.MEASUREMENTS, itf.METRICS, itf.EVENTS],
@@ -137,7 +139,7 @@ def test_replaying_a_bag_into_a_live_analyzer_reproduces_its_metrics(ros, tmp_pa
 
     bag = tmp_path / "run"
     sim = ros.add(SimulatorNode, airspeed=15.0, initial_root_pitch=math.radians(1.0),
-                  wait_for_subscribers=2)
+                  wait_for_subscribers=2, rate_factor=0.5)   # half real time, as above
     recorder = ros.add(RecorderNode, use_sim_time=True, output=str(bag),
                        topics=[itf.MEASUREMENTS], discovery_period=0.1)
     live = ros.add(AnalyzerNode, use_sim_time=True, window=1.0, update_period=0.5)
