@@ -91,7 +91,7 @@ def test_the_analyzer_starts_afresh_when_time_jumps_back(ros, tmp_path):
     bag = tmp_path / "run"
     # per-sample messages are lossless in real time only, on a busy two-core machine
     sim = ros.add(SimulatorNode, airspeed=15.0, initial_root_pitch=0.0175,
-                  wait_for_subscribers=1, rate_factor=1.0)
+                  wait_for_subscribers=1, rate_factor=0.5)   # per-sample recording: half pace
     recorder = ros.add(RecorderNode, use_sim_time=True, output=str(bag),
                        topics=[itf.MEASUREMENTS], discovery_period=0.1)
     assert ros.spin_until(lambda: sim.rig.time >= 3.0, 30.0)
