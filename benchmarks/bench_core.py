@@ -16,7 +16,7 @@ Paths, all in this process on the same equations:
 * ``numba, RK4``: the same kernel with classical RK4 at its default 4 substeps (ω_max h ≤ 0.3;
   the default until issue 18);
 * ``numba, RK4 1 substep``: RK4 at h = 1 ms (ω_max h = 1.05; the 167 Hz mode is then
-  numerically damped by ζ ≈ 0.0075, see tests/unit/blade_sim/test_exponential.py);
+  numerically damped by ζ_num > 1e-3, see tests/unit/blade_sim/test_exponential.py);
 * ``numpy``: the readable reference right-hand side with the default step;
 * baseline: scipy ``solve_ivp`` RK45, rtol 1e-8, atol 1e-10, on the reference right-hand side
   (no event location; dense output not requested).

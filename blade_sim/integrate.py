@@ -9,7 +9,7 @@ the simulator node publishes). Two methods:
   detuned, and stalled freeplay LCOs match RK4 at 16 substeps within 0.05 %
   (tests/unit/blade_sim/test_exponential.py).
 * ``"rk4"``: classical fourth-order Runge-Kutta, ω_max h ≤ 0.3 by default (4 substeps at
-  1 kHz), which it needs because it damps the highest mode by ζ ≈ 0.0075 at h = 1 ms.
+  1 kHz), which it needs because it damps the highest mode by ζ_num > 1e-3 at h = 1 ms (tested).
 
 The freeplay law makes the right-hand side non-smooth at the band edges Δ = Δ±; a substep that
 crosses an edge is cut at the crossing, found by Brent's method on the switching function of
