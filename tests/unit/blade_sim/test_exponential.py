@@ -150,6 +150,9 @@ def test_ensemble_runs_the_same_exponential_step_as_one_trajectory():
     for m, speed in enumerate(speeds):
         system.airspeed = float(speed)
         one = simulate(system, 1.0, initial_state=starts[m])
-        assert one.freeplay_crossings == ensemble.freeplay_crossings[m] > 3
+        # the two paths agree to round-off, not bit for bit (batch and single steps), so a
+        # substep ending within round-off of an edge may count one crossing differently
+        assert ensemble.freeplay_crossings[m] > 3
+        assert abs(one.freeplay_crossings - ensemble.freeplay_crossings[m]) <= 1
         np.testing.assert_allclose(ensemble.outputs[m], one.outputs, rtol=0,
                                    atol=1e-10 * np.max(np.abs(one.outputs)))
