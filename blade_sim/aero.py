@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 from scipy.interpolate import PchipInterpolator
 from scipy.special import hankel2
 
+from . import equations
 from .params import AirfoilParameters, BladeModel
 
 __all__ = [
@@ -91,6 +92,14 @@ class OneraCoefficients:
                    alpha_lift=alpha_lift, s_moment=-np.pi / 4, sigma_moment=-np.pi / 4,
                    kv_moment=np.pi / 4 * (a - 0.25), s_drag=s_drag, stall_r=stall_r,
                    stall_a=stall_a, stall_e=stall_e, stall_e_form=stall_e_form, pitch_axis=a)
+
+    def vector(self) -> FloatArray:
+        """The coefficients in the order of :data:`blade_sim.equations.ONERA_COEFFICIENTS`."""
+        return np.array([self.s_lift, self.kv_lift, self.sigma_lift, self.lambda_lift,
+                         self.alpha_lift, self.lift_curve_slope, self.s_moment,
+                         self.sigma_moment, self.kv_moment, self.s_drag,
+                         self.stall_r[0], self.stall_r[1], self.stall_a[0], self.stall_a[1],
+                         self.stall_e[0], self.stall_e[1]])
 
     @classmethod
     def from_model(cls, model: BladeModel) -> OneraCoefficients:
@@ -163,19 +172,10 @@ def inflow_angle(kind: str, wdot: FloatArray, vdot: FloatArray, airspeed: float,
     ``"exact"`` atan2(ẇcosθ₀+v̇sinθ₀, U+v̇cosθ₀−ẇsinθ₀) for v, w in the frame pitched by θ₀.
     ``vdot`` is the absolute chordwise velocity (blade plus shake table), positive upstream.
     """
-    if kind == "small_angle":
-        d = airspeed + vdot
-        return wdot / d, 1.0 / d, -wdot / d**2
-    if kind == "paper":
-        d = airspeed + vdot + wdot * setting_angle
-        return wdot / d, (airspeed + vdot) / d**2, -wdot / d**2
-    if kind == "exact":
-        c, s = np.cos(setting_angle), np.sin(setting_angle)
-        num = wdot * c + vdot * s
-        den = airspeed + vdot * c - wdot * s
-        r2 = num**2 + den**2
-        return np.arctan2(num, den), (c * den + s * num) / r2, (s * den - c * num) / r2
-    raise ValueError(f"unknown inflow-angle form {kind!r}")
+    if kind not in equations.INFLOW_FORMS:
+        raise ValueError(f"unknown inflow-angle form {kind!r}")
+    form = equations.INFLOW_FORMS.index(kind)
+    return equations.inflow_angle.py_func(form, wdot, vdot, airspeed, setting_angle)
 
 
 class StripAerodynamics:
@@ -211,20 +211,15 @@ class StripAerodynamics:
     def coefficient_parts(self, airspeed: float, alpha: FloatArray, phi_dot: FloatArray,
                           states: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(C_base, ∂C/∂α̇, ∂C/∂φ̈), each (3, NN) for (C_l, C_d, C_m about c/4)."""
-        c, af = self.c, self.airfoil
+        af = self.airfoil
         tt = self.semichord / airspeed
-        base = np.empty((3, alpha.size))
-        base[0] = states[CLG] + states[CLB]
-        base[1] = af.zero_lift_drag + af.attached_drag_quadratic * alpha**2 + states[CDB]
-        base[2] = af.zero_lift_moment + c.sigma_moment * tt * phi_dot + states[CMB]
-        d_alpha_dot = np.empty_like(base)
-        d_alpha_dot[0] = c.s_lift * tt
-        d_alpha_dot[1] = c.s_drag * tt * alpha
-        d_alpha_dot[2] = c.s_moment * tt
-        d_phi_ddot = np.empty_like(base)
-        d_phi_ddot[0] = c.kv_lift * tt**2
-        d_phi_ddot[1] = 0.0
-        d_phi_ddot[2] = c.kv_moment * tt**2
+        parts = equations.onera_coefficient_parts.py_func(
+            self.c.vector(), af.zero_lift_drag, af.attached_drag_quadratic, af.zero_lift_moment,
+            tt, alpha, phi_dot, states[CLG], states[CLB], states[CDB], states[CMB])
+        shape = np.shape(alpha)
+        base = np.stack([np.broadcast_to(p, shape) for p in parts[:3]])
+        d_alpha_dot = np.stack([np.broadcast_to(p, shape) for p in parts[3:6]])
+        d_phi_ddot = np.stack([np.broadcast_to(p, shape) for p in (parts[6], 0.0, parts[7])])
         return base, d_alpha_dot, d_phi_ddot
 
     def coefficients(self, airspeed: float, alpha: FloatArray, alpha_dot: FloatArray,
@@ -236,28 +231,20 @@ class StripAerodynamics:
     def state_rates(self, airspeed: float, alpha: FloatArray, alpha_dot: FloatArray,
                     phi_dot: FloatArray, phi_ddot: FloatArray, states: FloatArray) -> FloatArray:
         """Time derivatives of the (7, NN) aero states (Eqs. 8 and 9 in real time)."""
-        c = self.c
+        coef = self.c.vector()
         tt = self.semichord / airspeed
-        a0 = c.lift_curve_slope
         rates = np.zeros_like(states)
-        rates[CLG] = (c.lambda_lift * (a0 * alpha + c.sigma_lift * tt * phi_dot - states[CLG])
-                      + c.alpha_lift * (tt * a0 * alpha_dot + tt**2 * c.sigma_lift * phi_ddot)) / tt
+        rates[CLG] = equations.circulatory_lift_rate.py_func(coef, tt, alpha, phi_dot,
+                                                             states[CLG], alpha_dot, phi_ddot)
         if self.deficits is None:
             return rates
         deficit, slope = self.deficits(alpha)
-        dcl2 = deficit[0] ** 2
-        r = (c.stall_r[0] + c.stall_r[1] * dcl2) ** 2
-        damping = c.stall_a[0] + c.stall_a[1] * dcl2
-        e = c.stall_e[0] + c.stall_e[1] * dcl2
-        rate_term = e * tt * slope * alpha_dot
-        if c.stall_e_form == "petot":
-            forcing = -(r * deficit + rate_term)
-        else:  # the paper's literal Eq. 9: -r (ΔC + e ΔC')
-            forcing = -r * (deficit + rate_term)
+        r, damping, e = equations.stall_parameters.py_func(coef, deficit[0])
+        paper_form = self.c.stall_e_form == "paper"
         for row, (value, deriv) in enumerate(((CLB, DCLB), (CDB, DCDB), (CMB, DCMB))):
-            rates[value] = states[deriv]
-            rates[deriv] = (forcing[row] - damping * tt * states[deriv]
-                            - r * states[value]) / tt**2
+            rates[value], rates[deriv] = equations.stall_state_rates.py_func(
+                r, damping, e, paper_form, tt, deficit[row], slope[row], alpha_dot,
+                states[value], states[deriv])
         return rates
 
 

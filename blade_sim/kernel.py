@@ -3,9 +3,11 @@ sample loop (the exponential step, or RK4) in numba.
 
 This is the same model, not another one. :func:`pack` copies the matrices, mode values and
 coefficients that :class:`~blade_sim.system.BladeSystem` has already assembled (so parameters and
-Galerkin integrals have one source), and :func:`rhs` re-states the readable
-``BladeSystem.accelerations`` loop by loop. ``tests/unit/blade_sim/test_kernel.py`` compares the
-two on random states to round-off; any change to the equations must change both.
+Galerkin integrals have one source), and :func:`rhs` evaluates the same point-wise equations as
+the readable ``BladeSystem.accelerations``: the functions of :mod:`blade_sim.equations`, which
+both call (the strip kinematics, ONERA coefficients and state rates, strip loads, root spring).
+What :func:`rhs_into` writes out itself is the linear algebra around them, loop by loop.
+``tests/unit/blade_sim/test_kernel.py`` compares the two on random states to round-off.
 
 What stays in Python: evaluating the excitation waveforms (they are sampled at the RK4 stage
 times for a block of samples, vectorised). Freeplay band-edge crossings are located in the kernel
@@ -24,6 +26,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from . import equations as eq
 from .aero import AERO_STATES_PER_STRIP
 from .system import BladeSystem
 
@@ -45,7 +48,6 @@ _JIT = {"cache": True, "error_model": "numpy"}
 #: not four. (Inlining the RK4 step as well into its callers gained another ~10 % but took the
 #: first compilation from ~20 s to ~160 s.)
 _INLINE = {**_JIT, "inline": "always"}
-_INFLOW_CODES = {"small_angle": 0, "paper": 1, "exact": 2}
 #: The integration methods of :func:`pack`.
 METHODS = ("exponential", "rk4")
 #: Columns of the per-mode coefficient table of :func:`etd_coefficients`.
@@ -82,7 +84,7 @@ class KernelModel(NamedTuple):
     theta: FloatArray
     project_bending: FloatArray
     project_torsion: FloatArray
-    coef: FloatArray  # s_l kv_l sigma_l lam alpha_l a0 s_m sigma_m kv_m s_d r0 r2 a0s a2s e0 e2
+    coef: FloatArray  # the ONERA vector, in the order of equations.ONERA_COEFFICIENTS
     e_paper: bool
     inflow: int
     cd0: float
@@ -149,11 +151,9 @@ def pack(system: BladeSystem, *, method: str = "exponential") -> KernelModel:
         psi=np.ascontiguousarray(system._psi), theta=np.ascontiguousarray(system._theta),  # noqa: SLF001
         project_bending=np.ascontiguousarray(system._project_bending),  # noqa: SLF001
         project_torsion=np.ascontiguousarray(system._project_torsion),  # noqa: SLF001
-        coef=np.array([c.s_lift, c.kv_lift, c.sigma_lift, c.lambda_lift, c.alpha_lift,
-                       c.lift_curve_slope, c.s_moment, c.sigma_moment, c.kv_moment, c.s_drag,
-                       c.stall_r[0], c.stall_r[1], c.stall_a[0], c.stall_a[1],
-                       c.stall_e[0], c.stall_e[1]]),
-        e_paper=c.stall_e_form == "paper", inflow=_INFLOW_CODES[system.model.onera.inflow_angle],
+        coef=c.vector(),
+        e_paper=c.stall_e_form == "paper",
+        inflow=eq.INFLOW_FORMS.index(system.model.onera.inflow_angle),
         cd0=af.zero_lift_drag, kd=af.attached_drag_quadratic, cm0=af.zero_lift_moment,
         stall=aero.deficits is not None,
         polar_x=polar_x, polar_c=polar_c, polar_end_slopes=end_slopes,
@@ -166,29 +166,6 @@ def pack(system: BladeSystem, *, method: str = "exponential") -> KernelModel:
         modal_omega=np.ascontiguousarray(omega),
         modal_zeta=np.full(omega.size, system.model.blade.structural_damping_ratio),
     )
-
-
-@njit(**_JIT)
-def _deficits(km: KernelModel, alpha: float, value: FloatArray, slope: FloatArray) -> None:
-    """PCHIP ΔC(α) and ∂ΔC/∂α for (lift, drag, moment), linear beyond the table."""
-    x = km.polar_x
-    lo, hi = x[0], x[-1]
-    a = min(max(alpha, lo), hi)
-    i = np.searchsorted(x, a, side="right") - 1
-    i = min(max(i, 0), x.size - 2)
-    d = a - x[i]
-    for z in range(3):
-        c0, c1, c2, c3 = km.polar_c[0, i, z], km.polar_c[1, i, z], km.polar_c[2, i, z], km.polar_c[3, i, z]
-        value[z] = ((c0 * d + c1) * d + c2) * d + c3
-        slope[z] = (3.0 * c0 * d + 2.0 * c1) * d + c2
-    if alpha < lo:
-        for z in range(3):
-            value[z] += km.polar_end_slopes[0, z] * (alpha - lo)
-            slope[z] = km.polar_end_slopes[0, z]
-    elif alpha > hi:
-        for z in range(3):
-            value[z] += km.polar_end_slopes[1, z] * (alpha - hi)
-            slope[z] = km.polar_end_slopes[1, z]
 
 
 @njit(**_JIT)
@@ -217,11 +194,11 @@ def rhs_jacobian(km: KernelModel, airspeed: float, y: FloatArray, steps: FloatAr
 def new_workspace(km: KernelModel) -> FloatArray:
     """The scratch array :func:`rhs_into` needs (so the sample loop allocates nothing).
 
-    Rows: the added-mass matrix (3N), ∂α/∂q̈ per strip (NN), then six vectors. A 2-D array and
+    Rows: the added-mass matrix (3N), ∂α/∂q̈ per strip (NN), then four vectors. A 2-D array and
     not a reshaped 1-D one: in numba a reshape per call costs more than the mass matrix solve.
     """
     n3, nn = 3 * km.n, km.nn
-    return np.empty((n3 + nn + 6, max(n3, nn, 3)))
+    return np.empty((n3 + nn + 4, max(n3, nn)))
 
 
 @njit(**_JIT)
@@ -289,8 +266,6 @@ def rhs_into(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
     alpha_arr = work[row + 1, :nn]
     alpha_dot0 = work[row + 2, :nn]
     phi_dot_arr = work[row + 3, :nn]
-    value = work[row + 4, :3]
-    slope = work[row + 5, :3]
     for i in range(n3):
         acc = 0.0
         for j in range(n3):
@@ -313,8 +288,8 @@ def rhs_into(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
         twist = -cam_pitch
         for i in range(n3):
             twist += km.root[i] * q[i]
-        clipped = min(max(twist, km.band_lo), km.band_hi)
-        nonlinear = km.preload - km.spring_stiffness * clipped
+        nonlinear = eq.root_spring_excess(twist, km.band_lo, km.band_hi, km.preload,
+                                          km.spring_stiffness)
         for i in range(n3):
             force[i] += km.root[i] * (km.spring_stiffness * cam_pitch - nonlinear)
     for i in range(n3):
@@ -336,8 +311,6 @@ def rhs_into(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
         for j in range(n3):
             mass[i, j] = km.mass[i, j]
     cf = km.coef
-    s_l, kv_l, sigma_l, lam, alpha_l, a0 = cf[0], cf[1], cf[2], cf[3], cf[4], cf[5]
-    s_m, sigma_m, kv_m, s_d = cf[6], cf[7], cf[8], cf[9]
     U = airspeed
     tt = km.semichord / U
     pressure = 0.5 * km.density * U * U
@@ -353,26 +326,9 @@ def rhs_into(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
             wdot += R * km.psi[l, j] * qd[n + j]
             phi += km.theta[l, j] * q[2 * n + j]
             phi_dot += km.theta[l, j] * qd[2 * n + j]
-        if km.inflow == 0:
-            d = U + vdot
-            inflow = wdot / d
-            d_dw = 1.0 / d
-            d_dv = -wdot / (d * d)
-        elif km.inflow == 1:
-            d = U + vdot + wdot * km.theta0
-            inflow = wdot / d
-            d_dw = (U + vdot) / (d * d)
-            d_dv = -wdot / (d * d)
-        else:
-            cs, sn = np.cos(km.theta0), np.sin(km.theta0)
-            num = wdot * cs + vdot * sn
-            den = U + vdot * cs - wdot * sn
-            r2 = num * num + den * den
-            inflow = np.arctan2(num, den)
-            d_dw = (cs * den + sn * num) / r2
-            d_dv = (sn * den - cs * num) / r2
-        alpha = km.theta0 + phi - inflow
-        a_dot0 = phi_dot - d_dv * table_acceleration
+        inflow, d_dw, d_dv = eq.inflow_angle(km.inflow, wdot, vdot, U, km.theta0)
+        alpha, a_dot0 = eq.angle_of_attack(km.theta0, phi, phi_dot, inflow, d_dv,
+                                           table_acceleration)
         alpha_arr[l] = alpha
         alpha_dot0[l] = a_dot0
         phi_dot_arr[l] = phi_dot
@@ -380,34 +336,23 @@ def rhs_into(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
             j_alpha[l, j] = -d_dv * R * km.psi[l, j]
             j_alpha[l, n + j] = -d_dw * R * km.psi[l, j]
             j_alpha[l, 2 * n + j] = 0.0
-        states_clg = aero[0 * nn + l]
-        # coefficient parts (C_l, C_d, C_m about c/4)
-        base_l = states_clg + aero[1 * nn + l]
-        base_d = km.cd0 + km.kd * alpha * alpha + aero[3 * nn + l]
-        base_m = km.cm0 + sigma_m * tt * phi_dot + aero[5 * nn + l]
-        da_l, da_d, da_m = s_l * tt, s_d * tt * alpha, s_m * tt
-        dp_l, dp_m = kv_l * tt * tt, kv_m * tt * tt
-        cl0 = base_l + da_l * a_dot0
-        cd0 = base_d + da_d * a_dot0
-        cm0 = base_m + da_m * a_dot0
-        lever = inflow - km.theta0
-        fw0 = pressure * chord * (cl0 - lever * cd0)
-        fv0 = pressure * chord * (-cd0 - lever * cl0)
-        mx0 = pressure * chord * chord * cm0 + km.d_ac * fw0
+        base_l, base_d, base_m, da_l, da_d, da_m, dp_l, dp_m = eq.onera_coefficient_parts(
+            cf, km.cd0, km.kd, km.cm0, tt, alpha, phi_dot, aero[l], aero[1 * nn + l],
+            aero[3 * nn + l], aero[5 * nn + l])
+        fv0, fw0, mx0 = eq.strip_loads(pressure, chord, km.d_ac, inflow, km.theta0,
+                                       base_l + da_l * a_dot0, base_d + da_d * a_dot0,
+                                       base_m + da_m * a_dot0)
         for i in range(n):
             force[i] += km.project_bending[i, l] * fv0
             force[n + i] += km.project_bending[i, l] * fw0
             force[2 * n + i] += km.project_torsion[i, l] * mx0
-        # gradient of the loads with respect to q̈, column by column
+        # gradient of the loads with respect to q̈, column by column (the loads are linear in
+        # the coefficients, so Eq. 5 of the coefficient gradients is the load gradient)
         for col in range(n3):
             ja = j_alpha[l, col]
             jp = km.theta[l, col - 2 * n] if col >= 2 * n else 0.0
-            gl = da_l * ja + dp_l * jp
-            gd = da_d * ja
-            gm = da_m * ja + dp_m * jp
-            gw = pressure * chord * (gl - lever * gd)
-            gv = pressure * chord * (-gd - lever * gl)
-            gx = pressure * chord * chord * gm + km.d_ac * gw
+            gv, gw, gx = eq.strip_loads(pressure, chord, km.d_ac, inflow, km.theta0,
+                                        da_l * ja + dp_l * jp, da_d * ja, da_m * ja + dp_m * jp)
             for i in range(n):
                 mass[i, col] -= km.project_bending[i, l] * gv
                 mass[n + i, col] -= km.project_bending[i, l] * gw
@@ -426,29 +371,21 @@ def rhs_into(km: KernelModel, airspeed: float, y: FloatArray, cam_pitch: float,
             a_dot += j_alpha[l, col] * qdd[col]
         for j in range(n):
             phi_dd += km.theta[l, j] * qdd[2 * n + j]
-        clg = aero[l]
-        out[l] = (lam * (a0 * alpha + sigma_l * tt * phi_dot_arr[l] - clg)
-                  + alpha_l * (tt * a0 * a_dot + tt * tt * sigma_l * phi_dd)) / tt
+        out[l] = eq.circulatory_lift_rate(cf, tt, alpha, phi_dot_arr[l], aero[l], a_dot, phi_dd)
         if not km.stall:
             for row in range(1, AERO_STATES_PER_STRIP):
                 out[row * nn + l] = 0.0
             continue
-        _deficits(km, alpha, value, slope)
-        dcl2 = value[0] * value[0]
-        root_r = cf[10] + cf[11] * dcl2
-        r = root_r * root_r
-        damp = cf[12] + cf[13] * dcl2
-        e = cf[14] + cf[15] * dcl2
-        for z in range(3):
-            rate_term = e * tt * slope[z] * a_dot
-            if km.e_paper:
-                forcing = -r * (value[z] + rate_term)
-            else:
-                forcing = -(r * value[z] + rate_term)
+        dcl, dcd, dcm, scl, scd, scm = eq.polar_deficits(km.polar_x, km.polar_c,
+                                                         km.polar_end_slopes, alpha)
+        r, damp, e = eq.stall_parameters(cf, dcl)
+        for z, deficit, slope in ((0, dcl, scl), (1, dcd, scd), (2, dcm, scm)):
             iv = (1 + 2 * z) * nn + l
             idv = (2 + 2 * z) * nn + l
-            out[iv] = aero[idv]
-            out[idv] = (forcing - damp * tt * aero[idv] - r * aero[iv]) / (tt * tt)
+            rate, rate_dot = eq.stall_state_rates(r, damp, e, km.e_paper, tt, deficit, slope,
+                                                  a_dot, aero[iv], aero[idv])
+            out[iv] = rate
+            out[idv] = rate_dot
 
 
 # ---------------------------------------------------------------------------------------------

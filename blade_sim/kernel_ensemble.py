@@ -26,6 +26,7 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
 
+from . import equations as eq
 from .aero import AERO_STATES_PER_STRIP
 from .kernel import (STATUS_DONE, STATUS_EVENT, STATUS_LIMIT, STATUS_NONFINITE, KernelModel,
                      _substep_with_events, new_step_scratch)
@@ -51,37 +52,10 @@ _JIT = {"cache": True, "error_model": "numpy"}
 _INLINE = {**_JIT, "inline": "always"}
 
 
-@njit(**_JIT)
-def _deficits_batch(km: KernelModel, alpha: FloatArray, value: FloatArray, slope: FloatArray,
-                    width: int) -> None:
-    """PCHIP ΔC(α), ∂ΔC/∂α of (lift, drag, moment) per trajectory (kernel._deficits)."""
-    x = km.polar_x
-    lo, hi = x[0], x[-1]
-    last = x.size - 2
-    for b in range(width):
-        a = min(max(alpha[b], lo), hi)
-        i = np.searchsorted(x, a, side="right") - 1
-        i = min(max(i, 0), last)
-        d = a - x[i]
-        for z in range(3):
-            c0, c1, c2, c3 = (km.polar_c[0, i, z], km.polar_c[1, i, z], km.polar_c[2, i, z],
-                              km.polar_c[3, i, z])
-            value[z, b] = ((c0 * d + c1) * d + c2) * d + c3
-            slope[z, b] = (3.0 * c0 * d + 2.0 * c1) * d + c2
-        if alpha[b] < lo:
-            for z in range(3):
-                value[z, b] += km.polar_end_slopes[0, z] * (alpha[b] - lo)
-                slope[z, b] = km.polar_end_slopes[0, z]
-        elif alpha[b] > hi:
-            for z in range(3):
-                value[z, b] += km.polar_end_slopes[1, z] * (alpha[b] - hi)
-                slope[z, b] = km.polar_end_slopes[1, z]
-
-
 #: Per-trajectory temporaries of :func:`rhs_batch`, one row each of its ``rows`` scratch.
 (_TT, _PRESSURE, _VDOT, _WDOT, _PHI, _INFLOW, _D_DV, _D_DW, _DA_L, _DA_D, _DA_M, _DP_L, _DP_M,
- _LEVER, _FW, _FV, _MX, _GW, _GV, _GX, _R, _DAMP, _E, _ADOT, _FAC) = range(25)
-_TEMPORARIES = 25
+ _FW, _FV, _MX, _GW, _GV, _GX, _R, _DAMP, _E, _ADOT, _FAC) = range(24)
+_TEMPORARIES = 24
 
 
 @njit(**_JIT)
@@ -99,7 +73,8 @@ def rhs_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, cam_pitch: f
     ``gust`` is the vertical gust w_g [m/s], shared by the batch.
 
     The statements of kernel.rhs_into in the same order, each a loop over the batch (innermost,
-    branch-free, so it vectorises). Scratch: ``mass`` (3N, 3N, B), ``j_alpha`` (NN, 3N, B),
+    branch-free, so it vectorises); the physics of each strip and of the root is the functions
+    of :mod:`blade_sim.equations`, shared with kernel.rhs_into and the readable reference. Scratch: ``mass`` (3N, 3N, B), ``j_alpha`` (NN, 3N, B),
     ``rows`` (:func:`new_rows`). Airspeeds must be > 0 when aerodynamics is on.
     """
     n = km.n
@@ -149,8 +124,8 @@ def rhs_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, cam_pitch: f
             for b in range(width):
                 fac[b] += ri * y[i, b]
         for b in range(width):
-            clipped = min(max(fac[b], km.band_lo), km.band_hi)
-            fac[b] = ks * cam_pitch - (km.preload - ks * clipped)
+            fac[b] = ks * cam_pitch - eq.root_spring_excess(fac[b], km.band_lo, km.band_hi,
+                                                            km.preload, ks)
         for i in range(n3):
             ri = km.root[i]
             for b in range(width):
@@ -179,17 +154,14 @@ def rhs_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, cam_pitch: f
             for b in range(width):
                 mass[i, j, b] = mij
     cf = km.coef
-    s_l, kv_l, sigma_l, lam, alpha_l, a0 = cf[0], cf[1], cf[2], cf[3], cf[4], cf[5]
-    s_m, sigma_m, kv_m, s_d = cf[6], cf[7], cf[8], cf[9]
     chord = km.chord
     R = km.span
     th0 = km.theta0
-    cs, sn = np.cos(th0), np.sin(th0)
     a_base = 2 * n3
     tt, pressure = t[_TT], t[_PRESSURE]
     vdot, wdot, phi_l, inflow = t[_VDOT], t[_WDOT], t[_PHI], t[_INFLOW]
     d_dv, d_dw = t[_D_DV], t[_D_DW]
-    da_l, da_d, da_m, dp_l, dp_m, lever = t[_DA_L], t[_DA_D], t[_DA_M], t[_DP_L], t[_DP_M], t[_LEVER]
+    da_l, da_d, da_m, dp_l, dp_m = t[_DA_L], t[_DA_D], t[_DA_M], t[_DP_L], t[_DP_M]
     fw0, fv0, mx0, gw, gv, gx = t[_FW], t[_FV], t[_MX], t[_GW], t[_GV], t[_GX]
     for b in range(width):
         tt[b] = km.semichord / airspeed[b]
@@ -209,47 +181,29 @@ def rhs_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, cam_pitch: f
                 wdot[b] += pj * y[n3 + n + j, b]
                 phi_l[b] += tj * y[2 * n + j, b]
                 phi_dot[b] += tj * y[n3 + 2 * n + j, b]
+        # the form chosen outside the batch loop, so that each loop is branch-free
         if km.inflow == 0:
             for b in range(width):
-                d = airspeed[b] + vdot[b]
-                inflow[b] = wdot[b] / d
-                d_dw[b] = 1.0 / d
-                d_dv[b] = -wdot[b] / (d * d)
+                inflow[b], d_dw[b], d_dv[b] = eq.inflow_small_angle(wdot[b], vdot[b],
+                                                                    airspeed[b], th0)
         elif km.inflow == 1:
             for b in range(width):
-                d = airspeed[b] + vdot[b] + wdot[b] * th0
-                inflow[b] = wdot[b] / d
-                d_dw[b] = (airspeed[b] + vdot[b]) / (d * d)
-                d_dv[b] = -wdot[b] / (d * d)
+                inflow[b], d_dw[b], d_dv[b] = eq.inflow_paper(wdot[b], vdot[b], airspeed[b], th0)
         else:
             for b in range(width):
-                num = wdot[b] * cs + vdot[b] * sn
-                den = airspeed[b] + vdot[b] * cs - wdot[b] * sn
-                r2 = num * num + den * den
-                inflow[b] = np.arctan2(num, den)
-                d_dw[b] = (cs * den + sn * num) / r2
-                d_dv[b] = (sn * den - cs * num) / r2
+                inflow[b], d_dw[b], d_dv[b] = eq.inflow_exact(wdot[b], vdot[b], airspeed[b], th0)
         for b in range(width):
-            alpha = th0 + phi_l[b] - inflow[b]
-            a_dot0 = phi_dot[b] - d_dv[b] * table_acceleration
+            alpha, a_dot0 = eq.angle_of_attack(th0, phi_l[b], phi_dot[b], inflow[b], d_dv[b],
+                                               table_acceleration)
             alpha_arr[l, b] = alpha
             alpha_dot0[l, b] = a_dot0
-            ttb = tt[b]
-            base_l = y[a_base + l, b] + y[a_base + nn + l, b]
-            base_d = km.cd0 + km.kd * alpha * alpha + y[a_base + 3 * nn + l, b]
-            base_m = km.cm0 + sigma_m * ttb * phi_dot[b] + y[a_base + 5 * nn + l, b]
-            da_l[b] = s_l * ttb
-            da_d[b] = s_d * ttb * alpha
-            da_m[b] = s_m * ttb
-            dp_l[b] = kv_l * ttb * ttb
-            dp_m[b] = kv_m * ttb * ttb
-            cl0 = base_l + da_l[b] * a_dot0
-            cd0 = base_d + da_d[b] * a_dot0
-            cm0 = base_m + da_m[b] * a_dot0
-            lever[b] = inflow[b] - th0
-            fw0[b] = pressure[b] * chord * (cl0 - lever[b] * cd0)
-            fv0[b] = pressure[b] * chord * (-cd0 - lever[b] * cl0)
-            mx0[b] = pressure[b] * chord * chord * cm0 + km.d_ac * fw0[b]
+            base_l, base_d, base_m, da_l[b], da_d[b], da_m[b], dp_l[b], dp_m[b] = (
+                eq.onera_coefficient_parts(cf, km.cd0, km.kd, km.cm0, tt[b], alpha, phi_dot[b],
+                                           y[a_base + l, b], y[a_base + nn + l, b],
+                                           y[a_base + 3 * nn + l, b], y[a_base + 5 * nn + l, b]))
+            fv0[b], fw0[b], mx0[b] = eq.strip_loads(
+                pressure[b], chord, km.d_ac, inflow[b], th0, base_l + da_l[b] * a_dot0,
+                base_d + da_d[b] * a_dot0, base_m + da_m[b] * a_dot0)
         for i in range(n):
             pb = km.project_bending[i, l]
             pt = km.project_torsion[i, l]
@@ -267,13 +221,9 @@ def rhs_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, cam_pitch: f
             jp = km.theta[l, col - 2 * n] if col >= 2 * n else 0.0
             for b in range(width):
                 ja = j_alpha[l, col, b]
-                gl = da_l[b] * ja + dp_l[b] * jp
-                gd = da_d[b] * ja
-                gm = da_m[b] * ja + dp_m[b] * jp
-                pc = pressure[b] * chord
-                gw[b] = pc * (gl - lever[b] * gd)
-                gv[b] = pc * (-gd - lever[b] * gl)
-                gx[b] = pc * chord * gm + km.d_ac * gw[b]
+                gv[b], gw[b], gx[b] = eq.strip_loads(
+                    pressure[b], chord, km.d_ac, inflow[b], th0, da_l[b] * ja + dp_l[b] * jp,
+                    da_d[b] * ja, da_m[b] * ja + dp_m[b] * jp)
             for i in range(n):
                 pb = km.project_bending[i, l]
                 pt = km.project_torsion[i, l]
@@ -315,37 +265,27 @@ def rhs_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, cam_pitch: f
             for b in range(width):
                 phi_dd[b] += tj * force[2 * n + j, b]
         for b in range(width):
-            ttb = tt[b]
-            ydot[a_base + l, b] = (
-                lam * (a0 * alpha_arr[l, b] + sigma_l * ttb * phi_dot_arr[l, b] - y[a_base + l, b])
-                + alpha_l * (ttb * a0 * a_dot[b] + ttb * ttb * sigma_l * phi_dd[b])) / ttb
+            ydot[a_base + l, b] = eq.circulatory_lift_rate(cf, tt[b], alpha_arr[l, b],
+                                                           phi_dot_arr[l, b], y[a_base + l, b],
+                                                           a_dot[b], phi_dd[b])
         if not km.stall:
             for row in range(1, AERO_STATES_PER_STRIP):
                 for b in range(width):
                     ydot[a_base + row * nn + l, b] = 0.0
             continue
-        _deficits_batch(km, alpha_arr[l], value, slope, width)
         for b in range(width):
-            dcl2 = value[0, b] * value[0, b]
-            root_r = cf[10] + cf[11] * dcl2
-            rr[b] = root_r * root_r
-            damp[b] = cf[12] + cf[13] * dcl2
-            ee[b] = cf[14] + cf[15] * dcl2
+            (value[0, b], value[1, b], value[2, b],
+             slope[0, b], slope[1, b], slope[2, b]) = eq.polar_deficits(
+                km.polar_x, km.polar_c, km.polar_end_slopes, alpha_arr[l, b])
+        for b in range(width):
+            rr[b], damp[b], ee[b] = eq.stall_parameters(cf, value[0, b])
         for z in range(3):
             iv = a_base + (1 + 2 * z) * nn + l
             idv = a_base + (2 + 2 * z) * nn + l
-            if km.e_paper:
-                for b in range(width):
-                    ttb = tt[b]
-                    forcing = -rr[b] * (value[z, b] + ee[b] * ttb * slope[z, b] * a_dot[b])
-                    ydot[iv, b] = y[idv, b]
-                    ydot[idv, b] = (forcing - damp[b] * ttb * y[idv, b] - rr[b] * y[iv, b]) / (ttb * ttb)
-            else:
-                for b in range(width):
-                    ttb = tt[b]
-                    forcing = -(rr[b] * value[z, b] + ee[b] * ttb * slope[z, b] * a_dot[b])
-                    ydot[iv, b] = y[idv, b]
-                    ydot[idv, b] = (forcing - damp[b] * ttb * y[idv, b] - rr[b] * y[iv, b]) / (ttb * ttb)
+            for b in range(width):
+                ydot[iv, b], ydot[idv, b] = eq.stall_state_rates(
+                    rr[b], damp[b], ee[b], km.e_paper, tt[b], value[z, b], slope[z, b],
+                    a_dot[b], y[iv, b], y[idv, b])
 
 
 @njit(**_JIT)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import equations
 from .params import RootParameters
 
 __all__ = ["RootSpring"]
@@ -53,7 +54,8 @@ class RootSpring:
     def nonlinear_part(self, twist: float) -> float:
         """M_k(Δ) − K_φ Δ [N m]: what the freeplay adds to the linear spring."""
         lo, hi = self.band
-        return self.preload - self.stiffness * min(max(twist, lo), hi)
+        return float(equations.root_spring_excess.py_func(twist, lo, hi, self.preload,
+                                                          self.stiffness))
 
     def potential(self, twist: float | np.ndarray) -> float | np.ndarray:
         """Strain energy V_k(Δ) [J] with dV_k/dΔ = M_k, zero at the band centre."""

@@ -23,6 +23,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
+from . import equations
 from .aero import AERO_STATES_PER_STRIP, OneraCoefficients, StripAerodynamics, inflow_angle
 from .errors import SimulationError
 from .excitation import Excitation
@@ -243,9 +244,9 @@ class BladeSystem:
         phi = th @ q[2 * n:]
         phi_dot = th @ qdot[2 * n:]
         inflow, d_inflow_dw, d_inflow_dv = inflow_angle(self._inflow, wdot, vdot, U, theta0)
-        alpha = theta0 + phi - inflow
         # α̇ = α̇₀ + J_α q̈ and φ̈ = J_φ q̈ (rows: strips; columns: V̈, Ẅ, Φ̈)
-        alpha_dot0 = phi_dot - d_inflow_dv * vb_ddot
+        alpha, alpha_dot0 = equations.angle_of_attack.py_func(theta0, phi, phi_dot, inflow,
+                                                             d_inflow_dv, vb_ddot)
         j_alpha = np.zeros((lay.strips, 3 * n))
         j_alpha[:, :n] = -(d_inflow_dv * R)[:, None] * psi
         j_alpha[:, n:2 * n] = -(d_inflow_dw * R)[:, None] * psi
@@ -258,17 +259,10 @@ class BladeSystem:
                       + d_phi_ddot[:, :, None] * j_phi[None])           # (3, NN, 3N)
 
         pressure = 0.5 * self.model.environment.air_density * U * U
-        lever = inflow - theta0
-
-        def strip_loads(c: FloatArray, lev: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-            """Eq. 5: (dF_v, dF_w, dM_x) per unit span."""
-            cl, cd, cm = c[0], c[1], c[2]
-            fw = pressure * chord * (cl - lev * cd)
-            fv = pressure * chord * (-cd - lev * cl)
-            return fv, fw, pressure * chord * chord * cm + d_ac * fw
-
-        fv0, fw0, mx0 = strip_loads(coeff0, lever)
-        fv_g, fw_g, mx_g = strip_loads(coeff_grad, lever[:, None])
+        strip_loads = equations.strip_loads.py_func  # Eq. 5: (dF_v, dF_w, dM_x) per unit span
+        fv0, fw0, mx0 = strip_loads(pressure, chord, d_ac, inflow, theta0, *coeff0)
+        fv_g, fw_g, mx_g = strip_loads(pressure, chord, d_ac, inflow[:, None], theta0,
+                                       *coeff_grad)
         pb, pt = self._project_bending, self._project_torsion
         force = force + np.concatenate([pb @ fv0, pb @ fw0, pt @ mx0])
         mass = self.structure.mass - np.vstack([pb @ fv_g, pb @ fw_g, pt @ mx_g])
