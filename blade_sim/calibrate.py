@@ -18,6 +18,18 @@ its uncertainty σ and its source:
   grid points to 1/32 of the grid step. These are piecewise constant in the parameters, so a
   calibration with them differentiates with steps of 2 % of each parameter's range.
 
+* ``psd_peak_frequency`` [Hz] and ``lco_amplitude`` (deg for ``root_pitch`` and ``tip_twist``,
+  the channel's SI unit otherwise) — **record targets**: features of one measured channel
+  after ``settle`` s of a ``duration`` s run at ``airspeed`` from the undeformed blade plucked
+  by ``initial_root_pitch_deg``, optionally driven by the cam (``cam_amplitude_deg``,
+  ``cam_frequency_hz``): the dominant peak of the analyzer's Welch spectrum in ``band_hz``
+  (:func:`blade_analysis.spectra.dominant_peak`), and half the mean peak-to-peak of the
+  analyzer's peak statistics (:func:`blade_analysis.lco.peak_bounds`). With ``bag: PATH`` the
+  target's value is *measured*: the same feature of the same channel of a recorded rosbag2 bag
+  (``/blade/measurements``, optionally within ``window_s``), computed by the same functions at
+  the bag's sample rate, which the model run then uses too (a frequency-domain fit of a
+  recorded test, feature by feature).
+
 Besides blade-file fields, the parameters may be those of the parametric static polar
 (:mod:`blade_sim.polar_fit`): ``polar.stall_angle_deg``, ``polar.stall_width_deg`` and
 ``polar.lift_drop``; the polar table and ``airfoil.stall_angle`` are then regenerated.
@@ -50,10 +62,16 @@ import numpy as np
 from .errors import BladeSimError
 
 __all__ = ["CalibrationError", "Parameter", "Target", "CalibrationSpec", "load_calibration",
-           "calibration_from_dict", "evaluate", "calibrate", "QUANTITIES"]
+           "calibration_from_dict", "evaluate", "calibrate", "record_feature", "QUANTITIES"]
 
 QUANTITIES = ("flutter_speed", "flutter_frequency", "mode_frequency", "static_tip_twist",
-              "stall_lco_onset", "divergence_speed")
+              "stall_lco_onset", "divergence_speed", "psd_peak_frequency", "lco_amplitude")
+#: Targets measured on one simulated (or recorded) channel.
+RECORD_QUANTITIES = ("psd_peak_frequency", "lco_amplitude")
+#: Channels whose LCO amplitude is given in degrees.
+ANGLE_CHANNELS = ("root_pitch", "tip_twist")
+#: Relative differencing step of a calibration with record targets (finite records).
+RECORD_DIFF_STEP = 1e-3
 #: Targets from time integration over a speed grid (piecewise constant in the parameters).
 SWEEP_QUANTITIES = ("stall_lco_onset", "divergence_speed")
 #: Parameters of the parametric polar (blade_sim.polar_fit), with their defaults.
@@ -92,6 +110,15 @@ class Target:
     overrides: dict[str, Any] = field(default_factory=dict)
     speeds: tuple[float, ...] = ()               # the sweep grid of a sweep quantity
     initial_root_pitch_deg: float = 1.0
+    # record targets
+    channel: str = "root_pitch"
+    duration: float = 8.0                        # s of the model run
+    settle: float = 4.0                          # s discarded before the features
+    band_hz: tuple[float, float] = (0.5, 100.0)  # where the spectral peak is sought
+    cam_amplitude_deg: float = 0.0
+    cam_frequency_hz: float = 0.0
+    sample_rate: float = 1000.0                  # of the model run (a bag's own rate)
+    bag: str = ""                                # the measured value's bag, if any
 
     @property
     def label(self) -> str:
@@ -101,6 +128,11 @@ class Target:
         if self.quantity in SWEEP_QUANTITIES:
             at = (f", θ₀ = {self.setting_angle_deg:g}°, type "
                   f"{1 if self.geometric_nonlinearity else 0}")
+        if self.quantity in RECORD_QUANTITIES:
+            cam = (f", cam {self.cam_amplitude_deg:g}° at {self.cam_frequency_hz:g} Hz"
+                   if self.cam_amplitude_deg else "")
+            at = (f" of {self.channel} at {self.airspeed:g} m/s, θ₀ = "
+                  f"{self.setting_angle_deg:g}°, φ_r(0) = {self.initial_root_pitch_deg:g}°{cam}")
         extra = f" ({', '.join(f'{k}={v}' for k, v in self.overrides.items())})" \
             if self.overrides else ""
         return f"{self.quantity}{where}{at}{extra}"
@@ -125,11 +157,13 @@ def _num(value: Any, where: str) -> float:
     return float(value)
 
 
-def _target(data: Any, where: str) -> Target:
+def _target(data: Any, where: str, base_dir: Path | None = None) -> Target:
     if not isinstance(data, Mapping):
         raise CalibrationError(f"{where}: a mapping")
     known = {"quantity", "value", "sigma", "source", "mode", "airspeed", "setting_angle_deg",
-             "stall", "geometric_nonlinearity", "overrides", "speeds", "initial_root_pitch_deg"}
+             "stall", "geometric_nonlinearity", "overrides", "speeds", "initial_root_pitch_deg",
+             "channel", "duration", "settle", "band_hz", "cam_amplitude_deg", "cam_frequency_hz",
+             "bag", "window_s"}
     if set(data) - known:
         raise CalibrationError(f"{where}: unknown keys {sorted(set(data) - known)}")
     quantity = data.get("quantity")
@@ -149,6 +183,22 @@ def _target(data: Any, where: str) -> Target:
         if not (0 < start < stop and step > 0 and (stop - start) / step <= 400):
             raise CalibrationError(f"{where}.speeds: 0 < start < stop, step > 0, ≤ 400 points")
         grid = tuple(float(u) for u in np.arange(start, stop + 0.5 * step, step))
+    record = {}
+    if quantity in RECORD_QUANTITIES:
+        record = _record_fields(data, where, base_dir)
+        if "bag" in record:
+            if "value" in data:
+                raise CalibrationError(f"{where}: give a value or a bag to measure it from, "
+                                       "not both")
+            value, rate = _measured(record.pop("bag"), record.pop("window"), quantity,
+                                    record, where)
+            record["bag"] = record.pop("bag_name")
+            data = {**data, "value": value, "source": data.get("source") or f"bag {record['bag']}"}
+            record["sample_rate"] = rate
+    elif set(data) & {"channel", "duration", "settle", "band_hz", "cam_amplitude_deg",
+                      "cam_frequency_hz", "bag", "window_s"}:
+        raise CalibrationError(f"{where}: channel, duration, settle, band_hz, cam_*, bag and "
+                               f"window_s belong to the record quantities {RECORD_QUANTITIES}")
     return Target(quantity, _num(data.get("value"), f"{where}.value"), sigma,
                   str(data.get("source", "")), str(data.get("mode", "")),
                   _num(data.get("airspeed", 0.0), f"{where}.airspeed"),
@@ -156,10 +206,100 @@ def _target(data: Any, where: str) -> Target:
                   bool(data.get("stall", quantity in SWEEP_QUANTITIES)),
                   bool(data.get("geometric_nonlinearity", True)),
                   dict(data.get("overrides") or {}), grid,
-                  _num(data.get("initial_root_pitch_deg", 1.0), f"{where}.initial_root_pitch_deg"))
+                  _num(data.get("initial_root_pitch_deg", 1.0), f"{where}.initial_root_pitch_deg"),
+                  **record)
 
 
-def calibration_from_dict(data: Any) -> CalibrationSpec:
+def _record_fields(data: Mapping, where: str, base_dir: Path | None) -> dict[str, Any]:
+    """The record-target keys of ``data``, validated (``bag`` resolved against ``base_dir``)."""
+    out: dict[str, Any] = {"channel": str(data.get("channel", "root_pitch"))}
+    for key, default in (("duration", 8.0), ("settle", 4.0), ("cam_amplitude_deg", 0.0),
+                         ("cam_frequency_hz", 0.0)):
+        out[key] = _num(data.get(key, default), f"{where}.{key}")
+    if not 0.0 <= out["settle"] < out["duration"] <= 600.0:
+        raise CalibrationError(f"{where}: 0 ≤ settle < duration ≤ 600 s")
+    if _num(data.get("airspeed", 0.0), f"{where}.airspeed") < 0.0:
+        raise CalibrationError(f"{where}.airspeed: ≥ 0")
+    if out["cam_amplitude_deg"] and out["cam_frequency_hz"] <= 0.0:
+        raise CalibrationError(f"{where}: a cam amplitude needs cam_frequency_hz > 0")
+    band = data.get("band_hz", [0.5, 100.0])
+    if not isinstance(band, Sequence) or len(band) != 2:
+        raise CalibrationError(f"{where}.band_hz: [low, high] in Hz")
+    low, high = (_num(v, f"{where}.band_hz") for v in band)
+    if not 0.0 <= low < high:
+        raise CalibrationError(f"{where}.band_hz: 0 ≤ low < high")
+    out["band_hz"] = (low, high)
+    if "bag" in data:
+        path = Path(str(data["bag"]))
+        if not path.is_absolute() and base_dir is not None:
+            path = base_dir / path
+        out["bag"] = path
+        out["bag_name"] = str(data["bag"])
+        out["window"] = None
+        if "window_s" in data:
+            window = data["window_s"]
+            if not isinstance(window, Sequence) or len(window) != 2:
+                raise CalibrationError(f"{where}.window_s: [start, stop] s from the bag's "
+                                       "first sample")
+            start, stop = (_num(v, f"{where}.window_s") for v in window)
+            if not 0.0 <= start < stop:
+                raise CalibrationError(f"{where}.window_s: 0 ≤ start < stop")
+            out["window"] = (start, stop)
+    elif "window_s" in data:
+        raise CalibrationError(f"{where}.window_s: only with a bag")
+    return out
+
+
+def record_feature(quantity: str, x: np.ndarray, sample_rate: float, target: Any) -> float:
+    """The record target's feature of the samples ``x`` (model or bag: the same function)."""
+    from blade_analysis.lco import peak_bounds
+    from blade_analysis.spectra import dominant_peak, power_spectrum
+
+    x = np.asarray(x, dtype=float)
+    if x.size < 64 or not np.all(np.isfinite(x)):
+        raise CalibrationError(f"{target.channel}: {x.size} samples, or non-finite ones: "
+                               "too short a record for its spectrum")
+    freq, psd = power_spectrum(x - x.mean(), sample_rate)
+    low, high = target.band_hz
+    peak = dominant_peak(freq, psd, fmin=low, fmax=high)
+    if peak is None:
+        raise CalibrationError(f"{target.channel}: no spectral peak in {low:g}-{high:g} Hz")
+    if quantity == "psd_peak_frequency":
+        return float(peak.frequency)
+    bounds = peak_bounds(x, sample_rate, peak.frequency)
+    amplitude = 0.5 * (bounds.mean_upper - bounds.mean_lower)
+    return float(math.degrees(amplitude) if target.channel in ANGLE_CHANNELS else amplitude)
+
+
+def _measured(path: Path, window: tuple[float, float] | None, quantity: str,
+              record: dict[str, Any], where: str) -> tuple[float, float]:
+    """(the feature, the sample rate [Hz]) of the bag's channel, within ``window``."""
+    from blade_analysis.bagio import BagError, read_measurements
+
+    try:
+        measured = read_measurements(path)
+    except (BagError, OSError) as exc:
+        raise CalibrationError(f"{where}.bag: {exc}") from exc
+    if record["channel"] not in measured.channels:
+        raise CalibrationError(f"{where}.channel: {record['channel']!r} is not in {path} "
+                               f"(it has {measured.channels})")
+    stamps = measured.stamps
+    x = measured.channel(record["channel"])
+    if stamps.size < 64:
+        raise CalibrationError(f"{where}.bag: {stamps.size} samples, too few")
+    rate = round(1.0 / float(np.median(np.diff(stamps))), 3)
+    if window is not None:
+        keep = (stamps - stamps[0] >= window[0] - 1e-9) & (stamps - stamps[0] <= window[1] + 1e-9)
+        x = x[keep]
+
+    class _Probe:       # the fields record_feature reads
+        channel = record["channel"]
+        band_hz = record["band_hz"]
+
+    return record_feature(quantity, x, rate, _Probe), rate
+
+
+def calibration_from_dict(data: Any, base_dir: str | Path | None = None) -> CalibrationSpec:
     """Validate a calibration file's content (msg_docs/calibration_file.md)."""
     if not isinstance(data, Mapping):
         raise CalibrationError("a calibration file is a mapping")
@@ -168,6 +308,7 @@ def calibration_from_dict(data: Any) -> CalibrationSpec:
     if set(data) - known:
         raise CalibrationError(f"unknown keys {sorted(set(data) - known)}")
     from .params import load_blade
+    from .system import output_channel_names
 
     blade = data.get("blade")
     if not isinstance(blade, str):
@@ -208,10 +349,17 @@ def calibration_from_dict(data: Any) -> CalibrationSpec:
                 raise CalibrationError(f"{where}.prior: [mean, std] with std > 0")
             prior = (mean, std)
         parameters.append(Parameter(str(name), lower, upper, initial, prior))
-    targets = tuple(_target(t, f"targets[{i}]") for i, t in enumerate(data.get("targets") or []))
+    base = None if base_dir is None else Path(base_dir)
+    targets = tuple(_target(t, f"targets[{i}]", base)
+                    for i, t in enumerate(data.get("targets") or []))
     if not targets:
         raise CalibrationError("targets: at least one")
-    held = tuple(_target(t, f"held_out[{i}]") for i, t in enumerate(data.get("held_out") or []))
+    held = tuple(_target(t, f"held_out[{i}]", base)
+                 for i, t in enumerate(data.get("held_out") or []))
+    channels = output_channel_names(load_blade(blade, overrides).instruments)
+    for t in (*targets, *held):
+        if t.quantity in RECORD_QUANTITIES and t.channel not in channels:
+            raise CalibrationError(f"channel {t.channel!r}: one of {channels}")
     speeds = data.get("speeds", {"start": 5.0, "stop": 60.0, "step": 1.0})
     grid = tuple(float(u) for u in np.arange(_num(speeds["start"], "speeds.start"),
                                               _num(speeds["stop"], "speeds.stop"),
@@ -233,7 +381,7 @@ def load_calibration(path: str | Path) -> CalibrationSpec:
         data, _lines = load_yaml(read_text_file(path))
     except (InputFileError, yaml.YAMLError) as exc:
         raise CalibrationError(f"{path}: {exc}") from exc
-    return calibration_from_dict(data)
+    return calibration_from_dict(data, Path(path).resolve().parent)
 
 
 # --------------------------------------------------------------------------------- the model
@@ -249,6 +397,8 @@ def _value(spec: CalibrationSpec, values: Sequence[float], target: Target,
     theta0 = math.radians(target.setting_angle_deg)
     if target.quantity in SWEEP_QUANTITIES:
         return _sweep_value(model, target, theta0, values, cache)
+    if target.quantity in RECORD_QUANTITIES:
+        return _record_value(model, target, theta0, values, cache)
     if target.quantity in ("flutter_speed", "flutter_frequency"):
         key = ("flutter", tuple(values), json.dumps(target.overrides, sort_keys=True),
                target.setting_angle_deg, target.stall, target.geometric_nonlinearity)
@@ -346,6 +496,37 @@ def _sweep_value(model: Any, target: Target, theta0: float, values: Sequence[flo
     return float(hi)
 
 
+def _record_value(model: Any, target: Target, theta0: float, values: Sequence[float],
+                  cache: dict) -> float:
+    """A record target's feature of the simulated channel (one run per case, cached)."""
+    from .excitation import Excitation
+    from .integrate import simulate
+    from .system import BladeSystem, OperatingPoint
+
+    key = ("record", tuple(values), json.dumps(target.overrides, sort_keys=True), theta0,
+           target.stall, target.geometric_nonlinearity, target.airspeed, target.channel,
+           target.duration, target.settle, target.cam_amplitude_deg, target.cam_frequency_hz,
+           target.sample_rate, target.initial_root_pitch_deg)
+    if key not in cache:
+        excitation = None
+        if target.cam_amplitude_deg:
+            from blade_excitation.waveforms import Sine
+
+            excitation = Excitation(pitch=Sine(math.radians(target.cam_amplitude_deg),
+                                               target.cam_frequency_hz))
+        system = BladeSystem(model, OperatingPoint(
+            airspeed=target.airspeed, setting_angle=theta0, stall=target.stall,
+            geometric_nonlinearity=target.geometric_nonlinearity), excitation)
+        pluck = math.radians(target.initial_root_pitch_deg)
+        run = simulate(system, target.duration, sample_rate=target.sample_rate,
+                       initial_state=system.pluck_state(pluck) if pluck else None)
+        if run.status != "completed":
+            raise CalibrationError(f"{target.label}: the run {run.message}")
+        start = int(round(target.settle * target.sample_rate))
+        cache[key] = run.channel(target.channel)[start:]
+    return record_feature(target.quantity, cache[key], target.sample_rate, target)
+
+
 def evaluate(spec: CalibrationSpec, values: Sequence[float], targets: Sequence[Target],
              cache: dict | None = None) -> np.ndarray:
     """The model values of ``targets`` at the parameter ``values``."""
@@ -433,8 +614,10 @@ def calibrate(spec: CalibrationSpec) -> CalibrationResult:
         starts += list(sobol.random_base2(max(0, math.ceil(math.log2(spec.starts))))[:spec.starts])
     tried = []
     best = None
-    stepped = any(t.quantity in SWEEP_QUANTITIES for t in (*spec.targets, *spec.held_out))
-    diff_step = SWEEP_DIFF_STEP if stepped else 1e-4
+    everything = (*spec.targets, *spec.held_out)
+    stepped = any(t.quantity in SWEEP_QUANTITIES for t in everything)
+    recorded = any(t.quantity in RECORD_QUANTITIES for t in everything)
+    diff_step = SWEEP_DIFF_STEP if stepped else (RECORD_DIFF_STEP if recorded else 1e-4)
     for x in starts:
         sol = least_squares(residuals, np.clip(x, 0, 1), bounds=(0.0, 1.0), diff_step=diff_step,
                             x_scale=1.0, max_nfev=200)
@@ -458,7 +641,7 @@ def calibrate(spec: CalibrationSpec) -> CalibrationResult:
         # the linearised uncertainty of each prediction: central differences in p
         grad = np.empty((len(spec.held_out), len(params)))
         for j, p in enumerate(params):
-            h = (SWEEP_DIFF_STEP if stepped else 1e-3) * span[j]
+            h = (SWEEP_DIFF_STEP if stepped else max(RECORD_DIFF_STEP, 1e-3)) * span[j]
             up, down = values.copy(), values.copy()
             up[j] = min(p.upper, values[j] + h)
             down[j] = max(p.lower, values[j] - h)

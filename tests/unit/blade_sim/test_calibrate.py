@@ -95,3 +95,104 @@ def test_sweep_targets_refine_the_grid_and_the_polar_parameters_regenerate_the_p
     assert grid_divergence - 1.0 < divergence <= grid_divergence
     with pytest.raises(CalibrationError, match="no stall lco onset"):
         evaluate(spec, [13.0, 2.0], spec.targets[:1])
+
+
+RATE = 500.0       # not the default 1000 Hz: the bag's own rate is what the model run uses
+NAMES = ["tip_twist", "tip_flap", "root_pitch"]
+
+
+def _pluck_bag(path, stiffness: float, airspeed: float):
+    """A 'measured' bag: model II with K_φ = ``stiffness``, a 1° pluck at ``airspeed``, 4 s."""
+    import math
+
+    import numpy as np
+
+    from blade_analysis.bagio import BagWriter, JointStateEncoder, qos_record
+    from blade_sim import BladeSystem, OperatingPoint, load_blade, simulate
+
+    model = load_blade("model_II", {"root.pitch_stiffness": stiffness})
+    system = BladeSystem(model, OperatingPoint(airspeed=airspeed))
+    run = simulate(system, 4.0, sample_rate=RATE,
+                   initial_state=system.pluck_state(math.radians(1.0)))
+    values = np.column_stack([run.channel(c) for c in NAMES])
+    stamps = (np.arange(1, values.shape[0] + 1) * (1e9 / RATE)).astype(np.int64)
+    with BagWriter(path) as writer:
+        writer.add_topic("/blade/measurements", "sensor_msgs/msg/JointState", [qos_record()])
+        writer.write_many("/blade/measurements", stamps,
+                          JointStateEncoder(NAMES).encode_array(stamps, values))
+    return path
+
+
+def test_a_stiffness_is_recovered_from_a_recorded_bag_and_a_second_bag_is_predicted(tmp_path):
+    """Record targets measured from bags: the tip-twist PSD peak of a pluck at 20 m/s recorded
+    with K_φ = 2.4 N m/rad (the model's 2.104 + 14 %) gives back 2.4 within its interval; the
+    peak of a second bag at 12 m/s, held out, is predicted. The bag's value and the model's at
+    the truth are the same function of the same samples, so they agree exactly."""
+    fit_bag = _pluck_bag(tmp_path / "pluck20", 2.4, 20.0)
+    held_bag = _pluck_bag(tmp_path / "pluck12", 2.4, 12.0)
+    record = {"quantity": "psd_peak_frequency", "channel": "tip_twist", "sigma": 0.05,
+              "initial_root_pitch_deg": 1.0, "duration": 4.0, "settle": 0.0,
+              "band_hz": [5.0, 40.0]}
+    spec = calibration_from_dict(
+        {"blade": "model_II", "starts": 0,
+         "parameters": {"root.pitch_stiffness": {"bounds": [1.5, 3.5]}},
+         "targets": [{**record, "airspeed": 20.0, "bag": "pluck20"}],
+         "held_out": [{**record, "airspeed": 12.0, "bag": "pluck12"}]}, base_dir=tmp_path)
+    target = spec.targets[0]
+    assert target.sample_rate == RATE and target.source == "bag pluck20"
+    assert float(evaluate(spec, [2.4], spec.targets)[0]) == target.value
+    assert target.value != pytest.approx(float(evaluate(spec, [2.10378], spec.targets)[0]),
+                                         rel=1e-2)        # the bag is not the default blade
+    result = calibrate(spec)
+    fitted = result.as_dict()["parameters"][0]
+    lo, hi = fitted["interval_90"]
+    assert fitted["value"] == pytest.approx(2.4, rel=5e-3) and lo <= 2.4 <= hi
+    held = result.held_out[0]
+    assert abs(held["residual"]) < 0.02 and abs(held["normalised"]) < 1.0, held
+    assert fit_bag.exists() and held_bag.exists()
+
+
+def test_lco_amplitude_is_the_analyzer_amplitude_of_the_settled_record():
+    """The freeplay LCO of validation.md §4 (full-width reading, 10.5 m/s, φ_r(0) = 2°): the
+    record target's amplitude equals lco_sweep's 1.52° to 5 %, and its PSD peak is the LCO's."""
+    import math
+
+    from blade_sim import load_blade
+    from blade_sim.sweeps import lco_sweep
+
+    spec = calibration_from_dict(
+        {"blade": "model_II", "overrides": {"root.freeplay_half_width": math.radians(0.75)},
+         "parameters": {"root.pitch_stiffness": {"bounds": [1.5, 3.5]}},
+         "targets": [{"quantity": q, "value": 1.0, "sigma": 0.1, "airspeed": 10.5,
+                      "initial_root_pitch_deg": 2.0, "stall": True, "duration": 10.0,
+                      "settle": 4.0, "band_hz": [2.0, 40.0]}
+                     for q in ("lco_amplitude", "psd_peak_frequency")]})
+    amplitude, frequency = evaluate(spec, [2.10378], spec.targets)
+    model = load_blade("model_II", {"root.freeplay_half_width": math.radians(0.75)})
+    point, = lco_sweep(model, [10.5], initial_root_pitch=math.radians(2.0), duration=10.0,
+                       settle=4.0, channel="root_pitch")
+    assert amplitude == pytest.approx(math.degrees(point.amplitude), rel=0.05)
+    assert frequency == pytest.approx(point.frequency, rel=0.02)
+
+
+@pytest.mark.parametrize("change,message", [
+    ({"bag": "missing_bag"}, "bag"),
+    ({"value": 1.0, "bag": "missing_bag"}, "not both"),
+    ({"channel": "no_such_channel", "value": 1.0}, "channel"),
+    ({"settle": 9.0, "value": 1.0}, "settle < duration"),
+    ({"band_hz": [5.0, 1.0], "value": 1.0}, "low < high"),
+    ({"window_s": [0, 1], "value": 1.0}, "only with a bag"),
+    ({"cam_amplitude_deg": 1.0, "value": 1.0}, "cam_frequency_hz"),
+])
+def test_bad_record_targets_are_refused_with_the_reason(change, message, tmp_path):
+    target = {"quantity": "psd_peak_frequency", "sigma": 0.1, "airspeed": 10.0, **change}
+    with pytest.raises(CalibrationError, match=message):
+        calibration_from_dict({"blade": "model_II",
+                               "parameters": {"root.pitch_stiffness": {"bounds": [1.5, 3.5]}},
+                               "targets": [target]}, base_dir=tmp_path)
+
+
+def test_record_keys_are_refused_on_other_quantities():
+    with pytest.raises(CalibrationError, match="record quantities"):
+        _spec(targets=[{"quantity": "flutter_speed", "value": 25.0, "sigma": 0.1,
+                        "channel": "tip_twist"}])
