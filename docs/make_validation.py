@@ -320,9 +320,75 @@ def lco_section(out: dict, lines: list[str]) -> None:
     ]
 
 
+#: The readings of the paper's φ_a = 1.5° (physics.md U8) as blade-file overrides: the dead band
+#: [−1.5°, 1.5°] (half-width, the default), [−0.75°, 0.75°] (full width), and [0°, 1.5°] (the full
+#: width measured from the unloaded root: a one-sided gap, the wire spring's support touching one
+#: side of its slot at zero pitch).
+FREEPLAY_READINGS = {
+    "half-width 1.5° (default reading)": {"root.freeplay_half_width": PAPER_PHI_A},
+    "full width 1.5° (U8 alternative)": {"root.freeplay_half_width": 0.5 * PAPER_PHI_A},
+    "one-sided gap 0 to 1.5°": {"root.freeplay_half_width": 0.5 * PAPER_PHI_A,
+                                "root.freeplay_centre": 0.5 * PAPER_PHI_A},
+}
+#: The pluck amplitude of the large freeplay LCO: above it a settled motion is the large limit
+#: cycle about the band, below it the small oscillation about a rest point beside a band edge.
+LARGE_LCO = 0.5 * DEG
+
+
+def _chaos_search() -> dict:
+    """docs/maps/chaos_search.json (docs/make_chaos_summary.py), or {} before it is made."""
+    path = DOCS / "maps" / "chaos_search.json"
+    return json.loads(path.read_text()) if path.exists() and BLADE == "model_II" else {}
+
+
+#: The chaos-search maps' key of each freeplay reading (maps/chaos_search_type{1,0}_KEY.yaml).
+SEARCH_KEYS = {"half-width 1.5° (default reading)": "half",
+               "full width 1.5° (U8 alternative)": "full", "one-sided gap 0 to 1.5°": "gap"}
+
+
+def freeplay_evidence(fp: dict, search: dict) -> list[tuple[str, list[tuple[str, str]]]]:
+    """Per observation of Figs. 8, 12, 14 and 9-12, per reading: (value, pass/fail), with the
+    tolerances of §9 (10 % for the rest position and the frequency)."""
+    readings = list(FREEPLAY_READINGS)
+
+    def within(x, refs):
+        return x is not None and min(abs(x - r) / r for r in refs) <= 0.10
+
+    rows = []
+    cells = []
+    for label in readings:
+        t = fp["pluck_threshold_deg"][label]
+        cells.append((f"threshold {fmt(t, 1, '°')}",
+                      "pass" if t is not None and 1.0 < t <= 2.0 + 1e-9 else "fail"))
+    rows.append(("Fig. 8, 10.5 m/s: φ_r(0) = 1° settles, 2° reaches the LCO", cells))
+    rows.append(("Fig. 12: rest position φ_p+ = 1.6° (Eq. 17, 9.5 m/s)",
+                 [(f"{fp['rest_position_deg'][label]:.2f}°",
+                   "pass" if within(fp["rest_position_deg"][label], [1.6]) else "fail")
+                  for label in readings]))
+    cells = []
+    for label in readings:
+        peaks = fp["forced_peaks"][label]
+        dominant = max(peaks, key=lambda p: p[1])[0] if peaks else None
+        cells.append((f"{fmt(dominant, 2, ' Hz')}",
+                      "pass" if within(dominant, [11.8, 11.25]) else "fail"))
+    rows.append(("Fig. 14: dominant flap peak 11.8 Hz (test 11.25 Hz)", cells))
+    cells = []
+    for label in readings:
+        key = SEARCH_KEYS[label]
+        one, zero = search.get(f"type1_{key}"), search.get(f"type0_{key}")
+        if one is None or zero is None:
+            cells.append(("not searched", "—"))
+            continue
+        a1, a0 = one["aperiodic"], zero["aperiodic"]
+        cells.append((f"type 1: {a1}, type 0: {a0}", "pass" if a1 > 0 and a1 >= a0 else "fail"))
+    rows.append(("Figs. 9-12: aperiodic motion near U 9-11 m/s, φ_r(0) 1-3°, more in type 1",
+                 cells))
+    return rows
+
+
 def freeplay_section(out: dict, lines: list[str]) -> None:
-    m_half = load_blade(BLADE, {"root.freeplay_half_width": PAPER_PHI_A})
-    m_full = load_blade(BLADE, {"root.freeplay_half_width": 0.5 * PAPER_PHI_A})
+    models = {label: load_blade(BLADE, overrides) for label, overrides in FREEPLAY_READINGS.items()}
+    m_half = models["half-width 1.5° (default reading)"]
     speeds = [8.0, 8.5, 9.0, 9.5, 10.0, 10.5, 11.0, 12.0, 13.0, 14.0, 16.0]
     lco = freeplay_lco(m_half, speeds, ratios=np.linspace(0.15, 1.0, 24),
                        search_speeds=np.arange(1.0, 40.1, 0.5))
@@ -336,26 +402,31 @@ def freeplay_section(out: dict, lines: list[str]) -> None:
     stable_mu = float(lco.mu[at & lco.stable][0]) if np.any(at & lco.stable) else None
     lowest = float(lco.airspeed.min()) if lco.airspeed.size else None
     ic = {}
-    for label, model in (("half-width 1.5° (default reading)", m_half),
-                         ("full width 1.5° (U8 alternative)", m_full)):
+    thresholds = {}
+    plucks = np.round(np.arange(1.0, 3.01, 0.1), 2)
+    for label, model in models.items():
         pts = lco_sweep(model, [10.5], initial_root_pitch=[1.0 * DEG, 2.0 * DEG],
                         duration=6.0, settle=4.0, channel="root_pitch")
         ic[label] = [(math.degrees(p.initial_root_pitch), p.status, math.degrees(p.amplitude),
                       math.degrees(p.mean)) for p in pts]
+        # the smallest pluck (0.1° steps) that reaches the large LCO at 10.5 m/s
+        pts = lco_sweep(model, [10.5], initial_root_pitch=list(plucks * DEG), duration=8.0,
+                        settle=4.0, channel="root_pitch")
+        large = [math.degrees(p.initial_root_pitch) for p in pts if p.amplitude > LARGE_LCO]
+        thresholds[label] = min(large) if large else None
     # the rest position φ_p+ of Fig. 12 (Eq. 17: the static solution beside the upper band edge),
     # θ₀ = 0, type 1, 9.5 m/s: solved on the upper branch (started from a twist above the band)
     rest = {}
-    for label, model, half_width in (("half-width 1.5° (default reading)", m_half, PAPER_PHI_A),
-                                     ("full width 1.5° (U8 alternative)", m_full,
-                                      0.5 * PAPER_PHI_A)):
+    for label, model in models.items():
         system = BladeSystem(model, OperatingPoint(airspeed=9.5, setting_angle=0.0))
         n3 = 3 * system.structure.n
-        eq = solve_static(system, initial=system.pluck_state(2.0 * half_width)[:n3])
+        upper_edge = system.structure.spring.band[1]
+        eq = solve_static(system, initial=system.pluck_state(upper_edge + 0.5 * PAPER_PHI_A)[:n3])
         rest[label] = math.degrees(eq.root_pitch)
     # forced freeplay response, Fig. 14
     spectra = {}
     peaks = {}
-    for label, model in (("half-width reading", m_half), ("full-width reading", m_full)):
+    for label, model in models.items():
         system = BladeSystem(model, OperatingPoint(airspeed=9.0, setting_angle=5 * DEG),
                              Excitation(pitch=Sine(1.0 * DEG, 4.3, phase=math.pi / 2)))
         r = simulate(system, 20.0)
@@ -378,7 +449,7 @@ def freeplay_section(out: dict, lines: list[str]) -> None:
     out["freeplay"] = {"lowest_lco_speed": lowest, "stable_mu_10.5": stable_mu,
                        "unstable_amplitude_10.5_deg": None if unstable_amp is None else math.degrees(unstable_amp),
                        "simulated_mu": simulated, "initial_condition": ic, "forced_peaks": peaks,
-                       "rest_position_deg": rest,
+                       "pluck_threshold_deg": thresholds, "rest_position_deg": rest,
                        "chaos": {str(k): v for k, v in chaos.items()}}
 
     def ic_rows() -> list[str]:
@@ -388,14 +459,17 @@ def freeplay_section(out: dict, lines: list[str]) -> None:
                 rows.append(f"| {label} | {pluck:.1f}° | {status} | {amp:.3f}° | {mean:.3f}° |")
         return rows
 
-    half, full = peaks["half-width reading"], peaks["full-width reading"]
+    evidence = freeplay_evidence(out["freeplay"], _chaos_search())
     lines += [
         "## 4. Freeplay (Figs. 8-14)",
         "",
         "The paper's φ_a = 1.5° is read as the **half-width** of the dead band by default "
         "(physics.md §5, U8): the paper's Eq. 4 puts the band at φ_p ± φ_a and its Eq. 17 the "
-        "rest positions φ_p± at ±φ_a beside it. The alternative reading, φ_a as the full dead "
-        "space (half-width 0.75°), is reported beside it where it changes the outcome.",
+        "rest positions φ_p± at ±φ_a beside it. Two alternatives are reported beside it: φ_a as "
+        "the full dead space (band ±0.75°), and the full dead space measured from the unloaded "
+        "root, a one-sided gap from 0 to 1.5° (the support of the wire spring touching one side "
+        "of its slot at zero pitch, the other side 1.5° away; blade-file fields "
+        "`root.freeplay_half_width` 0.75°, `root.freeplay_centre` 0.75°).",
         "",
         "### Describing function, θ₀ = 0, type 1 (Fig. 8)",
         "",
@@ -418,11 +492,13 @@ def freeplay_section(out: dict, lines: list[str]) -> None:
         "|---|---|---|---|---|",
         *ic_rows(),
         "",
-        "With the half-width reading both plucks stay at the rest point next to a band edge "
-        "(a small oscillation about it, like the paper's motion about φ_p+ = 1.6°): the unstable "
-        "branch at φ_L ≈ 2.1° must be crossed to reach the large LCO, which takes φ_r(0) ≈ 3°. "
-        "The full-width reading halves every freeplay amplitude, moving that threshold to about "
-        "1°, which is where the paper puts it.",
+        "The smallest pluck (φ_r(0) = 1-3° in 0.1° steps, 8 s runs) that reaches the large limit "
+        f"cycle (amplitude above {math.degrees(LARGE_LCO):.1f}°) at 10.5 m/s: "
+        + ", ".join(f"{k}: {fmt(v, 1, '°')}" for k, v in thresholds.items())
+        + " (paper: between 1° and 1.5°). Below it every pluck settles beside a band edge, "
+        "static or in a small oscillation about the rest point (whether the classifier calls "
+        "that small motion static or an LCO varies from pluck to pluck). The large LCO's "
+        "unstable branch scales with the half-width, so halving the band halves the threshold.",
         "",
         "### Forced freeplay response (Fig. 14): θ_c = 1°, Ω = 4.3 Hz, θ₀ = 5°, U = 9 m/s, zero ICs",
         "",
@@ -430,26 +506,37 @@ def freeplay_section(out: dict, lines: list[str]) -> None:
         "",
         "| reading | freeplay edge crossings in 20 s | flap PSD peaks (Hz, relative height) |",
         "|---|---|---|",
-        f"| half-width | {peaks['half-width reading crossings']} | "
-        + ", ".join(f"{f_:.2f} ({h:.2f})" for f_, h in half) + " |",
-        f"| full width | {peaks['full-width reading crossings']} | "
-        + ", ".join(f"{f_:.2f} ({h:.2f})" for f_, h in full) + " |",
+        *[f"| {label} | {peaks[label + ' crossings']} | "
+          + ", ".join(f"{f_:.2f} ({h:.2f})" for f_, h in peaks[label]) + " |"
+          for label in FREEPLAY_READINGS],
         "",
         "![psd](figures/model_II_freeplay_forced_psd.png)",
         "",
         "With the half-width reading the nose-up aerodynamic moment at θ₀ = 5° presses the root "
         "against the band edge harder than the cam motion demands, so the gap never opens after "
-        "the start-up transient and the response is linear (only 4.3 Hz). With the full-width "
-        "reading the gap opens every cycle and the freeplay LCO dominates the spectrum, as in the "
-        "paper, at a frequency about 9 % below the paper's theory (the linear flutter frequency is "
-        "12 % low as well, section 1). **The evidence splits.** The pluck threshold (Fig. 8) and "
-        "the Fig. 14 spectrum favour the full-width reading; the paper's own Eqs. 4 and 17, the "
-        "rest position of Fig. 12 (closer with the half-width, §9) and the aperiodic motion of "
-        "Figs. 9-12, which the map search finds with the half-width reading only "
-        "([maps/chaos_search.md](maps/chaos_search.md)), favour the half-width. No single reading "
-        "reproduces Figs. 8, 12 and 14 together in this model (§9 has the rows). The equations "
-        "decide the default (half-width); the campaigns (03, 04) and maps that reproduce Figs. 8 "
-        "and 14 use the full width and say so.",
+        "the start-up transient and the response is linear (only 4.3 Hz). With a 1.5° gap (full "
+        "width, centred or one-sided) the gap opens every cycle and the freeplay LCO dominates "
+        "the spectrum, as in the paper, at a frequency about 9 % below the paper's theory (the "
+        "linear flutter frequency is 12 % low as well, section 1).",
+        "",
+        "### The evidence, reading by reading",
+        "",
+        "| observation (paper) | " + " | ".join(FREEPLAY_READINGS) + " |",
+        "|---|" + "---|" * len(FREEPLAY_READINGS),
+        *[f"| {name} | " + " | ".join(f"{value} ({verdict})" for value, verdict in cells) + " |"
+          for name, cells in evidence],
+        "",
+        "Each reading reproduces two of the four, and **no single reading reproduces Figs. 8, 12 "
+        "and 14 together in this model**. The rest position of Fig. 12 puts the upper band edge "
+        "near 1.5° from the aerodynamic zero (half-width or one-sided gap); the Fig. 14 spectrum "
+        "needs a 1.5° gap (full width or one-sided gap); the pluck threshold of Fig. 8 needs the "
+        "large LCO's unstable branch within 1-1.5° of the pluck, which only the centred 1.5° gap "
+        "gives (the one-sided gap comes to 2.2°: the aerodynamic zero sits on its lower edge, so "
+        "the large LCO is entered from one side only). The aperiodic motion appears with the "
+        "half-width reading only ([maps/chaos_search.md](maps/chaos_search.md)). The paper's "
+        "equations (Eqs. 4 and 17) decide the default: half-width. The campaigns (03, 04) and maps "
+        "that reproduce Figs. 8 and 14 use the full width and say so; the one-sided gap is the "
+        "reading that keeps Fig. 12's rest position and Fig. 14's spectrum together.",
         "",
         "### Aperiodic and chaotic motion (Figs. 9-12), φ_r(0) = 2°",
         "",
@@ -811,16 +898,21 @@ def observations_section(out: dict, lines: list[str]) -> None:
     rows.append(("freeplay: lowest LCO speed (Figs. 8, 13)", "—", "9 m/s (none seen below)",
                  num(fp["lowest_lco_speed"], "m/s"), verdict(fp["lowest_lco_speed"], [9.0])))
     for reading, entries in fp["initial_condition"].items():
-        got = {pluck: status for pluck, status, _amp, _mean in entries}
-        same = got.get(1.0) == "static" and got.get(2.0) == "lco"
+        large = {pluck: amp > math.degrees(LARGE_LCO) for pluck, _status, amp, _mean in entries}
+        same = large.get(1.0) is False and large.get(2.0) is True
+
+        def outcome(pluck):
+            return "large LCO" if large.get(pluck) else "beside the band edge"
+
         rows.append((f"freeplay, 10.5 m/s, {reading}: φ_r(0) = 1° decays, 2° gives an LCO "
                      "(Fig. 8)", "1°: static, 2°: LCO", "the same",
-                     f"1°: {got.get(1.0)}, 2°: {got.get(2.0)}", "pass" if same else "fail"))
+                     f"1°: {outcome(1.0)}, 2°: {outcome(2.0)} (threshold "
+                     f"{fmt(fp['pluck_threshold_deg'][reading], 1, '°')})",
+                     "pass" if same else "fail"))
         rest = fp["rest_position_deg"][reading]
         rows.append((f"freeplay, {reading}: rest position φ_p+ beside the band, the static "
                      "solution of Eq. 17 at 9.5 m/s (Fig. 12)",
                      "—", "1.6°", num(rest, "°"), verdict(rest, [1.6])))
-    for reading in ("half-width reading", "full-width reading"):
         peaks = fp["forced_peaks"][reading]
         dominant = max(peaks, key=lambda p: p[1])[0] if peaks else None
         rows.append((f"Fig. 14, {reading}: dominant flap PSD peak (4.3 Hz drive)", "11.8 Hz",
@@ -897,7 +989,7 @@ def observations_section(out: dict, lines: list[str]) -> None:
         "",
         "One row per observation (paper theory and test where given), this project's value with "
         "the shipped blade files, and the verdict: within 10 % of the paper's theory or test "
-        "for speeds and frequencies, the same outcome for motions. Both freeplay readings are "
+        "for speeds and frequencies, the same outcome for motions. All three freeplay readings are "
         f"listed where they differ. {passed} of {len(rows)} pass.",
         "",
         "| observation | paper, theory | paper, test | this project | verdict |",

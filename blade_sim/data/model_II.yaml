@@ -18,7 +18,8 @@ blade:
 root:
   condition: spring
   pitch_stiffness: 2.10378         # N m/rad  K_phi_s = 18.62 lb in/rad
-  freeplay_half_width: 0.0         # rad      set 0.0261799 (1.5 deg) for the freeplay cases (Figs. 8-14)
+  freeplay_half_width: 0.0         # rad      set 0.0261799 (1.5 deg) for the freeplay cases (Figs. 8-14);
+                                   #          other readings of the paper's 1.5 deg: docs/validation.md §4
   freeplay_centre: 0.0             # rad
   preload_moment: 0.0              # N m
 environment:

@@ -124,3 +124,33 @@ def test_fig12_rest_position_is_the_static_solution_beside_the_half_width_band()
         rest[half_width] = eq.root_pitch
     assert rest[PAPER_PHI_A] == pytest.approx(1.6 * DEG, rel=0.10)
     assert rest[0.5 * PAPER_PHI_A] < 0.9 * 1.6 * DEG
+
+
+#: The one-sided gap reading (docs/validation.md §4): the 1.5° dead space from the unloaded root,
+#: band [0°, 1.5°].
+ONE_SIDED_GAP = {"root.freeplay_half_width": 0.5 * PAPER_PHI_A,
+                 "root.freeplay_centre": 0.5 * PAPER_PHI_A}
+
+
+def test_one_sided_gap_reading_keeps_fig12_rest_and_fig14_peak_but_not_fig8_threshold():
+    """docs/validation.md §4: band 0-1.5° reproduces Fig. 12's rest position (1.51° against 1.6°)
+    and Fig. 14's dominant freeplay peak (10.74 Hz against 11.8 / 11.25 Hz) together, but its
+    pluck threshold at 10.5 m/s is 2.2°: φ_r(0) = 2° settles beside the edge (paper: an LCO)."""
+    from blade_sim.statics import solve_static
+
+    model = load_blade("model_II", ONE_SIDED_GAP)
+    system = BladeSystem(model, OperatingPoint(airspeed=9.5))
+    n3 = 3 * system.structure.n
+    rest = solve_static(system, initial=system.pluck_state(2.25 * DEG)[:n3]).root_pitch
+    assert rest > PAPER_PHI_A and rest == pytest.approx(1.6 * DEG, rel=0.10)
+
+    forced = BladeSystem(model, OperatingPoint(airspeed=9.0, setting_angle=5 * DEG),
+                         Excitation(pitch=Sine(1.0 * DEG, 4.3, phase=math.pi / 2)))
+    result = simulate(forced, 12.0)
+    x = result.channel("tip_flap")[2000:]
+    freq, psd = welch(x - x.mean(), fs=1000.0, nperseg=4096)
+    assert 9.5 < freq[np.argmax(psd)] < 12.5 and result.freeplay_crossings > 300
+
+    plucks = lco_sweep(model, [10.5], initial_root_pitch=[1.0 * DEG, 2.0 * DEG, 2.5 * DEG],
+                       duration=8.0, settle=4.0, channel="root_pitch")
+    assert [p.amplitude > 0.5 * DEG for p in plucks] == [False, False, True]
