@@ -28,7 +28,11 @@ its uncertainty σ and its source:
   target's value is *measured*: the same feature of the same channel of a recorded rosbag2 bag
   (``/blade/measurements``, optionally within ``window_s``), computed by the same functions at
   the bag's sample rate, which the model run then uses too (a frequency-domain fit of a
-  recorded test, feature by feature).
+  recorded test, feature by feature);
+* ``psd_level`` (log₁₀ PSD at ``frequency_hz``) and ``sample`` (the channel at ``time_s``):
+  one point of a record. The expanding bag targets ``spectrum`` and ``time_history`` turn into
+  one of these per line of the bag's spectrum or per sample of its time history
+  (:data:`EXPANDING`), so a whole recorded channel is fitted in the frequency or time domain.
 
 Besides blade-file fields, the parameters may be those of the parametric static polar
 (:mod:`blade_sim.polar_fit`): ``polar.stall_angle_deg``, ``polar.stall_width_deg`` and
@@ -65,9 +69,15 @@ __all__ = ["CalibrationError", "Parameter", "Target", "CalibrationSpec", "load_c
            "calibration_from_dict", "evaluate", "calibrate", "record_feature", "QUANTITIES"]
 
 QUANTITIES = ("flutter_speed", "flutter_frequency", "mode_frequency", "static_tip_twist",
-              "stall_lco_onset", "divergence_speed", "psd_peak_frequency", "lco_amplitude")
+              "stall_lco_onset", "divergence_speed", "psd_peak_frequency", "lco_amplitude",
+              "psd_level", "sample")
 #: Targets measured on one simulated (or recorded) channel.
-RECORD_QUANTITIES = ("psd_peak_frequency", "lco_amplitude")
+RECORD_QUANTITIES = ("psd_peak_frequency", "lco_amplitude", "psd_level", "sample")
+#: Bag targets that expand into one record target per point: a whole spectrum (``psd_level`` at
+#: the bag's Welch bins) or a time history (``sample`` at the bag's samples).
+EXPANDING = {"spectrum": "psd_level", "time_history": "sample"}
+#: Most points an expanding target may give.
+MAX_POINTS = 1000
 #: Channels whose LCO amplitude is given in degrees.
 ANGLE_CHANNELS = ("root_pitch", "tip_twist")
 #: Relative differencing step of a calibration with record targets (finite records).
@@ -119,6 +129,8 @@ class Target:
     cam_frequency_hz: float = 0.0
     sample_rate: float = 1000.0                  # of the model run (a bag's own rate)
     bag: str = ""                                # the measured value's bag, if any
+    frequency_hz: float = 0.0                    # of a psd_level
+    time_s: float = 0.0                          # of a sample (model time, ≥ settle)
 
     @property
     def label(self) -> str:
@@ -133,6 +145,10 @@ class Target:
                    if self.cam_amplitude_deg else "")
             at = (f" of {self.channel} at {self.airspeed:g} m/s, θ₀ = "
                   f"{self.setting_angle_deg:g}°, φ_r(0) = {self.initial_root_pitch_deg:g}°{cam}")
+            if self.quantity == "psd_level":
+                at = f" (log₁₀) at {self.frequency_hz:.2f} Hz" + at
+            elif self.quantity == "sample":
+                at = f" at t = {self.time_s:.3f} s" + at
         extra = f" ({', '.join(f'{k}={v}' for k, v in self.overrides.items())})" \
             if self.overrides else ""
         return f"{self.quantity}{where}{at}{extra}"
@@ -157,18 +173,64 @@ def _num(value: Any, where: str) -> float:
     return float(value)
 
 
-def _target(data: Any, where: str, base_dir: Path | None = None) -> Target:
+RECORD_KEYS = {"channel", "duration", "settle", "band_hz", "cam_amplitude_deg",
+               "cam_frequency_hz", "bag", "window_s", "frequency_hz", "time_s", "points"}
+
+
+def _targets(data: Any, where: str, base_dir: Path | None = None) -> list[Target]:
+    """One entry of ``targets`` / ``held_out``: one target, or, for an expanding bag target
+    (:data:`EXPANDING`), one per point of the bag's spectrum or time history."""
+    if not isinstance(data, Mapping) or data.get("quantity") not in EXPANDING:
+        return [_target(data, where, base_dir)]
+    if "bag" not in data or "value" in data:
+        raise CalibrationError(f"{where}: {data['quantity']} is measured from a bag: give bag, "
+                               "not value")
+    if set(data) & {"frequency_hz", "time_s"}:
+        raise CalibrationError(f"{where}: {data['quantity']} chooses its own points")
+    points = data.get("points", 32 if data["quantity"] == "spectrum" else 64)
+    if isinstance(points, bool) or not isinstance(points, int) or not 2 <= points <= MAX_POINTS:
+        raise CalibrationError(f"{where}.points: an integer 2 … {MAX_POINTS}, got {points!r}")
+    each = EXPANDING[data["quantity"]]
+    base = {k: v for k, v in data.items() if k != "points"}
+    record = _record_fields(data, where, base_dir)
+    x, rate = _bag_window(record["bag"], record["window"], record["channel"], where)
+    if each == "psd_level":
+        from blade_analysis.spectra import power_spectrum
+
+        freq, _psd = power_spectrum(x - x.mean(), rate)
+        low, high = record["band_hz"]
+        bins = np.flatnonzero((freq >= low) & (freq <= high) & (freq > 0))
+        if bins.size < 2:
+            raise CalibrationError(f"{where}.band_hz: fewer than two spectral lines of the bag "
+                                   f"in {low:g}-{high:g} Hz")
+        chosen = np.unique(bins[np.round(np.linspace(0, bins.size - 1,
+                                                     min(points, bins.size))).astype(int)])
+        keys = [{"frequency_hz": float(freq[k])} for k in chosen]
+    else:
+        length = min(x.size, int(round((record["duration"] - record["settle"]) * rate)) + 1)
+        chosen = np.unique(np.round(np.linspace(0, length - 1, min(points, length))).astype(int))
+        keys = [{"time_s": record["settle"] + float(j) / rate} for j in chosen]
+    source = data.get("source") or f"bag {record['bag_name']}"
+    return [_target({**base, **key, "quantity": each, "source": source}, f"{where}[{i}]",
+                    base_dir, measured=(x, rate, record["bag_name"]))
+            for i, key in enumerate(keys)]
+
+
+def _target(data: Any, where: str, base_dir: Path | None = None,
+            measured: tuple[np.ndarray, float, str] | None = None) -> Target:
     if not isinstance(data, Mapping):
         raise CalibrationError(f"{where}: a mapping")
     known = {"quantity", "value", "sigma", "source", "mode", "airspeed", "setting_angle_deg",
              "stall", "geometric_nonlinearity", "overrides", "speeds", "initial_root_pitch_deg",
-             "channel", "duration", "settle", "band_hz", "cam_amplitude_deg", "cam_frequency_hz",
-             "bag", "window_s"}
+             *RECORD_KEYS}
     if set(data) - known:
         raise CalibrationError(f"{where}: unknown keys {sorted(set(data) - known)}")
     quantity = data.get("quantity")
     if quantity not in QUANTITIES:
-        raise CalibrationError(f"{where}.quantity: one of {QUANTITIES}, got {quantity!r}")
+        raise CalibrationError(f"{where}.quantity: one of {(*QUANTITIES, *EXPANDING)}, "
+                               f"got {quantity!r}")
+    if "points" in data:
+        raise CalibrationError(f"{where}.points: only for {tuple(EXPANDING)}")
     sigma = _num(data.get("sigma"), f"{where}.sigma")
     if sigma <= 0:
         raise CalibrationError(f"{where}.sigma: must be > 0")
@@ -186,19 +248,34 @@ def _target(data: Any, where: str, base_dir: Path | None = None) -> Target:
     record = {}
     if quantity in RECORD_QUANTITIES:
         record = _record_fields(data, where, base_dir)
+        if quantity == "psd_level":
+            record["frequency_hz"] = _num(data.get("frequency_hz"), f"{where}.frequency_hz")
+            if record["frequency_hz"] <= 0.0:
+                raise CalibrationError(f"{where}.frequency_hz: > 0")
+        if quantity == "sample":
+            record["time_s"] = _num(data.get("time_s"), f"{where}.time_s")
+            if not record["settle"] <= record["time_s"] <= record["duration"]:
+                raise CalibrationError(f"{where}.time_s: within settle … duration")
         if "bag" in record:
             if "value" in data:
                 raise CalibrationError(f"{where}: give a value or a bag to measure it from, "
                                        "not both")
-            value, rate = _measured(record.pop("bag"), record.pop("window"), quantity,
-                                    record, where)
-            record["bag"] = record.pop("bag_name")
-            data = {**data, "value": value, "source": data.get("source") or f"bag {record['bag']}"}
+            if measured is None:
+                measured = (*_bag_window(record["bag"], record["window"], record["channel"],
+                                         where), record["bag_name"])
+            x, rate, name = measured
+            record.pop("window")
+            record.pop("bag_name")
+            record["bag"] = name
             record["sample_rate"] = rate
-    elif set(data) & {"channel", "duration", "settle", "band_hz", "cam_amplitude_deg",
-                      "cam_frequency_hz", "bag", "window_s"}:
-        raise CalibrationError(f"{where}: channel, duration, settle, band_hz, cam_*, bag and "
-                               f"window_s belong to the record quantities {RECORD_QUANTITIES}")
+            value = record_feature(quantity, x, rate, _Fields(record))
+            data = {**data, "value": value, "source": data.get("source") or f"bag {name}"}
+        else:
+            record.pop("window", None)
+            record.pop("bag_name", None)
+    elif set(data) & RECORD_KEYS:
+        raise CalibrationError(f"{where}: {sorted(set(data) & RECORD_KEYS)} belong to the "
+                               f"record quantities {RECORD_QUANTITIES}")
     return Target(quantity, _num(data.get("value"), f"{where}.value"), sigma,
                   str(data.get("source", "")), str(data.get("mode", "")),
                   _num(data.get("airspeed", 0.0), f"{where}.airspeed"),
@@ -259,7 +336,19 @@ def record_feature(quantity: str, x: np.ndarray, sample_rate: float, target: Any
     if x.size < 64 or not np.all(np.isfinite(x)):
         raise CalibrationError(f"{target.channel}: {x.size} samples, or non-finite ones: "
                                "too short a record for its spectrum")
+    degrees = target.channel in ANGLE_CHANNELS
+    if quantity == "sample":
+        k = int(round((target.time_s - target.settle) * sample_rate))
+        if not 0 <= k < x.size:
+            raise CalibrationError(f"{target.channel}: t = {target.time_s:g} s is outside the "
+                                   "record")
+        return float(math.degrees(x[k]) if degrees else x[k])
     freq, psd = power_spectrum(x - x.mean(), sample_rate)
+    if quantity == "psd_level":
+        level = float(np.interp(target.frequency_hz, freq, psd))
+        if not level > 0.0:
+            raise CalibrationError(f"{target.channel}: no power at {target.frequency_hz:g} Hz")
+        return math.log10(level)
     low, high = target.band_hz
     peak = dominant_peak(freq, psd, fmin=low, fmax=high)
     if peak is None:
@@ -268,35 +357,37 @@ def record_feature(quantity: str, x: np.ndarray, sample_rate: float, target: Any
         return float(peak.frequency)
     bounds = peak_bounds(x, sample_rate, peak.frequency)
     amplitude = 0.5 * (bounds.mean_upper - bounds.mean_lower)
-    return float(math.degrees(amplitude) if target.channel in ANGLE_CHANNELS else amplitude)
+    return float(math.degrees(amplitude) if degrees else amplitude)
 
 
-def _measured(path: Path, window: tuple[float, float] | None, quantity: str,
-              record: dict[str, Any], where: str) -> tuple[float, float]:
-    """(the feature, the sample rate [Hz]) of the bag's channel, within ``window``."""
+class _Fields:
+    """A record target's fields from a mapping (what record_feature reads)."""
+
+    def __init__(self, record: Mapping[str, Any]) -> None:
+        self.__dict__.update(record)
+
+
+def _bag_window(path: Path, window: tuple[float, float] | None, channel: str,
+                where: str) -> tuple[np.ndarray, float]:
+    """(the samples, the sample rate [Hz]) of the bag's channel, within ``window``."""
     from blade_analysis.bagio import BagError, read_measurements
 
     try:
         measured = read_measurements(path)
     except (BagError, OSError) as exc:
         raise CalibrationError(f"{where}.bag: {exc}") from exc
-    if record["channel"] not in measured.channels:
-        raise CalibrationError(f"{where}.channel: {record['channel']!r} is not in {path} "
+    if channel not in measured.channels:
+        raise CalibrationError(f"{where}.channel: {channel!r} is not in {path} "
                                f"(it has {measured.channels})")
     stamps = measured.stamps
-    x = measured.channel(record["channel"])
+    x = measured.channel(channel)
     if stamps.size < 64:
         raise CalibrationError(f"{where}.bag: {stamps.size} samples, too few")
     rate = round(1.0 / float(np.median(np.diff(stamps))), 3)
     if window is not None:
         keep = (stamps - stamps[0] >= window[0] - 1e-9) & (stamps - stamps[0] <= window[1] + 1e-9)
         x = x[keep]
-
-    class _Probe:       # the fields record_feature reads
-        channel = record["channel"]
-        band_hz = record["band_hz"]
-
-    return record_feature(quantity, x, rate, _Probe), rate
+    return x, rate
 
 
 def calibration_from_dict(data: Any, base_dir: str | Path | None = None) -> CalibrationSpec:
@@ -350,12 +441,12 @@ def calibration_from_dict(data: Any, base_dir: str | Path | None = None) -> Cali
             prior = (mean, std)
         parameters.append(Parameter(str(name), lower, upper, initial, prior))
     base = None if base_dir is None else Path(base_dir)
-    targets = tuple(_target(t, f"targets[{i}]", base)
-                    for i, t in enumerate(data.get("targets") or []))
+    targets = tuple(t for i, entry in enumerate(data.get("targets") or [])
+                    for t in _targets(entry, f"targets[{i}]", base))
     if not targets:
         raise CalibrationError("targets: at least one")
-    held = tuple(_target(t, f"held_out[{i}]", base)
-                 for i, t in enumerate(data.get("held_out") or []))
+    held = tuple(t for i, entry in enumerate(data.get("held_out") or [])
+                 for t in _targets(entry, f"held_out[{i}]", base))
     channels = output_channel_names(load_blade(blade, overrides).instruments)
     for t in (*targets, *held):
         if t.quantity in RECORD_QUANTITIES and t.channel not in channels:

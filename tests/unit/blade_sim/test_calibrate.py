@@ -196,3 +196,44 @@ def test_record_keys_are_refused_on_other_quantities():
     with pytest.raises(CalibrationError, match="record quantities"):
         _spec(targets=[{"quantity": "flutter_speed", "value": 25.0, "sigma": 0.1,
                         "channel": "tip_twist"}])
+
+
+@pytest.mark.parametrize("quantity,points,sigma", [("spectrum", 24, 0.05),
+                                                   ("time_history", 80, 0.01)])
+def test_a_whole_spectrum_or_time_history_of_a_bag_is_fitted(quantity, points, sigma, tmp_path):
+    """Expanding bag targets: the bag's Welch spectrum (log₁₀ PSD at 24 lines in 5-40 Hz, σ 0.05
+    decade) or its time history (80 samples of the first 0.8 s, σ 0.01°) of the tip twist, each
+    point a target; the fit gives back K_φ = 2.4 N m/rad, and the model at the truth
+    reproduces every point exactly."""
+    _pluck_bag(tmp_path / "pluck20", 2.4, 20.0)
+    entry = {"quantity": quantity, "bag": "pluck20", "channel": "tip_twist", "sigma": sigma,
+             "points": points, "airspeed": 20.0, "initial_root_pitch_deg": 1.0,
+             "duration": 4.0 if quantity == "spectrum" else 0.8, "settle": 0.0,
+             "band_hz": [5.0, 40.0]}
+    if quantity == "time_history":
+        entry["window_s"] = [0.0, 0.8]
+    spec = calibration_from_dict(
+        {"blade": "model_II", "starts": 0,
+         "parameters": {"root.pitch_stiffness": {"bounds": [1.8, 3.0]}},
+         "targets": [entry]}, base_dir=tmp_path)
+    assert len(spec.targets) == points
+    each = {"spectrum": "psd_level", "time_history": "sample"}[quantity]
+    assert {t.quantity for t in spec.targets} == {each}
+    measured = [t.value for t in spec.targets]
+    assert list(evaluate(spec, [2.4], spec.targets)) == measured
+    result = calibrate(spec)
+    fitted = result.as_dict()["parameters"][0]
+    assert fitted["value"] == pytest.approx(2.4, rel=2e-3)
+    assert fitted["interval_90"][0] <= 2.4 <= fitted["interval_90"][1]
+
+
+def test_expanding_targets_need_a_bag_and_valid_points(tmp_path):
+    for entry, message in (({"quantity": "spectrum", "sigma": 0.1}, "measured from a bag"),
+                           ({"quantity": "time_history", "sigma": 0.1, "bag": "b",
+                             "points": 1}, "points"),
+                           ({"quantity": "psd_level", "sigma": 0.1, "value": 1.0,
+                             "frequency_hz": 10.0, "points": 3}, "only for")):
+        with pytest.raises(CalibrationError, match=message):
+            calibration_from_dict({"blade": "model_II",
+                                   "parameters": {"root.pitch_stiffness": {"bounds": [1.5, 3.5]}},
+                                   "targets": [entry]}, base_dir=tmp_path)
