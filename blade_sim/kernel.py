@@ -479,35 +479,30 @@ def _modal_force(km: KernelModel, ydot: FloatArray, z: FloatArray, out: FloatArr
 
 
 @njit(**_INLINE)
-def _to_physical(km: KernelModel, z: FloatArray, y: FloatArray) -> None:
-    """(q, q̇) = (X η, X η̇) into the first 6N entries of ``y``."""
-    n3 = 3 * km.n
-    shapes = km.modal_shapes
+def _pair_product(matrix: FloatArray, source: FloatArray, out: FloatArray, n3: int) -> None:
+    """The two halves of the first 6N entries, each times ``matrix``: out[:3N] = A source[:3N]
+    and out[3N:6N] = A source[3N:6N] (displacements and velocities alike)."""
     for i in range(n3):
         acc_q = 0.0
         acc_v = 0.0
         for j in range(n3):
-            x = shapes[i, j]
-            acc_q += x * z[j]
-            acc_v += x * z[n3 + j]
-        y[i] = acc_q
-        y[n3 + i] = acc_v
+            a = matrix[i, j]
+            acc_q += a * source[j]
+            acc_v += a * source[n3 + j]
+        out[i] = acc_q
+        out[n3 + i] = acc_v
+
+
+@njit(**_INLINE)
+def _to_physical(km: KernelModel, z: FloatArray, y: FloatArray) -> None:
+    """(q, q̇) = (X η, X η̇) into the first 6N entries of ``y``."""
+    _pair_product(km.modal_shapes, z, y, 3 * km.n)
 
 
 @njit(**_INLINE)
 def _to_modal(km: KernelModel, y: FloatArray, z: FloatArray) -> None:
     """(η, η̇) = Xᵀ M (q, q̇)."""
-    n3 = 3 * km.n
-    projection = km.modal_projection
-    for j in range(n3):
-        acc_q = 0.0
-        acc_v = 0.0
-        for i in range(n3):
-            p = projection[j, i]
-            acc_q += p * y[i]
-            acc_v += p * y[n3 + i]
-        z[j] = acc_q
-        z[n3 + j] = acc_v
+    _pair_product(km.modal_projection, y, z, 3 * km.n)
 
 
 @njit(**_INLINE)

@@ -318,35 +318,31 @@ def _rk4_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, h: float, e
 
 
 @njit(**_INLINE)
+def _pair_product_batch(matrix: FloatArray, source: FloatArray, out: FloatArray, n3: int,
+                        width: int) -> None:
+    """kernel._pair_product of every column: out[:3N] = A source[:3N], out[3N:6N] = A
+    source[3N:6N]."""
+    for i in range(n3):
+        for b in range(width):
+            out[i, b] = 0.0
+            out[n3 + i, b] = 0.0
+        for j in range(n3):
+            a = matrix[i, j]
+            for b in range(width):
+                out[i, b] += a * source[j, b]
+                out[n3 + i, b] += a * source[n3 + j, b]
+
+
+@njit(**_INLINE)
 def _modal_batch(km: KernelModel, y: FloatArray, z: FloatArray, width: int) -> None:
     """(η, η̇) = Xᵀ M (q, q̇) of every column (kernel._to_modal)."""
-    n3 = 3 * km.n
-    projection = km.modal_projection
-    for j in range(n3):
-        for b in range(width):
-            z[j, b] = 0.0
-            z[n3 + j, b] = 0.0
-        for i in range(n3):
-            p = projection[j, i]
-            for b in range(width):
-                z[j, b] += p * y[i, b]
-                z[n3 + j, b] += p * y[n3 + i, b]
+    _pair_product_batch(km.modal_projection, y, z, 3 * km.n, width)
 
 
 @njit(**_INLINE)
 def _physical_batch(km: KernelModel, z: FloatArray, y: FloatArray, width: int) -> None:
     """(q, q̇) = X (η, η̇) of every column into the first 6N rows of ``y`` (kernel._to_physical)."""
-    n3 = 3 * km.n
-    shapes = km.modal_shapes
-    for i in range(n3):
-        for b in range(width):
-            y[i, b] = 0.0
-            y[n3 + i, b] = 0.0
-        for j in range(n3):
-            x = shapes[i, j]
-            for b in range(width):
-                y[i, b] += x * z[j, b]
-                y[n3 + i, b] += x * z[n3 + j, b]
+    _pair_product_batch(km.modal_shapes, z, y, 3 * km.n, width)
 
 
 @njit(**_INLINE)
