@@ -523,6 +523,20 @@ def _add_force(table: FloatArray, column: int, force: FloatArray, n3: int, out: 
         out[n3 + j] += table[j, column + 1] * force[j]
 
 
+@njit(**_INLINE)
+def _etd_stage(km: KernelModel, table: FloatArray, start: FloatArray, force: FloatArray,
+               onera_rate: FloatArray, c: float, y: FloatArray, modal: FloatArray,
+               out: FloatArray) -> None:
+    """An ETDRK4 stage state into ``out``: the structure e^{Lh/2} ``start`` + (h/2)φ₁(Lh/2)
+    ``force`` (modal, kept in ``modal``), the ONERA states y + c·``onera_rate`` (L = 0)."""
+    n3 = 3 * km.n
+    _propagate(table, 0, start, n3, modal)
+    _add_force(table, 4, force, n3, modal)
+    _to_physical(km, modal, out)
+    for i in range(2 * n3, y.size):
+        out[i] = y[i] + c * onera_rate[i]
+
+
 @njit(**_JIT)
 def _step_core(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArray,
                out: FloatArray, stages: FloatArray, work: FloatArray, table: FloatArray) -> None:
@@ -548,32 +562,19 @@ def _step_core(km: KernelModel, U: float, y: FloatArray, h: float, exc: FloatArr
         if stage == 0:
             for i in range(size):
                 tmp[i] = y[i]
-        elif not exponential:
+        else:
             c = h if stage == 3 else 0.5 * h
             previous = stages[stage - 1]
-            for i in range(size):
-                tmp[i] = y[i] + c * previous[i]
-        else:
-            if stage == 1:      # a = e^{Lh/2} y + (h/2)φ₁ N(y)
-                _propagate(table, 0, z0, n3, za)
-                _add_force(table, 4, k1, n3, za)
-                _to_physical(km, za, tmp)
-                for i in range(s6, size):
-                    tmp[i] = y[i] + 0.5 * h * k1[i]
-            elif stage == 2:    # b = e^{Lh/2} y + (h/2)φ₁ N(a)
-                _propagate(table, 0, z0, n3, zs)
-                _add_force(table, 4, k2, n3, zs)
-                _to_physical(km, zs, tmp)
-                for i in range(s6, size):
-                    tmp[i] = y[i] + 0.5 * h * k2[i]
+            if not exponential:
+                for i in range(size):
+                    tmp[i] = y[i] + c * previous[i]
+            elif stage < 3:     # a = e^{Lh/2} y + (h/2)φ₁ N(y); b the same with N(a)
+                _etd_stage(km, table, z0, previous, previous, c, y, za if stage == 1 else zs,
+                           tmp)
             else:               # c = e^{Lh/2} a + (h/2)φ₁ (2N(b) − N(y)), formed in k4
                 for j in range(n3):
                     k4[j] = 2.0 * k3[j] - k1[j]
-                _propagate(table, 0, za, n3, zs)
-                _add_force(table, 4, k4, n3, zs)
-                _to_physical(km, zs, tmp)
-                for i in range(s6, size):
-                    tmp[i] = y[i] + h * k3[i]
+                _etd_stage(km, table, za, k4, k3, c, y, zs, tmp)
         e = 0 if stage == 0 else (2 if stage == 3 else 1)
         rate = stages[stage]
         rhs_into(km, U, tmp, exc[e, 0], exc[e, 1], exc[e, 2], out, work, exc[e, 3])

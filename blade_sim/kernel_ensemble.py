@@ -389,6 +389,20 @@ def _add_force_batch(table: FloatArray, column: int, force: FloatArray, n3: int,
             out[n3 + j, b] += p1 * force[j, b]
 
 
+@njit(**_INLINE)
+def _etd_stage_batch(km: KernelModel, table: FloatArray, start: FloatArray, force: FloatArray,
+                     onera_rate: FloatArray, c: float, y: FloatArray, modal: FloatArray,
+                     out: FloatArray, width: int) -> None:
+    """kernel._etd_stage of every column."""
+    n3 = 3 * km.n
+    _propagate_batch(table, 0, start, n3, modal, width)
+    _add_force_batch(table, 4, force, n3, modal, width)
+    _physical_batch(km, modal, out, width)
+    for i in range(2 * n3, y.shape[0]):
+        for b in range(width):
+            out[i, b] = y[i, b] + c * onera_rate[i, b]
+
+
 @njit(**_JIT)
 def _etd_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, h: float, exc: FloatArray,
                out: FloatArray, stages: FloatArray, mass: FloatArray, j_alpha: FloatArray,
@@ -405,22 +419,12 @@ def _etd_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, h: float, e
               exc[0, 3])
     _modal_force_batch(km, ydot, z0, n1, width)
     # a = e^{Lh/2} y + (h/2)φ₁ N(y)
-    _propagate_batch(table, 0, z0, n3, za, width)
-    _add_force_batch(table, 4, n1, n3, za, width)
-    _physical_batch(km, za, tmp, width)
-    for i in range(s6, size):
-        for b in range(width):
-            tmp[i, b] = y[i, b] + 0.5 * h * n1[i, b]
+    _etd_stage_batch(km, table, z0, n1, n1, 0.5 * h, y, za, tmp, width)
     rhs_batch(km, airspeed, tmp, exc[1, 0], exc[1, 1], exc[1, 2], ydot, mass, j_alpha, rows,
               exc[1, 3])
     _modal_force_batch(km, ydot, za, na, width)
     # b = e^{Lh/2} y + (h/2)φ₁ N(a)
-    _propagate_batch(table, 0, z0, n3, zs, width)
-    _add_force_batch(table, 4, na, n3, zs, width)
-    _physical_batch(km, zs, tmp, width)
-    for i in range(s6, size):
-        for b in range(width):
-            tmp[i, b] = y[i, b] + 0.5 * h * na[i, b]
+    _etd_stage_batch(km, table, z0, na, na, 0.5 * h, y, zs, tmp, width)
     rhs_batch(km, airspeed, tmp, exc[1, 0], exc[1, 1], exc[1, 2], ydot, mass, j_alpha, rows,
               exc[1, 3])
     _modal_force_batch(km, ydot, zs, nb, width)
@@ -428,12 +432,7 @@ def _etd_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, h: float, e
     for j in range(n3):
         for b in range(width):
             nc[j, b] = 2.0 * nb[j, b] - n1[j, b]
-    _propagate_batch(table, 0, za, n3, zs, width)
-    _add_force_batch(table, 4, nc, n3, zs, width)
-    _physical_batch(km, zs, tmp, width)
-    for i in range(s6, size):
-        for b in range(width):
-            tmp[i, b] = y[i, b] + h * nb[i, b]
+    _etd_stage_batch(km, table, za, nc, nb, h, y, zs, tmp, width)
     rhs_batch(km, airspeed, tmp, exc[2, 0], exc[2, 1], exc[2, 2], ydot, mass, j_alpha, rows,
               exc[2, 3])
     _modal_force_batch(km, ydot, zs, nc, width)
