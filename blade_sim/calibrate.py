@@ -57,7 +57,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -192,8 +192,8 @@ def _targets(data: Any, where: str, base_dir: Path | None = None) -> list[Target
         raise CalibrationError(f"{where}.points: an integer 2 … {MAX_POINTS}, got {points!r}")
     each = EXPANDING[data["quantity"]]
     base = {k: v for k, v in data.items() if k != "points"}
-    record = _record_fields(data, where, base_dir)
-    x, rate = _bag_window(record["bag"], record["window"], record["channel"], where)
+    record, bag = _record_fields(data, where, base_dir)
+    x, rate = _bag_window(bag, record["channel"], where)
     if each == "psd_level":
         from blade_analysis.spectra import power_spectrum
 
@@ -210,14 +210,12 @@ def _targets(data: Any, where: str, base_dir: Path | None = None) -> list[Target
         length = min(x.size, int(round((record["duration"] - record["settle"]) * rate)) + 1)
         chosen = np.unique(np.round(np.linspace(0, length - 1, min(points, length))).astype(int))
         keys = [{"time_s": record["settle"] + float(j) / rate} for j in chosen]
-    source = data.get("source") or f"bag {record['bag_name']}"
-    return [_target({**base, **key, "quantity": each, "source": source}, f"{where}[{i}]",
-                    base_dir, measured=(x, rate, record["bag_name"]))
-            for i, key in enumerate(keys)]
+    return [_target({**base, **key, "quantity": each}, f"{where}[{i}]", base_dir,
+                    measured=(x, rate)) for i, key in enumerate(keys)]
 
 
 def _target(data: Any, where: str, base_dir: Path | None = None,
-            measured: tuple[np.ndarray, float, str] | None = None) -> Target:
+            measured: tuple[np.ndarray, float] | None = None) -> Target:
     if not isinstance(data, Mapping):
         raise CalibrationError(f"{where}: a mapping")
     known = {"quantity", "value", "sigma", "source", "mode", "airspeed", "setting_angle_deg",
@@ -245,9 +243,10 @@ def _target(data: Any, where: str, base_dir: Path | None = None,
         if not (0 < start < stop and step > 0 and (stop - start) / step <= 400):
             raise CalibrationError(f"{where}.speeds: 0 < start < stop, step > 0, ≤ 400 points")
         grid = tuple(float(u) for u in np.arange(start, stop + 0.5 * step, step))
-    record = {}
+    record: dict[str, Any] = {}
+    bag = None
     if quantity in RECORD_QUANTITIES:
-        record = _record_fields(data, where, base_dir)
+        record, bag = _record_fields(data, where, base_dir)
         if quantity == "psd_level":
             record["frequency_hz"] = _num(data.get("frequency_hz"), f"{where}.frequency_hz")
             if record["frequency_hz"] <= 0.0:
@@ -256,27 +255,18 @@ def _target(data: Any, where: str, base_dir: Path | None = None,
             record["time_s"] = _num(data.get("time_s"), f"{where}.time_s")
             if not record["settle"] <= record["time_s"] <= record["duration"]:
                 raise CalibrationError(f"{where}.time_s: within settle … duration")
-        if "bag" in record:
+        if bag is not None:
             if "value" in data:
                 raise CalibrationError(f"{where}: give a value or a bag to measure it from, "
                                        "not both")
-            if measured is None:
-                measured = (*_bag_window(record["bag"], record["window"], record["channel"],
-                                         where), record["bag_name"])
-            x, rate, name = measured
-            record.pop("window")
-            record.pop("bag_name")
-            record["bag"] = name
-            record["sample_rate"] = rate
-            value = record_feature(quantity, x, rate, _Fields(record))
-            data = {**data, "value": value, "source": data.get("source") or f"bag {name}"}
-        else:
-            record.pop("window", None)
-            record.pop("bag_name", None)
+            x, rate = measured if measured is not None else _bag_window(bag, record["channel"],
+                                                                          where)
+            record.update(bag=bag.name, sample_rate=rate)
+            data = {**data, "value": 0.0, "source": data.get("source") or f"bag {bag.name}"}
     elif set(data) & RECORD_KEYS:
         raise CalibrationError(f"{where}: {sorted(set(data) & RECORD_KEYS)} belong to the "
                                f"record quantities {RECORD_QUANTITIES}")
-    return Target(quantity, _num(data.get("value"), f"{where}.value"), sigma,
+    target = Target(quantity, _num(data.get("value"), f"{where}.value"), sigma,
                   str(data.get("source", "")), str(data.get("mode", "")),
                   _num(data.get("airspeed", 0.0), f"{where}.airspeed"),
                   _num(data.get("setting_angle_deg", 0.0), f"{where}.setting_angle_deg"),
@@ -285,10 +275,23 @@ def _target(data: Any, where: str, base_dir: Path | None = None,
                   dict(data.get("overrides") or {}), grid,
                   _num(data.get("initial_root_pitch_deg", 1.0), f"{where}.initial_root_pitch_deg"),
                   **record)
+    if bag is None:
+        return target
+    return replace(target, value=record_feature(quantity, x, rate, target))
 
 
-def _record_fields(data: Mapping, where: str, base_dir: Path | None) -> dict[str, Any]:
-    """The record-target keys of ``data``, validated (``bag`` resolved against ``base_dir``)."""
+@dataclass(frozen=True)
+class _BagSource:
+    """Where a record target's measured value comes from."""
+
+    path: Path                              # resolved against the calibration file's folder
+    name: str                               # as written in the file
+    window: tuple[float, float] | None      # s from the bag's first sample
+
+
+def _record_fields(data: Mapping, where: str, base_dir: Path | None
+                   ) -> tuple[dict[str, Any], _BagSource | None]:
+    """The record-target fields of ``data`` (Target keywords), validated, and its bag."""
     out: dict[str, Any] = {"channel": str(data.get("channel", "root_pitch"))}
     for key, default in (("duration", 8.0), ("settle", 4.0), ("cam_amplitude_deg", 0.0),
                          ("cam_frequency_hz", 0.0)):
@@ -306,25 +309,24 @@ def _record_fields(data: Mapping, where: str, base_dir: Path | None) -> dict[str
     if not 0.0 <= low < high:
         raise CalibrationError(f"{where}.band_hz: 0 ≤ low < high")
     out["band_hz"] = (low, high)
-    if "bag" in data:
-        path = Path(str(data["bag"]))
-        if not path.is_absolute() and base_dir is not None:
-            path = base_dir / path
-        out["bag"] = path
-        out["bag_name"] = str(data["bag"])
-        out["window"] = None
+    if "bag" not in data:
         if "window_s" in data:
-            window = data["window_s"]
-            if not isinstance(window, Sequence) or len(window) != 2:
-                raise CalibrationError(f"{where}.window_s: [start, stop] s from the bag's "
-                                       "first sample")
-            start, stop = (_num(v, f"{where}.window_s") for v in window)
-            if not 0.0 <= start < stop:
-                raise CalibrationError(f"{where}.window_s: 0 ≤ start < stop")
-            out["window"] = (start, stop)
-    elif "window_s" in data:
-        raise CalibrationError(f"{where}.window_s: only with a bag")
-    return out
+            raise CalibrationError(f"{where}.window_s: only with a bag")
+        return out, None
+    path = Path(str(data["bag"]))
+    if not path.is_absolute() and base_dir is not None:
+        path = base_dir / path
+    window = None
+    if "window_s" in data:
+        given = data["window_s"]
+        if not isinstance(given, Sequence) or len(given) != 2:
+            raise CalibrationError(f"{where}.window_s: [start, stop] s from the bag's "
+                                   "first sample")
+        start, stop = (_num(v, f"{where}.window_s") for v in given)
+        if not 0.0 <= start < stop:
+            raise CalibrationError(f"{where}.window_s: 0 ≤ start < stop")
+        window = (start, stop)
+    return out, _BagSource(path, str(data["bag"]), window)
 
 
 def record_feature(quantity: str, x: np.ndarray, sample_rate: float, target: Any) -> float:
@@ -360,18 +362,11 @@ def record_feature(quantity: str, x: np.ndarray, sample_rate: float, target: Any
     return float(math.degrees(amplitude) if degrees else amplitude)
 
 
-class _Fields:
-    """A record target's fields from a mapping (what record_feature reads)."""
-
-    def __init__(self, record: Mapping[str, Any]) -> None:
-        self.__dict__.update(record)
-
-
-def _bag_window(path: Path, window: tuple[float, float] | None, channel: str,
-                where: str) -> tuple[np.ndarray, float]:
-    """(the samples, the sample rate [Hz]) of the bag's channel, within ``window``."""
+def _bag_window(bag: _BagSource, channel: str, where: str) -> tuple[np.ndarray, float]:
+    """(the samples, the sample rate [Hz]) of the bag's channel, within its window."""
     from blade_analysis.bagio import BagError, read_measurements
 
+    path, window = bag.path, bag.window
     try:
         measured = read_measurements(path)
     except (BagError, OSError) as exc:
@@ -440,14 +435,14 @@ def calibration_from_dict(data: Any, base_dir: str | Path | None = None) -> Cali
                 raise CalibrationError(f"{where}.prior: [mean, std] with std > 0")
             prior = (mean, std)
         parameters.append(Parameter(str(name), lower, upper, initial, prior))
-    base = None if base_dir is None else Path(base_dir)
+    folder = None if base_dir is None else Path(base_dir)
     targets = tuple(t for i, entry in enumerate(data.get("targets") or [])
-                    for t in _targets(entry, f"targets[{i}]", base))
+                    for t in _targets(entry, f"targets[{i}]", folder))
     if not targets:
         raise CalibrationError("targets: at least one")
     held = tuple(t for i, entry in enumerate(data.get("held_out") or [])
-                 for t in _targets(entry, f"held_out[{i}]", base))
-    channels = output_channel_names(load_blade(blade, overrides).instruments)
+                 for t in _targets(entry, f"held_out[{i}]", folder))
+    channels = output_channel_names(base.instruments)
     for t in (*targets, *held):
         if t.quantity in RECORD_QUANTITIES and t.channel not in channels:
             raise CalibrationError(f"channel {t.channel!r}: one of {channels}")
