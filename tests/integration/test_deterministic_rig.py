@@ -106,11 +106,17 @@ def test_the_analyzer_starts_afresh_when_time_jumps_back(ros, tmp_path):
                                            itf.STATUS_QOS)
         analyzer = second.add(AnalyzerNode, use_sim_time=True, window=1.0, update_period=0.5,
                               point_analysis=False)
+        # the probe must hear the first update (volatile QoS): wait for the match
+        assert second.spin_until(lambda: analyzer.pub_metrics.get_subscription_count() == 1,
+                                 10.0)
         for _ in range(2):
             replay = second.add(ReplayNode, bag=str(bag), rate_factor=1.0,
                                 wait_for_subscribers=1)
             assert second.spin_until(lambda r=replay: r.finished, 30.0)
-            second.spin_for(0.5)
+            heard = -1
+            while len(updates) != heard:   # until the last update of the pass is in
+                heard = len(updates)
+                second.spin_for(1.0)
             second.remove(replay)
             assert analyzer.stream.rolling.gaps == 0      # a precondition: nothing lost in the replay
         assert analyzer.resets == 1
