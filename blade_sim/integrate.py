@@ -134,6 +134,11 @@ class SimulationResult:
         return simulated / self.wall_time if self.wall_time > 0 else math.inf
 
 
+class _NonFiniteStep(Exception):
+    """A partial step of the band-edge search gave a non-finite state (the caller reports the
+    divergence; brentq would raise a bare ValueError)."""
+
+
 def _evaluate(signal: object, times: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """(x, ẋ, ẍ) of an excitation signal at many times: vectorised when it offers ``evaluate``."""
     if signal is None:
@@ -361,10 +366,16 @@ class Integrator:
             t_here, y_here = t, y
 
             def g_at(tau: float, i: int) -> float:
-                return float(switching(t_here + tau, self._rk4(t_here, y_here, tau))[i])
+                value = float(switching(t_here + tau, self._rk4(t_here, y_here, tau))[i])
+                if not math.isfinite(value):
+                    raise _NonFiniteStep
+                return value
 
-            tau = min(brentq(g_at, 0.0, remaining, args=(int(i),), xtol=1e-13 * h + 1e-15)
-                      for i in crossed)
+            try:
+                tau = min(brentq(g_at, 0.0, remaining, args=(int(i),), xtol=1e-13 * h + 1e-15)
+                          for i in crossed)
+            except _NonFiniteStep:     # the state blows up within the step: a divergence
+                return np.full_like(y, np.nan)
             y = self._rk4(t, y, tau)
             t += tau
             remaining -= tau

@@ -49,6 +49,9 @@ FloatArray = NDArray[np.float64]
 
 #: Samples per white-noise generator of the gusts.
 GUST_CHUNK = 1024
+#: Distance from a sample instant, in sample periods, within which a time is that sample (the
+#: stage times (k + c)·h of the integrator differ from k/f_s by a few ulp, never by this much).
+SAMPLE_SNAP = 1e-9
 #: Largest turbulence intensity accepted (σ/U).
 MAX_INTENSITY = 0.2
 _SQRT3 = math.sqrt(3.0)
@@ -211,9 +214,31 @@ class SampledGust:
         assert self._first + self._values.size == end
 
     def evaluate(self, times: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """w_g at ``times`` [s]: the stored sample where a time is a sample instant (within
+        :data:`SAMPLE_SNAP` of a sample period), else linear between the two samples around it.
+
+        Computed from the sample index alone, so a value never depends on how many samples are
+        stored beyond it: the rig's chunks end at a sample, where the stage times of the last
+        step land (in floating point) a hair before or after that sample, and an interpolation
+        over the stored grid (``np.interp``) then clamped to the last value in one cut and
+        extrapolated into the next period in another, which broke cut-invariance (issue 25).
+        """
         t = np.asarray(times, dtype=float)
-        grid = (self._first + np.arange(self._values.size)) / self.fs
-        w = np.interp(t, grid, self._values)
+        position = t * self.fs
+        nearest = np.rint(position)
+        on_sample = np.abs(position - nearest) <= SAMPLE_SNAP
+        below = np.where(on_sample, nearest, np.floor(position)).astype(np.int64)
+        fraction = np.where(on_sample, 0.0, position - below)
+        local = below - self._first
+        needed = local + (fraction > 0.0)
+        if t.size and (local.min() < 0 or needed.max() >= self._values.size):
+            raise SimulationError(
+                f"gust wanted at t = {float(t.min()):.6f}..{float(t.max()):.6f} s, outside the "
+                f"stored samples {self._first}..{self._first + self._values.size - 1}")
+        upper = np.minimum(local + 1, self._values.size - 1)
+        low_values = self._values[local]
+        w = np.where(fraction > 0.0,
+                     low_values + fraction * (self._values[upper] - low_values), low_values)
         zero = np.zeros_like(w)
         return w, zero, zero
 

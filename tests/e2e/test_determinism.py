@@ -3,7 +3,8 @@ with each node in its own process; every bag is re-simulated identically by ``ba
 bag with one sample altered is caught at that sample.
 
 The campaign touches everything a run depends on: plucks, a cam sine, a shake-table sine, a
-per-point θ₀, sensor noise, a tunnel ramp, a safety trip and its release, and the stop.
+per-point θ₀, sensor noise, tunnel turbulence, a tunnel ramp, a safety trip and its release,
+and the stop.
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ blade: model_II
 setting_angle_deg: 2.0
 aerodynamics: {stall: true}
 rate_factor: 2.0
-tunnel: {ramp_rate: 20.0, initial_airspeed: 12.0}
+tunnel: {ramp_rate: 20.0, initial_airspeed: 12.0,
+         turbulence: {intensity: 0.003, length_scale: 0.2, seed: 5}}
 sensors: {noise_angle: 1.0e-4, noise_deflection: 1.0e-5}
 safety: {twist_limit_deg: 3.5, on_abort: continue}
 points:

@@ -112,6 +112,60 @@ def test_how_the_run_is_cut_does_not_matter(model_ii, reference, rng):
     assert np.array_equal(got.view(np.uint64), reference.view(np.uint64))
 
 
+def test_random_cuts_do_not_matter_with_every_option_on(model_ii, rng):
+    """Turbulence, freeplay, stall, geometric nonlinearity, sensor noise, plucks, a cam sine, a
+    table sine and tunnel ramps, all at once: the run cut at random gives the samples of the
+    run in one call, bit for bit (issue 25: with turbulence on, a cut at sample 174 changed
+    sample 175)."""
+    from blade_sim import load_blade
+    from blade_sim.turbulence import Turbulence
+
+    config = _config(load_blade("model_II", {"root.freeplay_half_width": math.radians(0.75)}),
+                     setting_angle=math.radians(5.0), stall=True, geometric_nonlinearity=True,
+                     turbulence=Turbulence(0.01, 0.2, seed=4))
+
+    # the programme without its stop: ramped down to rest, the stalled, freeplay blade at
+    # θ₀ = 5° diverges below 1 m/s (the ONERA states at a vanishing airspeed), which is not
+    # what this test is about
+    schedule = CommandSchedule.from_programme(PROGRAMME, 0, stop_at_end=False)
+    samples = 3600
+
+    def run(cuts: list[int] | None) -> np.ndarray:
+        rig = Rig(config)
+        for item in _items(schedule, 0, 10 * S):
+            rig.schedule(item)
+        pieces, k = [], 0
+        while rig.index < samples:
+            step = samples if cuts is None else cuts[k % len(cuts)]
+            pieces.append(rig.advance(min(step, samples - rig.index)).values)
+            k += 1
+        assert rig.trips == 0 and rig.integrator.freeplay_crossings > 20
+        return np.concatenate(pieces)
+
+    whole = run(None)
+    for trial in range(3):
+        cuts = [int(c) for c in rng.integers(1, 700, size=int(rng.integers(1, 6)))]
+        got = run(cuts)
+        assert got.shape == whole.shape, cuts
+        differ = np.flatnonzero(np.any(got.view(np.uint64) != whole.view(np.uint64), axis=1))
+        assert differ.size == 0, f"cuts {cuts}: first difference at sample {differ[0] + 1}"
+
+
+def test_a_state_that_blows_up_inside_a_freeplay_event_search_is_a_divergence(model_ii):
+    """The stalled freeplay blade at θ₀ = 5°, ramped down to rest at the end of the programme,
+    blows up below 1 m/s inside the band-edge search of the Python event path: that is a
+    divergence (the interlock trips, the run ends at rest, every sample finite), not a bare
+    ValueError from brentq out of ``advance``."""
+    from blade_sim import load_blade
+
+    rig = Rig(_config(load_blade("model_II", {"root.freeplay_half_width": math.radians(0.75)}),
+                      setting_angle=math.radians(5.0)))
+    for item in _items(_schedule(), 0, 10 * S):
+        rig.schedule(item)
+    out = rig.advance(100_000)
+    assert rig.finished and np.all(np.isfinite(out.values))
+
+
 def test_a_late_command_is_applied_at_the_next_sample_and_counted(model_ii):
     rig = Rig(_config(model_ii))
     rig.advance(500)                                        # t = 0.5 s
