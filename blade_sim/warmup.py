@@ -1,37 +1,185 @@
-"""Compile the numba kernels once, into numba's on-disk cache next to the installed package.
+"""The compiled kernels: load them from numba's on-disk cache, or compile them, and say so.
 
-The first run of a fresh install otherwise spends about a minute compiling
-(:mod:`blade_sim.kernel`, :mod:`blade_sim.kernel_ensemble`); ``tools/bootstrap.sh`` runs this
-after installing, so tests, nodes and benchmarks start with compiled kernels.
+numba compiles a kernel on its first call in a process and caches the machine code next to the
+installed package (or in ``NUMBA_CACHE_DIR``), keyed by the source and the CPU. A later process
+loads it in a fraction of a second; the first one compiles for tens of seconds (more on a slow
+machine), which must not look like a hang. So:
 
-Run:  python -P -m blade_sim.warmup   (-P: import the installed package, not a checkout in the
-      current directory, whose cache would not serve the installed one)
+* :func:`compiling` wraps the first call of a kernel family in a process: when the cache does
+  not hold it (:func:`is_cached`), it prints at once what it is doing ("compiling the
+  single-trajectory kernel, first run only …"), then the elapsed time every
+  :data:`PROGRESS_PERIOD` s, then how long it took. With the cache warm it prints nothing.
+  :class:`blade_sim.integrate.Integrator`, :func:`~blade_sim.integrate.simulate_ensemble` and
+  :func:`~blade_sim.stability.jacobian` call it, so every command and node reports its own
+  compilation;
+* :func:`load` loads (or compiles) the families a program needs *before* it starts anything
+  else (the simulator node does, before ``rclpy.init``: a Ctrl-C while compiling then ends the
+  process cleanly instead of interrupting rclpy halfway);
+* ``python -P -m blade_sim.warmup [FAMILY ...]`` is what ``tools/bootstrap.sh`` runs after the
+  install: each family in a process of its own, at the same time (the families share no
+  compiled code that matters: two cores compile them in the time of the longer one). ``./run.sh``
+  asks only for the single-trajectory kernel (a campaign needs no ensemble); the test extra
+  asks for all of them.
+
+Compile times (benchmarks/RESULTS.md, "First compilation"): the single-trajectory kernel
+with the Jacobian about 28 s, the ensemble about 26 s on its own, on the machine of those figures.
 """
 
 from __future__ import annotations
 
+import argparse
 import math
+import os
+import subprocess
+import sys
+import threading
 import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
-from .integrate import simulate, simulate_ensemble
-from .params import load_blade
-from .stability import jacobian
-from .system import BladeSystem, OperatingPoint
+__all__ = ["FAMILIES", "PROGRESS_PERIOD", "compiling", "is_cached", "load", "main"]
+
+#: Seconds between the progress lines of a compilation.
+PROGRESS_PERIOD = 15.0
+
+#: The kernel families: (what a user is told, the dispatchers whose cache tells whether it is
+#: compiled). Each is compiled by its first call; see :func:`_touch`.
+FAMILIES: dict[str, str] = {
+    "single": "the single-trajectory kernel (one run, the rig, the Jacobian)",
+    "ensemble": "the ensemble kernel (sweeps, maps, calibration)",
+}
+
+_announced: set[str] = set()
+_lock = threading.Lock()
 
 
-def main() -> None:
-    """Touch every compiled entry point with a tiny case (freeplay, so the event code too)."""
-    start = time.perf_counter()
+def _dispatchers(family: str) -> list:
+    from . import kernel, kernel_ensemble, turbulence
+
+    if family == "single":
+        return [kernel.integrate_block, kernel.rhs_jacobian, turbulence._advance_filters]  # noqa: SLF001
+    if family == "ensemble":
+        return [kernel_ensemble.integrate_batch]
+    raise ValueError(f"unknown kernel family {family!r}; choose from {sorted(FAMILIES)}")
+
+
+def is_cached(family: str) -> bool | None:
+    """Whether numba's cache holds ``family``'s kernels for this source and this CPU (None if
+    that cannot be told: numba's cache internals changed)."""
+    try:
+        from numba.core.registry import cpu_target
+
+        magic = cpu_target.target_context.codegen().magic_tuple()
+        for dispatcher in _dispatchers(family):
+            if dispatcher.signatures:       # compiled (or loaded) in this process already
+                continue
+            index = dispatcher._cache._cache_file._load_index()  # noqa: SLF001
+            if not any(len(key) > 1 and key[1] == magic for key in index):
+                return False
+        return True
+    except Exception:  # noqa: BLE001  (a private API: say "don't know" rather than fail)
+        return None
+
+
+def _stderr(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+@contextmanager
+def compiling(family: str, echo: Callable[[str], None] = _stderr) -> Iterator[None]:
+    """Around the first call of ``family``'s kernels in this process: when they must be
+    compiled, say so at once, every :data:`PROGRESS_PERIOD` s, and at the end."""
+    with _lock:
+        first = family not in _announced
+        _announced.add(family)
+    if not first or is_cached(family) is not False:
+        yield
+        return
+    what = FAMILIES[family]
+    echo(f"blade_sim: compiling {what}, first run only (numba caches it; under a minute on a "
+         "2-core machine, longer on a slower or busy one) …")
+    start = time.monotonic()
+    done = threading.Event()
+
+    def progress() -> None:
+        while not done.wait(PROGRESS_PERIOD):
+            echo(f"blade_sim: … still compiling {family} ({time.monotonic() - start:.0f} s)")
+
+    ticker = threading.Thread(target=progress, name=f"compiling {family}", daemon=True)
+    ticker.start()
+    try:
+        yield
+    finally:
+        done.set()
+        ticker.join()
+    echo(f"blade_sim: {family} kernel compiled in {time.monotonic() - start:.1f} s")
+
+
+def _touch(family: str) -> None:
+    """Call ``family``'s kernels once on a tiny case (a freeplay blade, so the event code too)."""
+    from .integrate import simulate, simulate_ensemble
+    from .params import load_blade
+    from .rig import Rig, RigConfig
+    from .stability import jacobian
+    from .system import BladeSystem, OperatingPoint
+    from .turbulence import Turbulence
+
     model = load_blade("model_II", {"root.freeplay_half_width": math.radians(1.5)})
     system = BladeSystem(model, OperatingPoint(airspeed=12.0, setting_angle=math.radians(5)))
     plucked = system.pluck_state(math.radians(2))
-    simulate(system, 0.02, initial_state=plucked)
-    simulate(BladeSystem(load_blade("model_II"), OperatingPoint(airspeed=12.0)), 0.01)
-    simulate_ensemble(system, 0.02, airspeeds=[10.0, 12.0], initial_states=[plucked, plucked])
-    jacobian(system, system.zero_state())
-    print(f"blade_sim kernels compiled or loaded from the cache in "
-          f"{time.perf_counter() - start:.1f} s")
+    if family == "single":
+        simulate(system, 0.02, initial_state=plucked)
+        jacobian(system, system.zero_state())
+        Rig(RigConfig(model, airspeed=12.0, turbulence=Turbulence(0.01))).advance(2)
+    else:
+        simulate_ensemble(system, 0.02, airspeeds=[10.0, 12.0],
+                          initial_states=[plucked, plucked])
+
+
+def load(*families: str) -> None:
+    """Load (or compile, saying so) ``families`` in this process now."""
+    for family in families or tuple(FAMILIES):
+        with compiling(family):
+            _touch(family)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -P -m blade_sim.warmup [FAMILY ...]``: every family (default all) loaded or
+    compiled, each in a process of its own when more than one must be compiled."""
+    parser = argparse.ArgumentParser(prog="python -m blade_sim.warmup", description=__doc__
+                                     .split("\n\n")[0])
+    parser.add_argument("families", nargs="*", metavar="FAMILY",
+                        help=f"kernel families ({', '.join(FAMILIES)}; default: all)")
+    args = parser.parse_args(argv)
+    unknown = sorted(set(args.families) - set(FAMILIES))
+    if unknown:
+        parser.error(f"unknown kernel families {unknown}; choose from {list(FAMILIES)}")
+    families = list(dict.fromkeys(args.families or FAMILIES))
+    start = time.monotonic()
+    cold = [f for f in families if is_cached(f) is not True]
+    try:
+        if len(cold) > 1:
+            # one process per family, side by side; each reports its own progress
+            env = {**os.environ, "BLADE_TUNNEL_WARMUP_CHILD": "1"}
+            children = [subprocess.Popen([sys.executable, "-P", "-m", "blade_sim.warmup", f],
+                                         env=env) for f in cold]
+            statuses = [child.wait() for child in children]
+            if any(statuses):
+                return next(s for s in statuses if s)
+            families = [f for f in families if f not in cold]
+        load(*families)
+    except KeyboardInterrupt:
+        _stderr("blade_sim: compilation interrupted; it starts again at the next run")
+        return 130
+    if not os.environ.get("BLADE_TUNNEL_WARMUP_CHILD"):
+        print(f"blade_sim kernels ({', '.join(args.families or FAMILIES)}) ready in "
+              f"{time.monotonic() - start:.1f} s", flush=True)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    # through the package's module (not this __main__ copy), whose state the kernels' callers
+    # share (what has been announced)
+    from blade_sim.warmup import main as _main
+
+    raise SystemExit(_main())
