@@ -138,6 +138,7 @@ class AnalyzerNode(Node):
         self.received = 0
         self.rejected = 0
         self.points_published = 0
+        self.updates_published = 0          # /analysis/metrics messages, over all resets
         self.resets = 0
         self.latest: dict[str, dict[str, str]] = {}
         self.pub_metrics = self.create_publisher(DiagnosticArray, itf.METRICS, itf.STATUS_QOS)
@@ -431,6 +432,7 @@ class AnalyzerNode(Node):
             array.status.append(status)
             self.latest[m.channel] = keys
         self.pub_metrics.publish(array)
+        self.updates_published += 1
         if psds:
             rows = ["frequency_hz", *psds.keys()]
             msg = Float64MultiArray()

@@ -30,6 +30,7 @@ from blade_sim.ros import interfaces as itf
 
 from ..bagio import (FLOAT64_MULTI_ARRAY, JOINT_STATE_TYPE, TYPESTORE, BagError, BagWriter,
                      JointStateEncoder, qos_from_profile)
+from ..completion import SampleCompletion, header_stamp_ns
 
 __all__ = ["RecorderNode", "main"]
 
@@ -113,7 +114,10 @@ class RecorderNode(Node):
         self._writer: BagWriter | None = None
         self._bag_start_ns: int | None = None
         self._subscribed: dict[str, tuple[str, list]] = {}
+        self._source_only: set[str] = set()       # subscribed to complete another topic only
         self._derived: dict[str, str] = {}        # block topic → per-sample topic in the bag
+        # per-sample topic → its merge of per-sample messages and blocks (written whole)
+        self._completion: dict[str, SampleCompletion] = {}
         self._encoders: dict[tuple[str, ...], JointStateEncoder] = {}
         self.expand_blocks = bool(p("expand_blocks"))
         self.received = 0
@@ -161,8 +165,9 @@ class RecorderNode(Node):
             except (OSError, ValueError) as exc:
                 self.get_logger().error(f"blade_file {blade!r} not stored: {exc}")
         for topic, (type_name, qos) in self._subscribed.items():
-            self._writer.add_topic(topic, type_name, qos)
-        for topic in self._derived.values():
+            if topic not in self._source_only:
+                self._writer.add_topic(topic, type_name, qos)
+        for topic in set(self._derived.values()) - set(self._subscribed):
             self._add_derived(topic)
         self._bag_start_ns = None
 
@@ -198,12 +203,24 @@ class RecorderNode(Node):
             n: parameter_value_to_python(v) for n, v in zip(names, values)}
         self._pending.pop(name, None)
 
+    def _block_source_of(self, topic: str) -> str | None:
+        """The per-sample topic a measurement-block topic completes, if that per-sample topic
+        is recorded (then the blocks are subscribed even when not recorded themselves)."""
+        if not topic.endswith("/" + itf.MEASUREMENT_BLOCKS):
+            return None
+        samples = topic[:-len(itf.MEASUREMENT_BLOCKS)] + itf.MEASUREMENTS
+        return samples if not self.wanted or samples in self.wanted else None
+
     def _discover(self) -> None:
         self._fetch_parameters()
-        for topic, types in self.get_topic_names_and_types():
+        # per-sample topics first: a rig's block topic then completes its per-sample topic
+        found = sorted(self.get_topic_names_and_types(),
+                       key=lambda entry: entry[0].endswith("/" + itf.MEASUREMENT_BLOCKS))
+        for topic, types in found:
             if topic in self._subscribed or topic in _SKIP:
                 continue
-            if self.wanted and topic not in self.wanted:
+            source_only = bool(self.wanted) and topic not in self.wanted
+            if source_only and not (self._block_source_of(topic) in self._subscribed):
                 continue
             type_name = types[0]
             infos = self.get_publishers_info_by_topic(topic)
@@ -225,12 +242,15 @@ class RecorderNode(Node):
                 self.get_logger().warn(f"cannot record {topic}: unknown type {type_name}")
                 continue
             assert self._writer is not None
-            try:
-                self._writer.add_topic(topic, type_name, offered)
-            except BagError as exc:
-                self.get_logger().warn(str(exc))
-                continue
+            if not source_only:
+                try:
+                    self._writer.add_topic(topic, type_name, offered)
+                except BagError as exc:
+                    self.get_logger().warn(str(exc))
+                    continue
             self._subscribed[topic] = (type_name, offered)
+            if source_only:
+                self._source_only.add(topic)
             self._expansion(topic)
             sub = self.create_subscription(msg_class, topic,
                                            lambda raw, t=topic: self._on_message(t, raw), qos,
@@ -238,18 +258,25 @@ class RecorderNode(Node):
             self.get_logger().info(f"recording {sub.topic_name} ({type_name})")
 
     def _expansion(self, topic: str) -> None:
-        """With ``expand_blocks``, the samples of a measurement-block topic also go into the bag
-        one message each, as the simulator's per-sample topic of the same namespace (unless
-        that topic is recorded itself): every channel can then be plotted against time."""
-        if topic.endswith("/" + itf.MEASUREMENT_BLOCKS) and self.expand_blocks:
-            samples = topic[:-len(itf.MEASUREMENT_BLOCKS)] + itf.MEASUREMENTS
-            if samples not in self._subscribed:
-                self._derived[topic] = samples
-                self._add_derived(samples)
-        elif topic.endswith("/" + itf.MEASUREMENTS):
-            for blocks, samples in list(self._derived.items()):
-                if samples == topic:           # the real per-sample topic is recorded now
-                    del self._derived[blocks]
+        """The per-sample topic of a rig's namespace is written from its measurement blocks:
+
+        * recorded itself, it is *completed* from the blocks (:class:`~blade_analysis.
+          completion.SampleCompletion`): a per-sample message lost by a subscriber that fell
+          behind is written from its block, so the bag holds every sample;
+        * not recorded but the blocks are (with ``expand_blocks``), the samples of each block
+          also go into the bag one message each, as the per-sample topic: every channel can
+          then be plotted against time."""
+        if not topic.endswith("/" + itf.MEASUREMENT_BLOCKS):
+            if topic.endswith("/" + itf.MEASUREMENTS):
+                self._completion.setdefault(topic, SampleCompletion())
+            return
+        samples = topic[:-len(itf.MEASUREMENT_BLOCKS)] + itf.MEASUREMENTS
+        if samples in self._subscribed:
+            self._derived[topic] = samples
+        elif self.expand_blocks and topic not in self._source_only:
+            self._derived[topic] = samples
+            self._add_derived(samples)
+            self._completion.setdefault(samples, SampleCompletion())
 
     def _add_derived(self, topic: str) -> None:
         assert self._writer is not None
@@ -265,12 +292,30 @@ class RecorderNode(Node):
                 or (self.split_size and self._writer.bytes >= self.split_size)):
             self._rotate()
             self._bag_start_ns = now
-        self._writer.write(topic, now, raw)
         self.received += 1
-        self._counts[topic] = self._counts.get(topic, 0) + 1
+        completion = self._completion.get(topic)
+        if completion is not None:           # a per-sample topic: through its completion
+            try:
+                stamp = header_stamp_ns(raw)
+            except ValueError:
+                stamp = None
+            if stamp is not None:
+                self._write_completed(topic, completion.sample(stamp, raw))
+                return
+        if topic not in self._source_only:
+            self._writer.write(topic, now, raw)
+            self._counts[topic] = self._counts.get(topic, 0) + 1
         derived = self._derived.get(topic)
         if derived is not None:
             self._write_samples(derived, raw)
+
+    def _write_completed(self, topic: str, due: list[tuple[int, bytes]]) -> None:
+        """Samples of a per-sample topic, each logged at its own stamp."""
+        if due:
+            assert self._writer is not None
+            for stamp, raw in due:
+                self._writer.write(topic, stamp, raw)
+            self._counts[topic] = self._counts.get(topic, 0) + len(due)
 
     def _write_samples(self, topic: str, raw: bytes) -> None:
         """Each row of a measurement block as a JointState at its own stamp."""
@@ -287,17 +332,32 @@ class RecorderNode(Node):
             encoder = self._encoders[key] = JointStateEncoder(names, itf.FRAME_ID)
         stamps = np.rint(rows[:, 0] * 1e9).astype(np.int64)
         assert self._writer is not None
-        self._writer.write_many(topic, stamps, encoder.encode_array(stamps, rows[:, 1:]))
+        encoded = encoder.encode_array(stamps, rows[:, 1:])
+        completion = self._completion.get(topic)
+        if completion is not None:
+            self._write_completed(topic, completion.block(
+                stamps.tolist(), [row.tobytes() for row in encoded]))
+            return
+        self._writer.write_many(topic, stamps, encoded)
         self._counts[topic] = self._counts.get(topic, 0) + len(stamps)
 
     def count(self, topic: str) -> int:
         """Messages of ``topic`` (a relative name resolves in this node's namespace) written."""
         return self._counts.get(self.resolve_topic_name(topic), 0)
 
+    def latest_sample_ns(self, topic: str = itf.MEASUREMENTS) -> int:
+        """The newest sample stamp [ns] heard for a per-sample topic (from its own messages or
+        its blocks; held or written), -1 if none."""
+        completion = self._completion.get(self.resolve_topic_name(topic))
+        return -1 if completion is None else completion.newest_heard
+
     def close(self) -> None:
         """Store the run parameters and close the current bag (writes metadata.yaml)."""
         if self._writer is not None and not self._writer.closed:
             import json
+
+            for topic, completion in self._completion.items():   # the samples after the
+                self._write_completed(topic, completion.close())  # last block
 
             self._writer.set_metadata("blade_tunnel.parameters",
                                       json.dumps(self.run_parameters, sort_keys=True, default=str))

@@ -136,6 +136,7 @@ class ExcitationNode(Node):
         self.finished = False           # the whole programme has been sent
         self._ready_at = False
         self._clock_ns: int | None = None   # the last plausible clock reading
+        self.clock_readings = 0               # clock readings a tick has judged
         self.clock_readings_ignored = 0
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.timer = self.create_timer(TICK_PERIOD, self._tick, clock=self._steady)
@@ -239,6 +240,7 @@ class ExcitationNode(Node):
         not a leap beyond ``max_clock_jump`` (nor past what the horizon lets a waiting rig
         reach). Another node publishing /clock (a replay, a second simulator) would otherwise
         send the programme to its end at once."""
+        self.clock_readings += 1
         last = self._clock_ns
         if last is None or self.schedule is None:
             self._clock_ns = now_ns

@@ -3,11 +3,18 @@
 Used by the campaign runner (``blade-tunnel run``), the integration and e2e tests and
 benchmarks/bench_nodes.py. The domain id comes from ROS_DOMAIN_ID (0 if unset; the tests set
 one per pytest-xdist worker in tests/conftest.py).
+
+Waiting: :meth:`RosHarness.wait_for` spins until a condition holds (a simulated time reached,
+a message or a count arrived) and fails only after a *failsafe* of wall time
+(:data:`FAILSAFE`, generous for a machine several times slower than a developer's), naming
+what it waited for and how far every node got. Nothing here waits a fixed wall time for
+something to happen (tests/README.md).
 """
 
 from __future__ import annotations
 
 import os
+import random
 import time
 from collections.abc import Callable
 
@@ -19,7 +26,16 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
-__all__ = ["RosHarness"]
+__all__ = ["FAILSAFE", "RosHarness", "WaitTimeout"]
+
+#: Wall seconds a wait may take before it gives up (a failsafe against a hang, not a timing:
+#: what is awaited normally comes in a second or two, on a machine three times slower in a few
+#: more). ``BLADE_TUNNEL_FAILSAFE`` sets it (s).
+FAILSAFE = float(os.environ.get("BLADE_TUNNEL_FAILSAFE", "240"))
+
+
+class WaitTimeout(TimeoutError):
+    """A wait's failsafe fired: the message names what was awaited and how far each node got."""
 
 
 class RosHarness:
@@ -83,9 +99,49 @@ class RosHarness:
                 return True
         return predicate()
 
-    def spin_for(self, seconds: float) -> None:
-        """Spin for a fixed wall time."""
-        self.spin_until(lambda: False, seconds)
+    def wait_for(self, predicate: Callable[[], bool], what: str, *,
+                 failsafe: float | None = None,
+                 progress: Callable[[], str] | None = None) -> None:
+        """Spin until ``predicate()`` holds. After ``failsafe`` wall seconds (default
+        :data:`FAILSAFE`) raise :class:`WaitTimeout` naming ``what`` was awaited and how far
+        things got (``progress()``, default :meth:`status`)."""
+        limit = FAILSAFE if failsafe is None else failsafe
+        start = time.monotonic()
+        if self.spin_until(predicate, limit):
+            return
+        state = progress() if progress is not None else self.status()
+        raise WaitTimeout(f"waited {time.monotonic() - start:.0f} s of wall time for {what}; "
+                          f"{state}")
+
+    def wait_for_sim_time(self, simulator: Node, t: float, **kwargs: object) -> None:
+        """Spin until ``simulator``'s rig has reached simulated time ``t`` [s] (or finished)."""
+        rig = simulator.rig  # type: ignore[attr-defined]
+        self.wait_for(lambda: rig.time >= t - 1e-9 or rig.finished,
+                      f"the simulator to reach t = {t:g} s", **kwargs)  # type: ignore[arg-type]
+
+    def jitter(self, seconds: float) -> None:
+        """Spin for ``seconds`` of wall time: a delivery delay made on purpose (e.g. random, to
+        shuffle what arrives when). What a test checks must not depend on it; waiting *for*
+        something is :meth:`wait_for`."""
+        deadline = time.monotonic() + seconds
+        self.spin_until(lambda: time.monotonic() >= deadline, seconds + 1.0)
+
+    def status(self) -> str:
+        """How far each node has got (simulated time, samples, points, records), for the
+        message of a wait that gave up."""
+        parts = []
+        for node in self.nodes:
+            rig = getattr(node, "rig", None)
+            if rig is not None:
+                parts.append(f"{node.get_name()} at t = {rig.time:.3f} s "
+                             f"({getattr(node, 'samples_published', 0)} samples published"
+                             f"{', finished' if rig.finished else ''})")
+            elif hasattr(node, "received") and hasattr(node, "points_published"):
+                parts.append(f"{node.get_name()} received {node.received} samples, "
+                             f"published {node.points_published} points")
+            elif hasattr(node, "bags") and hasattr(node, "received"):
+                parts.append(f"{node.get_name()} received {node.received} messages")
+        return "; ".join(parts) or "no node reports progress"
 
     def remove(self, node: Node) -> None:
         """Take a node out of the executor and destroy it (a recorder closes its bag)."""
@@ -95,10 +151,12 @@ class RosHarness:
         self.executor.spin_once(timeout_sec=0.05)
         node.destroy_node()
 
-    def pause(self, simulator: Node, drain: float = 0.5) -> None:
-        """Stop the simulator's clock (rate factor ~0) and let queued messages drain."""
-        simulator.set_parameters([Parameter("rate_factor", value=1e-6)])
-        self.spin_for(drain)
+    def pause(self, simulator: Node, *subscribers: Callable[[], bool]) -> None:
+        """Stop the simulator's clock (rate factor ~0) and spin until each of ``subscribers``
+        (e.g. "the recorder has written every published sample") holds."""
+        simulator.set_parameters([Parameter("rate_factor", value=1e-9)])
+        for done in subscribers:
+            self.wait_for(done, "the subscribers to receive what the paused simulator published")
 
     def close(self) -> None:
         # shut the executor down first: its pending callback iterator holds the nodes' handles

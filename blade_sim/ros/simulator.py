@@ -103,6 +103,8 @@ class SimulatorNode(Node):
         self.block_samples_published = 0    # rows of the published blocks
         self.horizon_ns: int | None = None
         self.horizon_waits = 0
+        self.rejected_messages = 0          # command messages refused (malformed, out of range)
+        self.ticks = 0                      # timer ticks so far (started or not)
         self._block_samples = int(p("block_samples"))
         self._pending: list[tuple[np.ndarray, np.ndarray]] = []
         self._pending_count = 0
@@ -260,6 +262,7 @@ class SimulatorNode(Node):
         try:
             self.rig.schedule(command)  # type: ignore[arg-type]
         except BladeSimError as exc:
+            self.rejected_messages += 1
             self.get_logger().error(f"rejected command: {exc}")
             return False
         return True
@@ -272,6 +275,7 @@ class SimulatorNode(Node):
         try:
             commands, horizon = commands_from_trajectory(msg)
         except BladeSimError as exc:
+            self.rejected_messages += 1
             self.get_logger().error(f"rejected command message: {exc}")
             return
         for command in commands:
@@ -324,6 +328,7 @@ class SimulatorNode(Node):
         return True
 
     def _tick(self) -> None:
+        self.ticks += 1
         if self.rig.finished:
             return
         if not self._started and not self._ready():

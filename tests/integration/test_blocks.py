@@ -16,8 +16,6 @@ from blade_analysis.ros.recorder import RecorderNode
 from blade_sim.ros import interfaces as itf
 from blade_sim.ros.simulator import SimulatorNode
 
-pytestmark = pytest.mark.timeout(180)
-
 
 def test_blocks_carry_the_same_samples_as_the_per_sample_topic(ros):
     sim = ros.add(SimulatorNode, airspeed=15.0, initial_root_pitch=math.radians(1.0),
@@ -29,8 +27,9 @@ def test_blocks_carry_the_same_samples_as_the_per_sample_topic(ros):
     probe.create_subscription(JointState, itf.MEASUREMENTS, samples.append, itf.MEASUREMENT_QOS)
     probe.create_subscription(Float64MultiArray, itf.MEASUREMENT_BLOCKS, blocks.append,
                               itf.BLOCK_QOS)
-    assert ros.spin_until(lambda: sim.rig.time >= 2.0, 30.0)
-    ros.pause(sim, 0.5)
+    ros.wait_for_sim_time(sim, 2.0)
+    ros.pause(sim, lambda: len(samples) >= sim.samples_published,
+              lambda: len(blocks) >= sim.blocks_published)
     per_sample = {itf.stamp_to_seconds(m.header.stamp): list(m.position) for m in samples}
     rows = np.vstack([itf.block_rows(b)[1] for b in blocks])
     assert itf.block_rows(blocks[0])[0] == list(samples[0].name)
@@ -52,8 +51,9 @@ def test_a_fast_run_on_blocks_is_lossless_and_offline_equals_live(ros, tmp_path,
                        update_period=0.5, point_analysis=False)
     sim = ros.add(SimulatorNode, airspeed=15.0, initial_root_pitch=math.radians(1.0),
                   wait_for_subscribers=2, rate_factor=rate, publish_samples=False)
-    assert ros.spin_until(lambda: sim.rig.time >= 20.0, 60.0)
-    ros.pause(sim, 1.0)
+    ros.wait_for_sim_time(sim, 20.0)
+    ros.pause(sim, lambda: analyzer.received >= sim.samples_published,
+              lambda: recorder.count(itf.MEASUREMENT_BLOCKS) >= sim.blocks_published)
     assert analyzer.stream.rolling.gaps == 0 and analyzer.stream.rolling.received == sim.samples_published
     ros.remove(recorder)
     data = read_measurements(bag)

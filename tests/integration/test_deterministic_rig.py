@@ -18,8 +18,6 @@ from blade_sim.rig import MAX_STAMP_NS, Rig, Segment, rig_config_from_parameters
 from blade_sim.ros import interfaces as itf
 from blade_sim.ros.simulator import SimulatorNode
 
-pytestmark = pytest.mark.timeout(180)
-
 PROGRAMME = parse_programme([
     {"airspeed": 14.0, "dwell": 1.0, "excitation": {"type": "pluck", "amplitude": 0.02,
                                                     "start": 0.25}},
@@ -53,7 +51,7 @@ def test_random_delivery_over_dds_gives_the_cores_samples_bit_for_bit(ros, rng):
     probe.create_subscription(Float64MultiArray, itf.MEASUREMENT_BLOCKS, blocks.append,
                               itf.BLOCK_QOS)
     pub = probe.create_publisher(JointTrajectory, itf.EXCITATION_COMMAND, itf.COMMAND_QOS)
-    assert ros.spin_until(lambda: pub.get_subscription_count() == 1, 10.0)
+    ros.wait_for(lambda: pub.get_subscription_count() == 1, "the simulator's command subscription")
     schedule = CommandSchedule.from_programme(PROGRAMME, 0, stop_at_end=True)
     horizon = 0
     while horizon < MAX_STAMP_NS:
@@ -64,13 +62,13 @@ def test_random_delivery_over_dds_gives_the_cores_samples_bit_for_bit(ros, rng):
         rng.shuffle(items)                                 # any order within a window
         for item in items:
             pub.publish(_message(item))
-            ros.spin_for(float(rng.uniform(0.0, 0.02)))    # random delivery delays
+            ros.jitter(float(rng.uniform(0.0, 0.02)))    # random delivery delays
         pub.publish(horizon_message(new))
-        ros.spin_for(float(rng.uniform(0.0, 0.2)))
+        ros.jitter(float(rng.uniform(0.0, 0.2)))
         horizon = new
-    assert ros.spin_until(lambda: sim.rig.finished, 60.0)
-    ros.spin_until(lambda: sum(itf.block_rows(b)[1].shape[0] for b in blocks)
-                   >= sim.block_samples_published, 10.0)
+    ros.wait_for(lambda: sim.rig.finished, "the end of the run")
+    ros.wait_for(lambda: sum(itf.block_rows(b)[1].shape[0] for b in blocks)
+                 >= sim.block_samples_published, "every published block")
     got = np.vstack([itf.block_rows(b)[1] for b in blocks])
     reference = _reference()
     assert sim.rig.late_commands == 0 and sim.horizon_waits > 0   # it did wait, never ran ahead
@@ -94,8 +92,8 @@ def test_the_analyzer_starts_afresh_when_time_jumps_back(ros, tmp_path):
                   wait_for_subscribers=1, rate_factor=0.5)   # per-sample recording: half pace
     recorder = ros.add(RecorderNode, use_sim_time=True, output=str(bag),
                        topics=[itf.MEASUREMENTS], discovery_period=0.1)
-    assert ros.spin_until(lambda: sim.rig.time >= 3.0, 30.0)
-    ros.pause(sim, 0.5)
+    ros.wait_for_sim_time(sim, 3.0)
+    ros.pause(sim, lambda: recorder.latest_sample_ns() >= sim.rig.stamp_ns)
     ros.remove(recorder)
     assert read_measurements(bag).stamps.size == sim.samples_published   # a complete bag
 
@@ -107,16 +105,19 @@ def test_the_analyzer_starts_afresh_when_time_jumps_back(ros, tmp_path):
         analyzer = second.add(AnalyzerNode, use_sim_time=True, window=1.0, update_period=0.5,
                               point_analysis=False)
         # the probe must hear the first update (volatile QoS): wait for the match
-        assert second.spin_until(lambda: analyzer.pub_metrics.get_subscription_count() == 1,
-                                 10.0)
+        second.wait_for(lambda: analyzer.pub_metrics.get_subscription_count() == 1,
+                        "the probe's match with the analyzer's metrics")
+        samples = read_measurements(bag).stamps.size
         for _ in range(2):
             replay = second.add(ReplayNode, bag=str(bag), rate_factor=1.0,
                                 wait_for_subscribers=1)
-            assert second.spin_until(lambda r=replay: r.finished, 30.0)
-            heard = -1
-            while len(updates) != heard:   # until the last update of the pass is in
-                heard = len(updates)
-                second.spin_for(1.0)
+            second.wait_for(lambda r=replay: r.finished, "the replay to end")
+            second.wait_for(lambda: analyzer.received == samples,
+                            f"the analyzer to take the pass's {samples} samples",
+                            progress=lambda: f"{analyzer.received} taken")
+            second.wait_for(lambda: len(updates) == analyzer.updates_published,
+                            "the probe to hear every update of the pass",
+                            progress=lambda: f"{len(updates)} of {analyzer.updates_published}")
             second.remove(replay)
             assert analyzer.stream.rolling.gaps == 0      # a precondition: nothing lost in the replay
         assert analyzer.resets == 1
@@ -147,19 +148,20 @@ def test_real_time_keeps_pace_and_reports_a_late_command(ros):
     events: list = []
     probe.create_subscription(DiagnosticArray, itf.EVENTS, events.append, itf.EVENT_QOS)
     pub = probe.create_publisher(JointTrajectory, itf.EXCITATION_COMMAND, itf.COMMAND_QOS)
-    assert ros.spin_until(lambda: pub.get_subscription_count() == 1, 10.0)
-    ros.spin_for(0.3)
+    ros.wait_for(lambda: pub.get_subscription_count() == 1, "the simulator's command subscription")
+    ticks = sim.ticks
+    ros.wait_for(lambda: sim.ticks >= ticks + 20, "20 ticks of the simulator's timer")
     assert sim.rig.time == 0.0                           # waits for the first horizon
     pub.publish(horizon_message(200_000_000))            # a horizon at 0.2 s, never moved on
-    assert ros.spin_until(lambda: sim.rig.time >= 0.8, 5.0)   # real time: keeps pace past it
+    ros.wait_for_sim_time(sim, 0.8)                      # real time: keeps pace past it
     pub.publish(command_message(Command(itf.PLUCK_JOINT, 0.01, 300_000_000)))   # t = 0.3 s
-    assert ros.spin_until(lambda: sim.rig.late_commands == 1, 5.0)
+    ros.wait_for(lambda: sim.rig.late_commands == 1, "the late command to be applied")
 
     def late() -> list:
         return [s for m in events for s in m.status if s.name == itf.EVENT_NAMES["command"]
                 and {kv.key: kv.value for kv in s.values}.get("late") == "true"]
 
-    assert ros.spin_until(late, 5.0)
+    ros.wait_for(late, "the late command's event")
     keys = {kv.key: kv.value for kv in late()[0].values}
     assert keys["command"] == itf.PLUCK_JOINT and keys["stamp_ns"] == "300000000"
     assert int(keys["applied_ns"]) >= 800_000_000 and late()[0].level == late()[0].WARN

@@ -187,10 +187,10 @@ def test_no_message_kills_a_node(ros, tmp_path):
     assert all(n >= 100 for t in tried.values() for n in t.values()), tried
     # still up: the rig samples, the analyzer analyses, the recorder records
     before = (sim.samples_published, analyzer.received, recorder.count(itf.MEASUREMENT_BLOCKS))
-    assert ros.spin_until(lambda: sim.samples_published > before[0] + 2000
-                          and analyzer.received > before[1] + 1000
-                          and recorder.count(itf.MEASUREMENT_BLOCKS) > before[2] + 10, 60), \
-        (before, sim.samples_published, analyzer.received)
+    ros.wait_for(lambda: sim.samples_published > before[0] + 2000
+                 and analyzer.received > before[1] + 1000
+                 and recorder.count(itf.MEASUREMENT_BLOCKS) > before[2] + 10,
+                 "the nodes to go on sampling, analysing and recording")
     assert ros.callback_errors == 0
 
 
@@ -207,11 +207,19 @@ def test_a_second_clock_source_does_not_end_the_programme(ros, tmp_path):
     probe = ros.probe("clock_source", sim_time=False)
     clock = probe.create_publisher(Clock, "/clock", 10)
 
+    ros.wait_for(lambda: clock.get_subscription_count() >= 1, "the excitation's /clock subscription")
+
     def tick(seconds: float) -> None:
+        """One /clock reading, and a tick of the excitation that judged it."""
         msg = Clock()
         msg.clock.sec, msg.clock.nanosec = int(seconds), int(round(seconds % 1 * 1e9))
         clock.publish(msg)
-        ros.spin_for(0.05)
+        stamp = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        ros.wait_for(lambda: excitation.get_clock().now().nanoseconds == stamp,
+                     f"the excitation's clock to read {seconds:g} s")
+        judged = excitation.clock_readings
+        ros.wait_for(lambda: excitation.clock_readings > judged or excitation.finished,
+                     f"a tick of the excitation at {seconds:g} s")
 
     for k in range(20):
         tick(0.1 * k)
@@ -224,7 +232,7 @@ def test_a_second_clock_source_does_not_end_the_programme(ros, tmp_path):
     assert excitation.sent_until_ns <= sent + 2_000_000_000
     for k in range(20, 140):        # the rig's own clock goes on to the programme's end
         tick(0.1 * k)
-    assert ros.spin_until(lambda: excitation.finished, 10.0)
+    ros.wait_for(lambda: excitation.finished, "the programme sent to its end")
 
 
 def test_the_messages_that_used_to_kill_a_node_are_dropped_and_counted(ros):

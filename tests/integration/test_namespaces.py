@@ -5,7 +5,6 @@ rig runs its own programme on its own time and records only its own data."""
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from blade_analysis.bagio import bag_info, read_measurements, read_statuses
 from blade_analysis.ros.analyzer import AnalyzerNode
@@ -13,8 +12,6 @@ from blade_analysis.ros.recorder import RecorderNode
 from blade_excitation.ros.excitation import ExcitationNode
 from blade_sim.ros import interfaces as itf
 from blade_sim.ros.simulator import SimulatorNode
-
-pytestmark = pytest.mark.timeout(180)
 
 SPEEDS = {"rig1": 12.0, "rig2": 16.0}
 
@@ -37,14 +34,15 @@ def test_two_rigs_in_two_namespaces_record_only_their_own_data(ros, tmp_path):
         ros.add(ExcitationNode, **where, use_sim_time=True, programme_file=str(programme),
                 start_time=0.0, stop_at_end=True, wait_for_subscribers=2)
         rigs[rig] = (sim, analyzer, recorder)
-    assert ros.spin_until(lambda: all(s.rig.finished for s, _, _ in rigs.values()), 60.0)
-    assert ros.spin_until(lambda: all(a.points_published == 1 for _, a, _ in rigs.values()),
-                          30.0)
+    ros.wait_for(lambda: all(s.rig.finished for s, _, _ in rigs.values()), "both runs to end")
+    ros.wait_for(lambda: all(a.points_published == 1 for _, a, _ in rigs.values()),
+                 "each analyzer's point")
     for sim, analyzer, recorder in rigs.values():
-        ros.spin_until(lambda r=recorder, s=sim: r.count(itf.MEASUREMENT_BLOCKS)
-                       >= s.blocks_published, 10.0)
+        ros.wait_for(lambda r=recorder, s=sim: r.count(itf.MEASUREMENT_BLOCKS)
+                     >= s.blocks_published, "the recorder to write every block")
         # its own rig's time: the rigs end at different times (ramps from 12 and 16 m/s)
-        assert abs(analyzer.get_clock().now().nanoseconds - sim.rig.stamp_ns) < 50_000_000
+        ros.wait_for(lambda a=analyzer, s=sim: a.get_clock().now().nanoseconds
+                     == s.rig.stamp_ns, "the analyzer's clock to read its own rig's last time")
         ros.remove(recorder)
     assert rigs["rig1"][0].rig.time == 2.0 + 12.0 / 2.0 and rigs["rig2"][0].rig.time == 10.0
     for rig, speed in SPEEDS.items():

@@ -19,7 +19,6 @@ from blade_sim.ros import interfaces as itf
 from blade_sim.ros.simulator import SimulatorNode
 from blade_sim.stability import linear_modes
 
-pytestmark = pytest.mark.timeout(120)
 
 
 def _collect(probe, topic, msg_type, qos, store):
@@ -35,7 +34,7 @@ def test_pluck_decays_at_the_linear_model_frequency(ros):
     """U = 15 m/s, φ_r(0) = 1°: 'decaying', at the linear torsion frequency within 2 %."""
     ros.add(SimulatorNode, airspeed=15.0, initial_root_pitch=math.radians(1.0))
     analyzer = ros.add(AnalyzerNode, use_sim_time=True)
-    assert ros.spin_until(lambda: "root_pitch" in analyzer.latest, 15.0)
+    ros.wait_for(lambda: "root_pitch" in analyzer.latest, "the analyzer's first root_pitch metrics")
     metrics = analyzer.latest["root_pitch"]
     assert metrics["state"] == "decaying"
     modes = linear_modes(BladeSystem(load_blade("model_II"), OperatingPoint(airspeed=15.0, stall=False)))
@@ -67,12 +66,12 @@ def test_above_flutter_growing_then_safety_event_without_nan(ros, root):
         return [s.message for m in metrics for s in m.status
                 if s.name == "blade_analysis: root_pitch"]
 
-    assert ros.spin_until(safety, 20.0), "no safety event"
+    ros.wait_for(safety, "the simulator's safety event")
     # the first window (0-0.6 s of sample time) holds the growth; with freeplay the rig trips
     # at 0.53 s, so later windows decay. Wait for that update, however late it arrives on a
     # busy machine (the analysis is driven by the stamps, not by when it runs).
-    assert ros.spin_until(states, 20.0), "no metrics of root_pitch"
-    ros.spin_for(0.3)
+    ros.wait_for(lambda: any(_stamp_ns(m) >= 600_000_000 for m in metrics),
+                 "the analyzer's metrics of the window ending at t = 0.6 s")
     assert "growing" in states()
     event = safety()[0]
     assert event.level == event.ERROR and "divergence" in event.message
@@ -88,7 +87,8 @@ def test_sample_grid_is_exact_over_ten_seconds(ros):
     probe = ros.probe(sim_time=False)
     samples: list = []
     _collect(probe, itf.MEASUREMENTS, JointState, itf.MEASUREMENT_QOS, samples)
-    assert ros.spin_until(lambda: len(samples) >= 10_000, 30.0)
+    ros.wait_for(lambda: len(samples) >= 10_000, "10 000 samples",
+                 progress=lambda: f"{len(samples)} received; {ros.status()}")
     stamps = np.array([_stamp_ns(m) for m in samples[:10_000]])
     assert stamps[0] == 1_000_000  # the first sample after t = 0
     assert set(np.diff(stamps).tolist()) == {1_000_000}
@@ -101,34 +101,42 @@ def test_live_airspeed_parameter_and_rejection(ros):
     speeds: list = []
     _collect(probe, itf.AIRSPEED, Float64, itf.STATUS_QOS, speeds)
     client = AsyncParameterClient(probe, "simulator")
-    assert client.wait_for_services(timeout_sec=5.0)
+    ros.wait_for(client.services_are_ready, "the simulator's parameter services")
     future = client.set_parameters([Parameter("airspeed", value=12.0)])
-    assert ros.spin_until(future.done, 5.0) and future.result().results[0].successful
-    assert ros.spin_until(lambda: speeds and speeds[-1].data == 12.0, 3.0)  # 2 m/s at 4 m/s²
+    ros.wait_for(future.done, "the answer to airspeed := 12")
+    assert future.result().results[0].successful
+    ros.wait_for(lambda: speeds and speeds[-1].data == 12.0, "the tunnel at 12 m/s")
     for bad in (100.0, 89.4, -1.0, float("nan"), float("inf")):
         future = client.set_parameters([Parameter("airspeed", value=bad)])
-        assert ros.spin_until(future.done, 5.0)
+        ros.wait_for(future.done, f"the answer to airspeed := {bad}")
         result = future.result().results[0]
         assert not result.successful and result.reason, bad
     future = client.set_parameters([Parameter("air_speed", value=12.0)])   # a typo
-    assert ros.spin_until(future.done, 5.0)
+    ros.wait_for(future.done, "the answer to air_speed := 12")
     result = future.result().results[0]
     assert not result.successful and "undeclared" in result.reason   # (rclpy does not name it)
-    count = len(speeds)
-    ros.spin_for(0.3)
-    assert len(speeds) > count and sim.rig.tunnel.setpoint == 12.0  # still running, state kept
+    t = sim.rig.time
+    ros.wait_for_sim_time(sim, t + 0.3)            # still running, state kept
+    assert sim.rig.tunnel.setpoint == 12.0
+    ros.wait_for(lambda: speeds[-1].data == 12.0 and len(speeds) > 3, "more airspeed readings")
 
 
 def test_other_nodes_follow_the_clock_in_fast_mode(ros):
+    """At 3x the other nodes' clocks follow /clock: once the rig stands still (paused), every
+    node reads the rig's time. (How fast the rig runs is a benchmark's question.)"""
     sim = ros.add(SimulatorNode, airspeed=10.0, rate_factor=3.0)
     excitation = ros.add(ExcitationNode, use_sim_time=True)
     analyzer = ros.add(AnalyzerNode, use_sim_time=True)
-    ros.spin_for(1.5)
-    t_sim = sim.rig.time
-    assert t_sim > 3.0  # ≈ 3× faster than the wall clock
-    for node in (excitation, analyzer):
-        t_node = node.get_clock().now().nanoseconds * 1e-9
-        assert abs(t_node - t_sim) < 0.2
+    ros.wait_for_sim_time(sim, 1.5)
+    sim.set_parameters([Parameter("rate_factor", value=1e-9)])   # the rig stands still
+
+    def clocks() -> list[int]:
+        return [node.get_clock().now().nanoseconds for node in (excitation, analyzer)]
+
+    ros.wait_for(lambda: clocks() == [sim.rig.stamp_ns] * 2,
+                 "the excitation's and the analyzer's clocks to read the rig's time",
+                 progress=lambda: f"clocks {clocks()} ns, rig at {sim.rig.stamp_ns} ns")
+    assert sim.rig.time >= 1.5
 
 
 def test_excitation_segments_drive_the_cam_exactly(ros):
@@ -139,7 +147,8 @@ def test_excitation_segments_drive_the_cam_exactly(ros):
     probe = ros.probe()
     samples: list = []
     _collect(probe, itf.MEASUREMENTS, JointState, itf.MEASUREMENT_QOS, samples)
-    assert ros.spin_until(lambda: len(samples) >= 2500, 10.0)
+    ros.wait_for(lambda: len(samples) >= 2500, "2 500 samples",
+                 progress=lambda: f"{len(samples)} received; {ros.status()}")
     index = list(samples[0].name).index("cam_pitch")
     t = np.array([_stamp_ns(m) for m in samples]) * 1e-9
     cam = np.array([m.position[index] for m in samples])
@@ -159,8 +168,9 @@ def test_programme_drives_the_tunnel(ros, tmp_path):
                          "  - {airspeed: 9.0, dwell: 0.5, excitation: {type: pluck, amplitude: 0.01}}\n")
     sim = ros.add(SimulatorNode, airspeed=0.0, airspeed_ramp_rate=40.0, rate_factor=2.0)
     excitation = ros.add(ExcitationNode, use_sim_time=True, programme_file=str(programme))
-    assert ros.spin_until(lambda: sim.rig.tunnel.setpoint == 9.0, 10.0)
-    assert ros.spin_until(lambda: excitation.finished and sim.rig.tunnel.setpoint == 0.0, 10.0)
+    ros.wait_for(lambda: sim.rig.tunnel.setpoint == 9.0, "the second point's setpoint")
+    ros.wait_for(lambda: excitation.finished and sim.rig.tunnel.setpoint == 0.0,
+                 "the end of the programme")
 
 
 def test_malformed_commands_are_rejected_and_the_node_keeps_running(ros):
@@ -169,7 +179,7 @@ def test_malformed_commands_are_rejected_and_the_node_keeps_running(ros):
     sim = ros.add(SimulatorNode, airspeed=10.0)
     probe = ros.probe()
     pub = probe.create_publisher(JointTrajectory, itf.EXCITATION_COMMAND, itf.COMMAND_QOS)
-    ros.spin_for(0.3)
+    ros.wait_for(lambda: pub.get_subscription_count() >= 1, "the simulator's command subscription")
     from builtin_interfaces.msg import Duration
 
     for names, positions in ((["cam_pitch"], [float("nan")]), (["wing_flap"], [0.1]),
@@ -182,7 +192,8 @@ def test_malformed_commands_are_rejected_and_the_node_keeps_running(ros):
                  JointTrajectoryPoint(positions=[0.02], time_from_start=Duration(sec=1))]
     pub.publish(JointTrajectory(joint_names=["cam_pitch"], points=same_time))
     before = sim.samples_published
-    ros.spin_for(0.5)
+    ros.wait_for(lambda: sim.rejected_messages >= 4, "the simulator to refuse four messages")
+    ros.wait_for_sim_time(sim, sim.rig.time + 0.3)
     assert sim.rig.trajectory(itf.CAM_JOINT).size == 0 and sim.rig.pending_commands == 0
     assert sim.samples_published > before
 
@@ -192,12 +203,12 @@ def test_excitation_rejects_out_of_limit_parameters_and_keeps_its_spec(ros):
                          frequency=4.3)
     probe = ros.probe(sim_time=False)
     client = AsyncParameterClient(probe, "excitation")
-    assert client.wait_for_services(timeout_sec=5.0)
+    ros.wait_for(client.services_are_ready, "the excitation's parameter services")
     for name, value, reason in (("amplitude", 0.2, "rig limit"), ("frequency", 600.0, "Nyquist"),
                                 ("amplitude", float("nan"), "out of range"),
                                 ("frequency", -1.0, "out of range")):
         future = client.set_parameters([Parameter(name, value=value)])
-        assert ros.spin_until(future.done, 5.0)
+        ros.wait_for(future.done, f"the answer to {name} := {value}")
         result = future.result().results[0]
         assert not result.successful and reason in result.reason, (name, value, result.reason)
     assert (excitation.spec.amplitude, excitation.spec.frequency) == (0.01, 4.3)

@@ -8,7 +8,6 @@ key of every point and prediction exactly.
 
 from __future__ import annotations
 
-import pytest
 
 from blade_analysis.bagio import TYPESTORE, analyze_bag
 from blade_analysis.ros.analyzer import AnalyzerNode
@@ -16,8 +15,6 @@ from blade_analysis.ros.recorder import RecorderNode
 from blade_excitation.ros.excitation import ExcitationNode
 from blade_sim.ros import interfaces as itf
 from blade_sim.ros.simulator import SimulatorNode
-
-pytestmark = pytest.mark.timeout(180)
 
 PROGRAMME = """\
 points:
@@ -54,10 +51,11 @@ def test_live_point_analysis_equals_offline(ros, tmp_path):
                                itf.PROGRAMME_STATUS],
                        discovery_period=0.1)
     ros.add(ExcitationNode, use_sim_time=True, programme_file=str(programme), stop_at_end=True)
-    assert ros.spin_until(lambda: sim.rig.finished, 60.0)
-    assert ros.spin_until(lambda: len(analyzer.point_results) == 3, 30.0)
-    analyzer.wait_for_points(30.0)
-    ros.spin_for(0.5)
+    ros.wait_for(lambda: sim.rig.finished, "the end of the run")
+    ros.wait_for(lambda: analyzer.points_published == 3, "the analyzer's three points")
+    ros.wait_for(lambda: recorder.count(itf.POINTS) == 3 and recorder.count(itf.FLUTTER) == 3
+                 and recorder.count(itf.MEASUREMENT_BLOCKS) >= sim.blocks_published,
+                 "the recorder to write the points, predictions and blocks")
     assert analyzer.stream.rolling.gaps == 0
     ros.remove(recorder)
 

@@ -17,8 +17,6 @@ from blade_analysis.ros.replay import ReplayNode
 from blade_sim.ros import interfaces as itf
 from blade_sim.ros.simulator import SimulatorNode
 
-pytestmark = pytest.mark.timeout(120)
-
 
 @pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
 def test_recording_is_complete_and_offline_analysis_equals_live(ros, tmp_path, storage):
@@ -32,8 +30,10 @@ def test_recording_is_complete_and_offline_analysis_equals_live(ros, tmp_path, s
                        topics=[itf.MEASUREMENTS, itf.METRICS, itf.EVENTS],
                        blade_file="model_II", metadata='{"campaign": "test"}',
                        discovery_period=0.1)
-    assert ros.spin_until(lambda: analyzer.stream.rolling.received > 4500, 30.0)
-    ros.pause(sim, 0.5)
+    ros.wait_for(lambda: analyzer.stream.rolling.received > 4500, "4 500 samples analysed")
+    ros.pause(sim, lambda: analyzer.received >= sim.samples_published,
+              lambda: recorder.latest_sample_ns() >= sim.rig.stamp_ns,
+              lambda: recorder.count(itf.METRICS) >= analyzer.updates_published)
     assert analyzer.stream.rolling.gaps == 0  # a precondition: the live analyzer lost nothing
     ros.remove(recorder)  # closes the bag (as on SIGINT)
 
@@ -58,6 +58,7 @@ def test_recording_is_complete_and_offline_analysis_equals_live(ros, tmp_path, s
     data = read_measurements(bag)
     grid = np.round(data.stamps * 1000).astype(int)
     assert np.all(np.diff(grid) == 1)  # every sample from the first recorded one on
+    assert data.stamps.size == sim.samples_published   # all of them (completed from blocks)
 
     offline = {u["stamp"]: u["channels"] for u in analyze_bag(bag, window=1.0,
                                                               update_period=0.5)["updates"]}
@@ -97,15 +98,16 @@ def test_replay_republishes_the_bag_with_clock(ros, tmp_path):
     probe.create_subscription(JointState, itf.MEASUREMENTS, got.append, itf.MEASUREMENT_QOS)
     probe.create_subscription(Clock, itf.CLOCK, clocks.append, itf.CLOCK_QOS)
     replay = ros.add(ReplayNode, bag=str(bag), rate_factor=1.0, start_offset=0.0)
-    assert ros.spin_until(lambda: replay.finished and len(got) >= 300, 10.0), len(got)
+    ros.wait_for(lambda: replay.finished and len(got) >= 300, "the 300 replayed messages",
+                 progress=lambda: f"{len(got)} received")
     positions = [m.position[0] for m in got]
     assert positions == pytest.approx([math.sin(k / 10) for k in range(1, 301)])
     assert got[-1].header.stamp.nanosec == 300_000_000  # bytes unchanged, stamps included
-    ros.spin_for(0.2)
-    assert clocks and clocks[-1].clock.nanosec == 300_000_000
+    ros.wait_for(lambda: clocks and clocks[-1].clock.nanosec == 300_000_000,
+                 "the replay's /clock at the last stamp")
 
 
-@pytest.mark.timeout(200)
+@pytest.mark.timeout(900)
 @pytest.mark.parametrize("rate, stream", [(0.5, "samples"), (5.0, "blocks")],
                          ids=["half_real_time_samples", "fast_5x_blocks"])
 def test_nothing_lost_over_sixty_seconds(ros, tmp_path, rate, stream):
@@ -120,13 +122,11 @@ def test_nothing_lost_over_sixty_seconds(ros, tmp_path, rate, stream):
                        discovery_period=0.1)
     sim = ros.add(SimulatorNode, airspeed=14.0, rate_factor=rate, wait_for_subscribers=1,
                   initial_root_pitch=0.01, publish_samples=not blocks)
-    assert ros.spin_until(lambda: sim.rig.time >= 60.0, 60.0 / rate + 30.0)
-    ros.pause(sim, 0.5)
+    ros.wait_for_sim_time(sim, 60.0, failsafe=60.0 / rate * 4 + 120.0)
+    topic = itf.MEASUREMENT_BLOCKS if blocks else itf.MEASUREMENTS
+    ros.pause(sim, (lambda: recorder.count(topic) >= sim.blocks_published) if blocks
+              else (lambda: recorder.latest_sample_ns() >= sim.rig.stamp_ns))
     published = sim.samples_published
-    if not blocks:
-        assert ros.spin_until(lambda: recorder.received >= published, 5.0)
-    else:
-        ros.spin_for(1.0)
     ros.remove(recorder)
     data = read_measurements(bag)
     grid = np.round(data.stamps * 1000).astype(int)
@@ -147,21 +147,29 @@ def test_replaying_a_bag_into_a_live_analyzer_reproduces_its_metrics(ros, tmp_pa
     live_metrics: list = []
     ros.probe().create_subscription(DiagnosticArray, itf.METRICS, live_metrics.append,
                                     itf.STATUS_QOS)
-    assert ros.spin_until(lambda: sim.rig.time >= 4.0, 30.0)
-    ros.pause(sim, 0.5)
+    ros.wait_for_sim_time(sim, 4.0)
+    ros.pause(sim, lambda: live.received >= sim.samples_published,
+              lambda: len(live_metrics) >= live.updates_published)
     assert live.stream.rolling.gaps == 0  # a precondition: the live analyzer lost nothing
-    ros.remove(recorder)
-    del live
+    for node in list(ros.nodes):          # the recorder closes the bag; nothing of this rig
+        ros.remove(node)                  # hears the replay
 
     second = RosHarness()
     try:
         replayed: list = []
         second.probe().create_subscription(DiagnosticArray, itf.METRICS, replayed.append,
                                            itf.STATUS_QOS)
-        second.add(AnalyzerNode, use_sim_time=True, window=1.0, update_period=0.5)
-        replay = second.add(ReplayNode, bag=str(bag), rate_factor=1.0)
-        assert second.spin_until(lambda: replay.finished, 30.0)
-        second.spin_for(0.5)
+        analyzer = second.add(AnalyzerNode, use_sim_time=True, window=1.0, update_period=0.5)
+        second.wait_for(lambda: analyzer.pub_metrics.get_subscription_count() == 1,
+                        "the probe's match with the analyzer's metrics")
+        replay = second.add(ReplayNode, bag=str(bag), rate_factor=1.0, wait_for_subscribers=1)
+        second.wait_for(lambda: replay.finished, "the replay to end")
+        samples = read_measurements(bag).stamps.size
+        second.wait_for(lambda: analyzer.received == samples,
+                        f"the analyzer to take the bag's {samples} samples",
+                        progress=lambda: f"{analyzer.received} taken")
+        second.wait_for(lambda: len(replayed) == analyzer.updates_published,
+                        "the probe to hear every update")
     finally:
         second.close()
 
@@ -188,8 +196,8 @@ def test_split_by_duration_gives_complete_consecutive_bags(ros, tmp_path):
                        topics=[itf.MEASUREMENT_BLOCKS], discovery_period=0.1)
     sim = ros.add(SimulatorNode, airspeed=12.0, rate_factor=3.0, wait_for_subscribers=1,
                   publish_samples=False)
-    assert ros.spin_until(lambda: sim.rig.time >= 3.5, 20.0)
-    ros.pause(sim, 0.3)
+    ros.wait_for_sim_time(sim, 3.5)
+    ros.pause(sim, lambda: recorder.count(itf.MEASUREMENT_BLOCKS) >= sim.blocks_published)
     ros.remove(recorder)
     assert len(recorder.bags) >= 3
     stamps = np.concatenate([read_measurements(b).stamps for b in recorder.bags])
