@@ -104,10 +104,23 @@ class TestPoint:
     times: FloatArray
     data: dict[str, FloatArray]
     programme_point: int | None = None     # index in the test programme, if marked
+    gaps: int | None = None                # samples the stream missed here (PointSegmenter)
 
     @property
     def duration(self) -> float:
         return float(self.times[-1] - self.times[0]) if self.times.size else 0.0
+
+    @property
+    def missing_samples(self) -> int:
+        """Samples of the sample grid this point should hold and does not (lost on the way: a
+        subscriber that fell behind): what the segmenter counted in the stream (``gaps``:
+        also before the first sample, back to the point's start), else the holes between the
+        first and the last stamp."""
+        holes = 0
+        if self.times.size >= 2:
+            span = int(round((self.times[-1] - self.times[0]) * self.sample_rate)) + 1
+            holes = max(0, span - int(self.times.size))
+        return max(holes, self.gaps or 0)
 
 
 @dataclass
@@ -131,6 +144,7 @@ class PointResult:
     notes: list[str] = field(default_factory=list)
     programme_point: int | None = None
     means: dict[str, float] = field(default_factory=dict)
+    missing_samples: int = 0        # holes in the record: then motion "incomplete", no analysis
 
     def as_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {
@@ -140,7 +154,8 @@ class PointResult:
             "state": self.growth.state, "dominant_frequency_hz": self.dominant_frequency,
             "spectral_flatness": self.flatness, "harmonics": self.harmonics,
             "modes": [m.as_dict() for m in self.modes], "envelope_margin": self.envelope_margin,
-            "notes": self.notes, "programme_point": self.programme_point, "means": self.means}
+            "notes": self.notes, "programme_point": self.programme_point, "means": self.means,
+            "missing_samples": self.missing_samples}
         if self.lco is not None:
             out["lco"] = {"frequency_hz": self.lco.frequency, "reference": self.lco.reference,
                           "phase_deg": self.lco.phase_deg,
@@ -203,6 +218,11 @@ class PointSegmenter:
         self._marks: list[tuple[float, int | None]] = []    # future marks, sorted
         self._segment: tuple[float, int | None] | None = None  # (start, programme index)
         self.count = 0
+        # samples the stream missed: (stamp of the sample after the hole, samples missing),
+        # for the samples buffered; and the grid index of the last sample seen
+        self._gaps: list[tuple[float, int]] = []
+        self._last_index: int | None = None
+        self.missing = 0                       # in all, over the stream
 
     # ---------------------------------------------------------------- input
     def add(self, stamp: float, values: Mapping[str, float]) -> list[TestPoint]:
@@ -215,8 +235,27 @@ class PointSegmenter:
         if self._segment is None and len(buffer) and \
                 not abs(u - buffer.speeds[0]) <= self.settings.airspeed_tolerance:
             out += self._flush()
+        self._count_gap(stamp)
         buffer.append(stamp, [values.get(c, math.nan) for c in self.channels], u)
         return out
+
+    def _count_gap(self, stamp: float) -> None:
+        """Samples missing on the grid before this one: since the last sample seen, but not
+        before the start of the point in progress (a mark) if it began in the hole."""
+        index = int(round(stamp * self.sample_rate))
+        last, self._last_index = self._last_index, index
+        first_expected = None if last is None else last + 1
+        if self._segment is not None:
+            # (the first sample of a rig is sample 1, at 1/f_s: sample 0 is its initial state)
+            start = max(1, int(math.ceil(self._segment[0] * self.sample_rate - 1e-6)))
+            if first_expected is None or not len(self._buffer):
+                # the point's first sample: the hole back to its start counts (a mark known
+                # before its samples; an analyzer that joined late misses the start too)
+                first_expected = start if first_expected is None else max(first_expected, start)
+        if first_expected is not None and index > first_expected:
+            missing = index - first_expected
+            self._gaps.append((stamp, missing))
+            self.missing += missing
 
     def mark(self, time: float, index: int | None = None) -> list[TestPoint]:
         """A programme point starts at ``time`` (sim s); ``index`` labels it."""
@@ -237,21 +276,33 @@ class PointSegmenter:
         buffer = self._buffer
         k = int(np.searchsorted(buffer.times, time, side="left"))
         head = (buffer.times[:k].copy(), buffer.rows[:k].copy(), buffer.speeds[:k].copy())
+        head_gaps = [g for g in self._gaps if g[0] < time]
+        self._gaps = [g for g in self._gaps if g[0] >= time]
+        if k < len(buffer) and not any(g[0] == buffer.times[k] for g in self._gaps):
+            # a late mark: the new point's first sample is buffered; a hole between the mark
+            # and it is the new point's
+            start = max(1, int(math.ceil(time * self.sample_rate - 1e-6)))
+            first = int(round(buffer.times[k] * self.sample_rate))
+            if first > start:
+                self._gaps.insert(0, (float(buffer.times[k]), first - start))
+                self.missing += first - start
         buffer.drop(k)
         label = self._segment[1] if self._segment is not None else None
         self._segment = (time, index)
-        point = self._make(*head, label)
+        point = self._make(*head, label, head_gaps)
         return [point] if point is not None else []
 
     def _flush(self) -> list[TestPoint]:
         label = self._segment[1] if self._segment is not None else None
         buffer = self._buffer
-        point = self._make(buffer.times.copy(), buffer.rows.copy(), buffer.speeds.copy(), label)
+        point = self._make(buffer.times.copy(), buffer.rows.copy(), buffer.speeds.copy(), label,
+                           self._gaps)
+        self._gaps = []
         buffer.drop(len(buffer))
         return [point] if point is not None else []
 
-    def _make(self, t: np.ndarray, rows: np.ndarray, u: np.ndarray,
-              label: int | None) -> TestPoint | None:
+    def _make(self, t: np.ndarray, rows: np.ndarray, u: np.ndarray, label: int | None,
+              gaps: Sequence[tuple[float, int]] = ()) -> TestPoint | None:
         """The last plateau with U > 0 lasting ``min_dwell`` among the samples, as a point."""
         if not t.size:
             return None
@@ -268,8 +319,11 @@ class PointSegmenter:
                 block = rows[begin:end]
                 data = {c: block[:, i] for i, c in enumerate(self.channels)}
                 data[self.settings.airspeed_channel] = u[begin:end]
+                # the holes that end within the plateau (one that ends at its first sample
+                # may have hidden its start)
+                missing = sum(n for stamp, n in gaps if t[begin] <= stamp <= t[end - 1])
                 point = TestPoint(self.count, float(last), self.sample_rate, t[begin:end], data,
-                                  label)
+                                  label, gaps=missing)
                 self.count += 1
                 return point
             end = begin
@@ -356,6 +410,15 @@ def analyze_point(point: TestPoint, settings: PointSettings = PointSettings()) -
     channels = [c for c in settings.channels if c in point.data
                 and np.all(np.isfinite(point.data[c]))]
     notes: list[str] = []
+    missing = point.missing_samples
+    if missing:
+        # a record with holes is not identified as if it were whole (issue 25): spectra,
+        # decay fits and classes of a gappy record are wrong without saying so
+        notes.append(f"{missing} samples missing of {missing + point.times.size}: not analysed")
+        return PointResult(point.index, point.airspeed, float(point.times[0]), point.duration,
+                           "incomplete", lco.Growth(math.nan, math.nan, math.nan, "incomplete"),
+                           math.nan, math.nan, {}, notes=notes,
+                           programme_point=point.programme_point, missing_samples=missing)
     if settings.reference not in channels:
         raise ValueError(f"reference channel {settings.reference!r} missing or not finite")
     ref = point.data[settings.reference]
@@ -610,6 +673,8 @@ def point_keys(result: PointResult) -> dict[str, str]:
             "spectral_flatness": _g(result.flatness, 4), "modes": str(len(result.modes)),
             "programme_point": "" if result.programme_point is None
             else str(result.programme_point)}
+    if result.missing_samples:
+        keys["missing_samples"] = str(result.missing_samples)
     for c, v in result.means.items():
         keys[f"mean.{c}"] = _g(v)
     for i, m in enumerate(result.modes, 1):

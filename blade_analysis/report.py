@@ -117,12 +117,22 @@ def build_report(run_dir: str | Path, *, campaign: Mapping[str, Any], bag: str |
                 sorted(find_peaks_spectrum(f, p, count=4, min_ratio=1e-3, fmin=0.5),
                        key=lambda pk: -pk.density)]
 
+    stopped = _stop_time(bag, campaign["points"], fs)
     rows = []
     for i, point in enumerate(campaign["points"]):
         ks = by_programme.get(i, [])
         status = (_abort_status(aborts[i]) if i in aborts
                   else "completed" if ks else "not reached" if i > max(aborts, default=i)
                   else "no data")
+        start = point.get("start")
+        if stopped is not None and start is not None:
+            if status == "completed" and start <= stopped < start + point["dwell"]:
+                # the run stopped (a signal, the watchdog) during this point's dwell
+                status = f"cut at {stopped - start:.2f} s of its {point['dwell']:g} s dwell"
+            elif status == "no data" and start > stopped:
+                status = "not reached"
+        if status == "completed" and results[ks[-1]].get("missing_samples"):
+            status = f"incomplete: {results[ks[-1]]['missing_samples']} samples missing"
         if ks:
             k = ks[-1]
             r = results[k]
@@ -181,6 +191,27 @@ def build_report(run_dir: str | Path, *, campaign: Mapping[str, Any], bag: str |
                                           encoding="utf-8")
     (run_dir / "report.md").write_text(_markdown(summary, figures, settings), encoding="utf-8")
     return summary
+
+
+def _stop_time(bag: str | Path, points: Sequence[Mapping[str, Any]], fs: float
+               ) -> float | None:
+    """When a ``rig_stop`` took effect [s] if that was before the programme's end (the
+    programme's own stop comes at its end): the run was stopped early, by a signal or the
+    runner's watchdog; from the rig's command log in the bag (``/blade/events``)."""
+    from blade_sim.interface import EVENTS, STOP_JOINT
+
+    if not points or points[-1].get("start") is None:
+        return None
+    end = points[-1]["start"] + points[-1]["dwell"]
+    applied = []
+    for _message, keys in read_statuses(bag, EVENTS):
+        if keys.get("command") == STOP_JOINT:
+            try:
+                applied.append(int(keys["applied_ns"]) * 1e-9)
+            except (KeyError, ValueError):
+                continue
+    first = min(applied, default=None)
+    return first if first is not None and first < end - 0.5 / fs else None
 
 
 def _jsonable(x: Any) -> Any:
@@ -295,6 +326,19 @@ def _markdown(summary: Mapping[str, Any], figures: Sequence[tuple[str, str]],
         f"{run.get('sample_rate', 1000):g} Hz.",
         "",
     ]
+    pace = run.get("pace") or {}
+    if pace.get("requested"):
+        held = pace.get("held")
+        lines += [f"Pace: asked {pace['requested']:g}× real time, held "
+                  f"{_fmt(pace.get('achieved'), 2)}× by the simulator, at worst "
+                  f"{_fmt(pace.get('worst_lag_s'), 2)} s of simulated time behind it"
+                  + ("" if held is None else " (held)" if held else " (**not held**)")
+                  + ("" if run.get("late_commands") is None
+                     else f"; {run['late_commands']} late commands") + ".", ""]
+    if run.get("stop_reason") and not run.get("interrupted"):
+        lines += [f"**Stopped early** ({run.get('stopped_by')}): {run['stop_reason']}"
+                  + (" — this campaign's expected end." if run.get("stop_expected") else "."),
+                  ""]
     stop = run.get("interrupted")
     if stop:
         point = stop.get("point")

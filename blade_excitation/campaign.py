@@ -39,7 +39,7 @@ TOP_LEVEL = {"campaign", "description", "blade", "setting_angle_deg", "root", "a
              "analysis", "points", "paper", "theory"}
 ROOT_KEYS = {"condition", "freeplay_half_width_deg"}
 AERO_KEYS = {"stall", "geometric_nonlinearity", "modes", "strips"}
-SAFETY_KEYS = {"twist_limit_deg", "tip_deflection_limit_mm", "on_abort"}
+SAFETY_KEYS = {"twist_limit_deg", "tip_deflection_limit_mm", "on_abort", "abort_expected"}
 ANALYSIS_KEYS = {"reference_channel", "channels", "modal_method", "min_dwell",
                  "airspeed_tolerance", "max_frequency", "lco_window", "flutter_margin",
                  "min_damping"}
@@ -69,12 +69,15 @@ class CampaignInterrupted(BaseException):
 
 @dataclass(frozen=True)
 class SafetyLimits:
-    """The interlock (simulator ``limit_*``): |twist| [rad], |tip deflection| [m], and what a
-    trip does to the rest of the campaign ("continue" with the next point, or "stop")."""
+    """The interlock (simulator ``limit_*``): |twist| [rad], |tip deflection| [m], what a
+    trip does to the rest of the campaign ("continue" with the next point, or "stop"), and
+    whether a stop by the interlock is this campaign's expected end (a flutter search that
+    steps up until the blade diverges): then the run still exits 0."""
 
     twist: float = math.radians(40.0)
     tip_deflection: float = 0.25
     on_abort: str = "continue"
+    abort_expected: bool = False
 
 
 @dataclass(frozen=True)
@@ -352,7 +355,8 @@ def parse_campaign(text: str, path: str | Path = "<campaign>") -> Campaign:
         math.radians(_number(ctx, s.get("twist_limit_deg", 40.0), "safety.twist_limit_deg",
                              low=0.6, high=85.0)),
         _number(ctx, s.get("tip_deflection_limit_mm", 250.0), "safety.tip_deflection_limit_mm",
-                low=1.0, high=1000.0) / 1000.0, on_abort)
+                low=1.0, high=1000.0) / 1000.0, on_abort,
+        _bool(ctx, s.get("abort_expected", False), "safety.abort_expected"))
 
     analysis = _mapping(ctx, top.get("analysis"), "analysis", ANALYSIS_KEYS)
     for key, value in analysis.items():
@@ -491,6 +495,7 @@ def point_settings(campaign: Campaign) -> Any:
 def campaign_info(campaign: Campaign) -> dict[str, Any]:
     """The plain description of the campaign the report needs."""
     points = []
+    starts = campaign.programme.starts(0.0)       # campaigns start their programme at t = 0
     for i, p in enumerate(campaign.programme.points):
         e = p.excitation
         if e.type == "pluck":
@@ -503,7 +508,8 @@ def campaign_info(campaign: Campaign) -> dict[str, Any]:
             freq = f" {e.frequency:g} Hz" if e.frequency else ""
             text = f"{e.channel} {e.type} {unit}{freq}"
         angle = campaign.setting_angles[i] if i < len(campaign.setting_angles) else None
-        points.append({"airspeed": p.airspeed, "dwell": p.dwell, "excitation": text,
+        points.append({"airspeed": p.airspeed, "dwell": p.dwell, "start": starts[i],
+                       "excitation": text,
                        "setting_angle_deg": math.degrees(angle if angle is not None
                                                          else campaign.setting_angle),
                        "label": campaign.labels[i] if i < len(campaign.labels) else ""})

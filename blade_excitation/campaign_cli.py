@@ -35,6 +35,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                      help="run each node as its own process, talking over DDS")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     run.add_argument("--quiet", action="store_true", help="no progress lines")
+    run.add_argument("--stall-limit", type=float, default=None, metavar="SECONDS",
+                     help="stop the run when it gains no simulated time (or no result) for "
+                          "this many wall seconds (default 120); the command then exits 1")
     run.set_defaults(func=_run)
     lst = sub.add_parser("campaigns", help="list the shipped campaigns")
     lst.set_defaults(func=_list)
@@ -131,12 +134,23 @@ def _run_command(args: argparse.Namespace, signals: _Signals) -> int:
 
     from .ros.campaign import run_campaign
 
-    outcome = run_campaign(campaign, run_dir, processes=args.processes, echo=echo)
+    from .ros.campaign import STALL_LIMIT
+
+    stall = STALL_LIMIT if args.stall_limit is None else args.stall_limit
+    if not (math.isfinite(stall) and stall > 0):
+        print(f"blade-tunnel: error: --stall-limit {stall!r} must be a positive number of "
+              "seconds", file=sys.stderr)
+        return 2
+    outcome = run_campaign(campaign, run_dir, processes=args.processes, echo=echo,
+                           stall_limit=stall)
     signals.defer = True
     aborts = dict(outcome.aborts)
     if outcome.interrupted is not None and outcome.interrupted.get("point") is not None:
         aborts.setdefault(int(outcome.interrupted["point"]),
                           f"interrupted ({outcome.interrupted['signal']})")
+    # a stop by the interlock is a flutter search's expected end when its file says so; a
+    # watchdog stop, a node that died or a signal never is
+    expected_stop = (outcome.stopped_by == "interlock" and campaign.safety.abort_expected)
     echo("writing the report (offline re-analysis of the bag) …")
     run = {"mode": outcome.mode, "wall_time": outcome.wall_time,
            "simulated_time": outcome.simulated_time,
@@ -145,7 +159,11 @@ def _run_command(args: argparse.Namespace, signals: _Signals) -> int:
            "sample_rate": campaign.sample_rate, "samples_published": outcome.samples_published,
            "late_commands": outcome.late_commands,
            "stopped_early": outcome.stopped_early or outcome.interrupted is not None,
-           "interrupted": outcome.interrupted, "pace": campaign.pace}
+           "stopped_by": outcome.stopped_by, "stop_reason": outcome.stop_reason,
+           "stop_expected": expected_stop,
+           "interrupted": outcome.interrupted,
+           "pace": {"requested": campaign.pace, **outcome.pace,
+                    "held": _pace_held(campaign.pace, outcome.pace)}}
     summary = build_report(run_dir, campaign=campaign_info(campaign), bag=outcome.bag,
                            settings=settings, aborts=aborts, events=outcome.events,
                            run=run, theory=theory, plots=not args.no_plots)
@@ -169,7 +187,21 @@ def _run_command(args: argparse.Namespace, signals: _Signals) -> int:
         print(f"blade-tunnel: {signal.Signals(late).name} came after the run had "
               "finished; the report is complete", file=sys.stderr)
         return 128 + late
+    if outcome.stopped_early and not expected_stop:
+        hint = (" (a flutter search that ends at the boundary says so: safety.abort_expected: "
+                "true)" if outcome.stopped_by == "interlock" else "")
+        print(f"blade-tunnel: the run stopped before its programme ended: "
+              f"{outcome.stop_reason}{hint}", file=sys.stderr)
+        return 1
     return 0 if ok else 1
+
+
+def _pace_held(requested: float, pace: dict) -> bool | None:
+    """Whether the simulator held the pace asked for: within 5 % of it on the whole run and
+    never more than a second behind (None when unpaced or unknown)."""
+    if not requested or "achieved" not in pace:
+        return None
+    return bool(pace["achieved"] >= 0.95 * requested and pace.get("worst_lag_s", 0.0) <= 1.0)
 
 
 def _print_summary(summary: dict, reference: str) -> None:

@@ -225,6 +225,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BladeSimError as exc:
         print(f"blade-tunnel: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:     # Ctrl-C in a command without its own handler (e.g. while
+        print("blade-tunnel: interrupted", file=sys.stderr)   # the kernels compile)
+        return 130
 
 
 if __name__ == "__main__":

@@ -15,7 +15,8 @@ sample_rate: 1000
 mode: fast
 rate_factor: 5.0
 tunnel: {ramp_rate: 10.0}
-safety: {twist_limit_deg: 8.0, tip_deflection_limit_mm: 100, on_abort: stop}
+# a flutter search steps up until the interlock trips at the boundary: its expected end
+safety: {twist_limit_deg: 8.0, tip_deflection_limit_mm: 100, on_abort: stop, abort_expected: true}
 analysis: {reference_channel: tip_twist, flutter_margin: 0.15}
 theory: flutter
 points:

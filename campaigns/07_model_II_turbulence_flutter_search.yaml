@@ -19,7 +19,8 @@ rate_factor: 10
 tunnel:
   ramp_rate: 10.0
   turbulence: {intensity: 0.005, length_scale: 0.2, seed: 1}
-safety: {twist_limit_deg: 8.0, tip_deflection_limit_mm: 100, on_abort: stop}
+# a flutter search steps up until the interlock trips at the boundary: its expected end
+safety: {twist_limit_deg: 8.0, tip_deflection_limit_mm: 100, on_abort: stop, abort_expected: true}
 analysis: {reference_channel: tip_twist, flutter_margin: 0.05}
 theory: flutter
 points:

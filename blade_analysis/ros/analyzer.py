@@ -25,6 +25,7 @@ Keys: msg_docs/topics/analysis_metrics.md, analysis_points.md, analysis_flutter.
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import signal
 import threading
@@ -47,13 +48,15 @@ from ..points import (FlutterSummary, PointResult, PointSettings, TestPoint,
 from ..rolling import format_metrics
 from ..stream import MetricsUpdate, StreamAnalyzer, StreamSettings
 
-__all__ = ["AnalyzerNode", "main"]
+__all__ = ["AnalyzerNode", "STREAM_END", "main"]
 
 #: Samples an analyzer following the programme holds while it waits for the horizon (60 s at
 #: 1 kHz); beyond that it analyses without it, with a warning.
 MAX_HELD_SAMPLES = 60_000
 
 DEFAULT_CHANNELS = list(itf.DEFAULT_ANALYSIS_CHANNELS)
+#: The status name of the end-of-stream report on /analysis/metrics.
+STREAM_END = "blade_analysis: stream end"
 
 
 class AnalyzerNode(Node):
@@ -164,7 +167,9 @@ class AnalyzerNode(Node):
                 self._worker = ProcessPoolExecutor(
                     max_workers=1, initializer=_ignore_sigint,
                     mp_context=multiprocessing.get_context("spawn"))
-                self._worker.submit(_ignore_sigint).result(timeout=60)  # start it now
+                # start it now (no time limit: a slow, busy machine takes long to spawn and
+                # import; a worker that cannot start raises BrokenProcessPool)
+                self._worker.submit(_ignore_sigint).result()
         if p("input") not in ("samples", "blocks"):
             raise ValueError(f"input={p('input')!r}: choose samples or blocks")
         if p("input") == "blocks":
@@ -211,7 +216,11 @@ class AnalyzerNode(Node):
         """The rig's "finished" event ends the stream at its sample."""
         for status in msg.status:
             if status.name == itf.EVENT_NAMES["finished"]:
-                self.close_at(itf.ns_to_seconds(itf.stamp_to_ns(msg.header.stamp)))
+                keys = {kv.key: kv.value for kv in status.values}
+                if keys.get("samples") == "0":      # a run that ended before its first sample
+                    self.close_at(-math.inf)
+                else:
+                    self.close_at(itf.ns_to_seconds(itf.stamp_to_ns(msg.header.stamp)))
 
     def close_at(self, stamp: float) -> None:
         """Close the point in progress once the sample stamped ``stamp`` [s] is in (now, if it
@@ -226,6 +235,26 @@ class AnalyzerNode(Node):
         self.stream_closed = True
         self._close_at = None
         self.close_point()
+        self._publish_stream_end()
+
+    def _publish_stream_end(self) -> None:
+        """The stream has ended (the rig's "finished" event): on ``/analysis/metrics`` a
+        status ``blade_analysis: stream end`` with what was received, missing and published,
+        and the points still to be analysed (``pending``); again after each of those is
+        published, so a listener knows when the analysis of a run is complete."""
+        with self._lock:
+            pending = len(self._queue) + (self._running is not None)
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=STREAM_END,
+                                  hardware_id="analyzer",
+                                  message="analysis complete" if not pending
+                                  else f"{pending} point(s) still to analyse")
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in (
+            ("received", self.received), ("missing", self.stream.rolling.gaps),
+            ("points_published", self.points_published), ("pending", pending))]
+        array = DiagnosticArray(status=[status])
+        itf.seconds_to_stamp(max(self._last_stamp, 0.0), array.header.stamp)
+        array.header.frame_id = itf.FRAME_ID
+        self.pub_metrics.publish(array)
 
     def _reject(self, what: str, why: object) -> None:
         """A malformed message: dropped, counted, logged (at most every 5 s)."""
@@ -370,6 +399,11 @@ class AnalyzerNode(Node):
         with self._lock:
             self._running = None
             self._kick()
+        if self.stream_closed and generation == self.resets:
+            try:
+                self._publish_stream_end()
+            except Exception as exc:  # noqa: BLE001 - e.g. the context shut down meanwhile
+                self.get_logger().debug(f"stream end not published: {exc}")
 
     def _publish_point(self, result: PointResult, summary: FlutterSummary, stamp: float
                        ) -> None:
@@ -402,11 +436,16 @@ class AnalyzerNode(Node):
             self.get_logger().warning(f"flutter alarm at U = {result.airspeed:g} m/s: "
                                       f"{keys['alarm']}")
 
-    def destroy_node(self) -> None:
+    def release(self) -> None:
+        """End the analysis worker (the points queued are dropped); idempotent."""
         if self._worker is not None:
             with self._lock:
                 self._queue.clear()
             self._worker.shutdown(wait=True, cancel_futures=True)
+            self._worker = None
+
+    def destroy_node(self) -> None:
+        self.release()
         super().destroy_node()
 
 

@@ -19,6 +19,7 @@ from importlib import metadata as importlib_metadata
 from pathlib import Path
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -35,6 +36,8 @@ from ..completion import SampleCompletion, header_stamp_ns
 __all__ = ["RecorderNode", "main"]
 
 _SKIP = ("/rosout", "/parameter_events")
+#: Wall seconds between two ``recorder/status`` messages.
+STATUS_PERIOD = 0.5
 
 
 def _message_class(type_name: str) -> type:
@@ -136,6 +139,12 @@ class RecorderNode(Node):
         # (wait_for_subscribers), /clock does not advance until the recorder has subscribed
         self.create_timer(p("discovery_period"), self._discover,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # what has been written, for whoever must know the bag is complete before stopping it
+        # (the campaign runner with --processes); also `ros2 topic echo /recorder/status`
+        self.pub_status = self.create_publisher(DiagnosticArray, itf.RECORDER_STATUS,
+                                                itf.STATUS_QOS)
+        self.create_timer(STATUS_PERIOD, self.publish_status,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._discover()
         self.get_logger().info(f"recording to {self.output} ({self.storage})")
 
@@ -217,7 +226,8 @@ class RecorderNode(Node):
         found = sorted(self.get_topic_names_and_types(),
                        key=lambda entry: entry[0].endswith("/" + itf.MEASUREMENT_BLOCKS))
         for topic, types in found:
-            if topic in self._subscribed or topic in _SKIP:
+            if topic in self._subscribed or topic in _SKIP \
+                    or topic.endswith("/" + itf.RECORDER_STATUS):
                 continue
             source_only = bool(self.wanted) and topic not in self.wanted
             if source_only and not (self._block_source_of(topic) in self._subscribed):
@@ -273,10 +283,11 @@ class RecorderNode(Node):
         samples = topic[:-len(itf.MEASUREMENT_BLOCKS)] + itf.MEASUREMENTS
         if samples in self._subscribed:
             self._derived[topic] = samples
+            self._completion.setdefault(samples, SampleCompletion()).use_blocks()
         elif self.expand_blocks and topic not in self._source_only:
             self._derived[topic] = samples
             self._add_derived(samples)
-            self._completion.setdefault(samples, SampleCompletion())
+            self._completion.setdefault(samples, SampleCompletion()).use_blocks()
 
     def _add_derived(self, topic: str) -> None:
         assert self._writer is not None
@@ -345,6 +356,16 @@ class RecorderNode(Node):
         """Messages of ``topic`` (a relative name resolves in this node's namespace) written."""
         return self._counts.get(self.resolve_topic_name(topic), 0)
 
+    def publish_status(self) -> None:
+        """``recorder/status``: the bag, the messages received and, per topic (resolved), the
+        messages written (keys ``count.<topic>``)."""
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name="blade_analysis: recorder",
+                                  hardware_id="recorder", message=str(self.bags[-1]))
+        status.values = [KeyValue(key="received", value=str(self.received)),
+                         *[KeyValue(key=f"count.{t}", value=str(n))
+                           for t, n in sorted(self._counts.items())]]
+        self.pub_status.publish(DiagnosticArray(status=[status]))
+
     def latest_sample_ns(self, topic: str = itf.MEASUREMENTS) -> int:
         """The newest sample stamp [ns] heard for a per-sample topic (from its own messages or
         its blocks; held or written), -1 if none."""
@@ -362,6 +383,10 @@ class RecorderNode(Node):
             self._writer.set_metadata("blade_tunnel.parameters",
                                       json.dumps(self.run_parameters, sort_keys=True, default=str))
             self._writer.close()
+
+    def release(self) -> None:
+        """Close the bag (run_node calls it before rclpy's teardown); idempotent."""
+        self.close()
 
     def destroy_node(self) -> None:
         self.close()

@@ -75,6 +75,9 @@ class CampaignMonitor(Node):
         self.flutter: dict[str, str] = {}
         self.airspeed = 0.0
         self.sim_time = 0.0
+        self.analysis_end: dict[str, str] | None = None   # the analyzer's "stream end" keys
+        self.recorder_counts: dict[str, str] = {}         # the recorder's recorder/status keys
+        self.pace_source: Callable[[], dict[str, float]] | None = None   # in one process
         self._marks: list[tuple[float, int]] = []
         self._wall0 = time.monotonic()
         self._sim0: float | None = None
@@ -84,6 +87,9 @@ class CampaignMonitor(Node):
         self.create_subscription(DiagnosticArray, itf.POINTS, self._on_point, itf.RESULT_QOS)
         self.create_subscription(DiagnosticArray, itf.FLUTTER, self._on_flutter, itf.RESULT_QOS)
         self.create_subscription(Float64, itf.AIRSPEED, self._on_airspeed, itf.STATUS_QOS)
+        self.create_subscription(DiagnosticArray, itf.METRICS, self._on_metrics, itf.STATUS_QOS)
+        self.create_subscription(DiagnosticArray, itf.RECORDER_STATUS, self._on_recorder,
+                                 itf.STATUS_QOS)
         self.pub_command = self.create_publisher(JointTrajectory, itf.EXCITATION_COMMAND,
                                                  itf.COMMAND_QOS)
         self.create_timer(2.0, self._progress, clock=self._wall_clock())
@@ -196,6 +202,52 @@ class CampaignMonitor(Node):
                 except ValueError:
                     pass
 
+    def _on_metrics(self, msg: DiagnosticArray) -> None:
+        from blade_analysis.ros.analyzer import STREAM_END
+
+        for status in msg.status:
+            if status.name == STREAM_END:
+                self.analysis_end = _keys(status)
+
+    def _on_recorder(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            self.recorder_counts = _keys(status)
+
+    def analysis_complete(self) -> bool:
+        """The analyzer has analysed and published every point of the finished run."""
+        return self.analysis_end is not None and self.analysis_end.get("pending") == "0"
+
+    def expected_records(self, block_samples: int) -> dict[str, int]:
+        """What the recorder must have written once the run has finished: every measurement
+        block (the rig's samples in blocks of ``block_samples``), every point and prediction."""
+        try:
+            samples = int(self.final.get("samples", "0"))
+            points = int((self.analysis_end or {}).get("points_published", len(self.points)))
+        except ValueError:
+            samples, points = 0, len(self.points)
+        return {self.resolve_topic_name(itf.MEASUREMENT_BLOCKS): -(-samples // block_samples),
+                self.resolve_topic_name(itf.POINTS): points,
+                self.resolve_topic_name(itf.FLUTTER): points}
+
+    def recorder_has(self, expected: dict[str, int]) -> bool:
+        try:
+            return all(int(self.recorder_counts.get(f"count.{topic}", "0")) >= n
+                       for topic, n in expected.items())
+        except ValueError:
+            return False
+
+    def final_pace(self) -> dict[str, float]:
+        """The simulator's pace at the end of the run (the pace_* keys of its finished
+        event): requested, achieved, worst_lag_s."""
+        out = {}
+        for key, value in self.final.items():
+            if key.startswith("pace_"):
+                try:
+                    out[key[len("pace_"):]] = float(value)
+                except ValueError:
+                    pass
+        return out
+
     def _when(self) -> str:
         return f"t = {self.sim_time:7.2f} s"
 
@@ -206,8 +258,13 @@ class CampaignMonitor(Node):
         rtf = (self.sim_time - self._sim0) / wall if wall > 0 else 0.0
         point = self.point_at(self.sim_time)
         where = "—" if point is None else f"{point + 1}/{self.total}"
-        self.echo(f"[{self._when()}] point {where}  U = {self.airspeed:6.2f} m/s  "
-                  f"real-time factor {rtf:4.2f}")
+        asked = self.campaign.pace
+        pace = f"real-time factor {rtf:4.2f}" + (f" (asked {asked:g})" if asked > 0 else "")
+        if self.pace_source is not None:
+            lag = self.pace_source().get("lag_s", 0.0)
+            if lag > 0.1:
+                pace += f", {lag:.1f} s behind the pace"
+        self.echo(f"[{self._when()}] point {where}  U = {self.airspeed:6.2f} m/s  {pace}")
 
 
 @dataclass
@@ -219,13 +276,22 @@ class RunOutcome:
     aborts: dict[int, str] = field(default_factory=dict)
     events: list[dict[str, str]] = field(default_factory=list)
     stopped_early: bool = False
+    stop_reason: str | None = None   # why the run stopped before its programme's end
+    stopped_by: str | None = None    # "interlock", "watchdog", "node exit" or "signal"
     wall_time: float = 0.0
     simulated_time: float = 0.0
     samples_published: int | None = None
     late_commands: int | None = None
+    pace: dict[str, float] = field(default_factory=dict)   # the simulator's pace() at the end
     mode: str = "one process"
     interrupted: dict[str, Any] | None = None   # {"signal": "SIGINT", "point": k} on Ctrl-C
     late_signal: str | None = None   # a signal after the run had finished (not acted on)
+
+    def stop(self, by: str, reason: str) -> None:
+        """The run stops before its programme's end (the first reason given is kept)."""
+        self.stopped_early = True
+        if self.stopped_by is None:
+            self.stopped_by, self.stop_reason = by, reason
 
 
 @dataclass
@@ -273,13 +339,6 @@ def _stop_command() -> Any:
                            points=[JointTrajectoryPoint(positions=[0.0])])
 
 
-def _expected_duration(campaign: Campaign) -> float:
-    ramps = sum(abs(b.airspeed - a.airspeed) for a, b in zip(
-        campaign.programme.points[:-1], campaign.programme.points[1:])) / campaign.ramp_rate
-    return campaign.programme.duration + ramps + campaign.programme.points[-1].airspeed / \
-        campaign.ramp_rate + 2.0
-
-
 def _interrupted(signum: int, monitor: CampaignMonitor,
                  echo: Callable[[str], None]) -> dict[str, Any]:
     name = signal.Signals(signum).name
@@ -290,26 +349,50 @@ def _interrupted(signum: int, monitor: CampaignMonitor,
     return {"signal": name, "point": point, "time": monitor.sim_time}
 
 
-def _ramp_budget(campaign: Campaign) -> float:
-    """Wall seconds to let the tunnel ramp down after an interrupt."""
-    top = max((p.airspeed for p in campaign.programme.points), default=0.0)
-    pace = campaign.pace if campaign.pace > 0 else 1.0
-    return (top / campaign.ramp_rate + 2.0) / min(pace, 1.0) + 15.0
+#: Wall seconds without progress (no simulated time gained, no result arrived) after which the
+#: runner gives up and stops the run (``--stall-limit``). Progress, not total wall time: a slow
+#: or busy machine runs a campaign as long as it must; only a run that stands still is stopped.
+STALL_LIMIT = 120.0
+#: Wall seconds the analyzer may spend on one point before the runner stops waiting for it
+#: (a hung analysis; SSI-cov of a 120 s point takes seconds).
+POINT_LIMIT = 1800.0
 
 
-def _wall_budget(campaign: Campaign) -> float:
-    pace = campaign.pace if campaign.pace > 0 else 5.0
-    return _expected_duration(campaign) / min(pace, 5.0) * 3.0 + 60.0
+class _Progress:
+    """Whether something moved within the last ``limit`` wall seconds (see :data:`STALL_LIMIT`):
+    :meth:`stalled` is given the current value of whatever counts as progress."""
+
+    def __init__(self, limit: float) -> None:
+        self.limit = limit
+        self._value: object = None
+        self._since = time.monotonic()
+
+    def stalled(self, value: object) -> bool:
+        if value != self._value:
+            self._value, self._since = value, time.monotonic()
+            return False
+        return time.monotonic() - self._since > self.limit
+
+    @property
+    def idle(self) -> float:
+        """Wall seconds since the value last changed."""
+        return time.monotonic() - self._since
 
 
 def run_campaign(campaign: Campaign, run_dir: Path, *, processes: bool = False,
-                 echo: Callable[[str], None] = print, horizon: bool = True) -> RunOutcome:
+                 echo: Callable[[str], None] = print, horizon: bool = True,
+                 stall_limit: float = STALL_LIMIT) -> RunOutcome:
     """Run the campaign's programme through the nodes and record it into ``run_dir/bag``.
 
     ``horizon=False`` lets the simulator run ahead of the schedule horizon (commands may then
     be late): only for measuring what following the horizon costs (benchmarks/bench_campaign.py).
+    ``stall_limit``: wall seconds without progress after which the run is stopped
+    (:data:`STALL_LIMIT`; the outcome then says so, and the command exits non-zero).
     """
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    from blade_sim.warmup import load
+
+    load("single")   # the rig's kernels, compiled now if need be (saying so), not in a node
     run_dir.mkdir(parents=True, exist_ok=True)
     programme_file = run_dir / "programme.yaml"
     programme_file.write_text(yaml.safe_dump(campaign.programme_dict(), sort_keys=False),
@@ -341,16 +424,30 @@ def run_campaign(campaign: Campaign, run_dir: Path, *, processes: bool = False,
     state = _SignalState()
     with _recording_signals(state):
         if processes:
-            outcome = _run_processes(campaign, run_dir, bag, params, echo, state)
+            outcome = _run_processes(campaign, run_dir, bag, params, echo, state, stall_limit)
         else:
-            outcome = _run_in_process(campaign, run_dir, bag, params, echo, state)
+            outcome = _run_in_process(campaign, run_dir, bag, params, echo, state, stall_limit)
     if outcome.interrupted is None and state.first is not None:
         outcome.late_signal = signal.Signals(state.first).name
     return outcome
 
 
+def _suspended(pid: int) -> bool:
+    """Whether a process is stopped (SIGSTOP, a debugger): it would never answer a SIGINT."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] in ("T", "t")
+    except (OSError, IndexError):
+        return False
+
+
+def _stalled_line(monitor: CampaignMonitor, limit: float, what: str) -> str:
+    return (f"no {what} for {limit:.0f} s of wall time (simulator at t = "
+            f"{monitor.sim_time:.2f} s)")
+
+
 def _run_in_process(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
-                    echo: Callable[[str], None], state: _SignalState) -> RunOutcome:
+                    echo: Callable[[str], None], state: _SignalState,
+                    stall_limit: float) -> RunOutcome:
     from blade_analysis.ros.analyzer import AnalyzerNode
     from blade_analysis.ros.recorder import RecorderNode
     from blade_sim.ros.harness import RosHarness
@@ -371,35 +468,67 @@ def _run_in_process(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
         recorder = h.add(RecorderNode, **params["recorder"])
         sim = h.add(SimulatorNode, **params["simulator"])
         excitation = h.add(ExcitationNode, **params["excitation"])
-        budget = _wall_budget(campaign)
+        monitor.pace_source = sim.pace
+        progress = _Progress(stall_limit)
 
         # a signal while the nodes started stops the run at once, as one during it does
-        if not h.spin_until(lambda: sim.rig.finished or state.count > 0, budget):
-            echo(f"campaign did not finish within {budget:.0f} s of wall time; stopping")
-            outcome.stopped_early = True
+        h.spin_until(lambda: sim.rig.finished or state.count > 0
+                     or progress.stalled(sim.rig.index), math.inf)
+        stalled = not sim.rig.finished and state.count == 0
+        if stalled:
+            why = _stalled_line(monitor, stall_limit, "simulated time gained")
+            echo(f"[t = {sim.rig.time:7.2f} s] {why}: stopping the run")
+            outcome.stop("watchdog", why)
         if state.count > 0:
             outcome.interrupted = _interrupted(state.first, monitor, echo)
+            outcome.stop("signal", f"interrupted ({outcome.interrupted['signal']})")
+        if not sim.rig.finished:
             sim.rig.schedule(Command(itf.STOP_JOINT, 0.0))   # at the next sample
-            h.spin_until(lambda: sim.rig.finished or state.count > 1, _ramp_budget(campaign))
+        if not sim.rig.finished and not stalled:   # (a rig that stands still will not ramp)
+            ramp = _Progress(stall_limit)
+            h.spin_until(lambda: sim.rig.finished or state.count > 1
+                         or ramp.stalled(sim.rig.index), math.inf)
             if state.count > 1:
                 echo("interrupted again: closing the bag without waiting for the tunnel")
+            elif not sim.rig.finished:
+                echo(f"the tunnel did not come to rest ({_stalled_line(monitor, stall_limit, 'simulated time gained')}); closing the bag")
         outcome.simulated_time = sim.rig.time
         outcome.samples_published = sim.samples_published
         outcome.late_commands = sim.rig.late_commands
-        outcome.stopped_early = outcome.stopped_early or sim.rig.trips > 0 and \
-            campaign.safety.on_abort == "stop"
+        outcome.pace = sim.pace()
+        if sim.rig.trips > 0 and campaign.safety.on_abort == "stop":
+            outcome.stop("interlock", "the safety interlock stopped the run (on_abort: stop)")
         # the run is over: everything published must reach the analyzer and the recorder
         # (a first signal now is remembered, a second one cuts these waits short; the bag is
-        # closed in any case)
+        # closed in any case). Progress is the analyzer taking samples and points, or working
+        # on one; the recorder writing.
         cut = state.second
         analyzer.close_at(sim.rig.time)
-        if not h.spin_until(lambda: cut() or analyzer.received >= sim.samples_published
-                            and analyzer.wait_for_points(0.0), 120.0):
-            echo("the analyzer did not finish its last point within 120 s")
-        h.spin_until(lambda: cut() or recorder.count(itf.MEASUREMENT_BLOCKS)
-                     >= sim.blocks_published
-                     and recorder.count(itf.POINTS) >= analyzer.points_published
-                     and recorder.count(itf.FLUTTER) >= analyzer.points_published, 30.0)
+        taken = _Progress(stall_limit)
+        working = _Progress(POINT_LIMIT)
+
+        def analysed() -> bool:
+            return analyzer.received >= sim.samples_published and analyzer.wait_for_points(0.0)
+
+        def analyzer_stuck() -> bool:
+            busy = not analyzer.wait_for_points(0.0)
+            moved = (analyzer.received, analyzer.points_published)
+            return (working.stalled(moved) if busy else taken.stalled(moved))
+
+        h.spin_until(lambda: cut() or analysed() or analyzer_stuck(), math.inf)
+        if not (cut() or analysed()):
+            echo(f"the analyzer stopped making progress (it took {analyzer.received} of "
+                 f"{sim.samples_published} samples, published {analyzer.points_published} "
+                 "points); the report says what is missing")
+        written = _Progress(stall_limit)
+
+        def recorded() -> bool:
+            return (recorder.count(itf.MEASUREMENT_BLOCKS) >= sim.blocks_published
+                    and recorder.count(itf.POINTS) >= analyzer.points_published
+                    and recorder.count(itf.FLUTTER) >= analyzer.points_published)
+
+        h.spin_until(lambda: cut() or recorded() or written.stalled(recorder.received),
+                     math.inf)
         if cut():
             echo("interrupted again: closing the bag now")
         h.remove(recorder)
@@ -412,7 +541,8 @@ def _run_in_process(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
 
 
 def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
-                   echo: Callable[[str], None], state: _SignalState) -> RunOutcome:
+                   echo: Callable[[str], None], state: _SignalState,
+                   stall_limit: float) -> RunOutcome:
     """Each node in its own process (``python -m``), talking over DDS on this host."""
     from blade_sim.ros.harness import RosHarness
 
@@ -439,36 +569,69 @@ def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
                 [sys.executable, "-P", "-m", module, "--ros-args", "--params-file",
                  str(params_file)], stdout=log, stderr=subprocess.STDOUT,
                 env={**os.environ, itf.EXIT_WITH_PARENT: "1"}, start_new_session=True)
-        budget = _wall_budget(campaign) + 30.0
+        progress = _Progress(stall_limit)
+
+        def dead() -> list[str]:
+            return [n for n, p in procs.items() if p.poll() is not None]
 
         def done() -> bool:
-            return monitor.finished or any(p.poll() is not None for p in procs.values())
+            return monitor.finished or bool(dead())
+
+        # progress: simulated time, or before the first sample the nodes coming up (a node
+        # process starts in seconds, more on a slow machine; it may be loading its kernels)
+        def moved() -> tuple[float, int]:
+            return monitor.sim_time, len(monitor.get_node_names())
 
         # a signal while the nodes started stops the run at once, as one during it does
-        if not h.spin_until(lambda: done() or state.count > 0, budget):
-            outcome.stopped_early = True
+        h.spin_until(lambda: done() or state.count > 0 or progress.stalled(moved()), math.inf)
+        stalled = not done() and state.count == 0
+        if stalled:
+            why = _stalled_line(monitor, stall_limit, "simulated time gained")
+            echo(f"[t = {monitor.sim_time:7.2f} s] {why}: stopping the run")
+            outcome.stop("watchdog", why)
         if state.count > 0:
             outcome.interrupted = _interrupted(state.first, monitor, echo)
+            outcome.stop("signal", f"interrupted ({outcome.interrupted['signal']})")
+        if not done():
             monitor.pub_command.publish(_stop_command())
-            h.spin_until(lambda: done() or state.count > 1, _ramp_budget(campaign))
+        if not done() and not stalled:        # (a rig that stands still will not ramp down)
+            ramp = _Progress(stall_limit)
+            h.spin_until(lambda: done() or state.count > 1 or ramp.stalled(moved()), math.inf)
             if state.count > 1:
                 echo("interrupted again: stopping the nodes without waiting for the tunnel")
-        dead = [n for n, p in procs.items() if p.poll() is not None]
-        if dead:
-            echo(f"node process(es) {dead} exited early; see {logs}")
-            outcome.stopped_early = True
+        if dead():
+            echo(f"node process(es) {dead()} exited early; see {logs}")
+            outcome.stop("node exit", f"node process(es) {', '.join(dead())} exited early")
         if monitor.aborts and campaign.safety.on_abort == "stop":
-            outcome.stopped_early = True
-        # the analyzer closes its last point at the rig's finished event: wait for it to go
-        # quiet, then for the recorder to write it
+            outcome.stop("interlock", "the safety interlock stopped the run (on_abort: stop)")
+        # the analyzer closes its last point at the rig's finished event and says when it has
+        # analysed everything ("stream end", pending 0); then the recorder must have written
+        # what was published (its recorder/status counts). Progress: new results or records.
         # (a first signal now is remembered, a second one cuts the wait short)
         cut = state.second
-        quiet_since = time.monotonic()
-        seen = len(monitor.points)
-        while time.monotonic() - quiet_since < 3.0 and not cut():
-            h.spin_until(cut, 0.2)
-            if len(monitor.points) != seen:
-                seen, quiet_since = len(monitor.points), time.monotonic()
+        # (a rig that never finished never ends the analyzer's stream: nothing to wait for.
+        # The analyzer says it has closed the stream within the stall limit; then each point
+        # it still has to analyse may take up to POINT_LIMIT)
+        closing = _Progress(stall_limit)
+        working = _Progress(POINT_LIMIT)
+
+        def analysis_stuck() -> bool:
+            moved = (len(monitor.points), monitor.analysis_end)
+            return (working.stalled(moved) if monitor.analysis_end is not None
+                    else closing.stalled(moved))
+
+        if monitor.finished:
+            h.spin_until(lambda: cut() or dead() or monitor.analysis_complete()
+                         or analysis_stuck(), math.inf)
+        expected = monitor.expected_records(params["simulator"].get("block_samples", 100))
+        written = _Progress(stall_limit)
+        if monitor.finished:
+            h.spin_until(lambda: cut() or procs["recorder"].poll() is not None
+                         or monitor.recorder_has(expected)
+                         or written.stalled(monitor.recorder_counts.get("received")), math.inf)
+        if monitor.finished and not monitor.recorder_has(expected) and not cut():
+            echo(f"the recorder did not confirm every record ({monitor.recorder_counts}; "
+                 f"expected {expected}); the report says what is missing")
         if cut():
             echo("interrupted again: stopping the nodes now")
         try:
@@ -477,14 +640,21 @@ def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
         except ValueError:
             outcome.simulated_time = monitor.sim_time
         outcome.late_commands = monitor.late_commands if monitor.finished else None
+        outcome.pace = monitor.final_pace()
         for name in ("excitation", "simulator", "analyzer", "recorder"):
             proc = procs[name]
+            if proc.poll() is None and _suspended(proc.pid):
+                echo(f"{name} (pid {proc.pid}) is stopped (SIGSTOP); killed")
+                proc.kill()
             if proc.poll() is None:
                 proc.send_signal(signal.SIGINT)
+                # no time limit while it stops making progress (the recorder writes
+                # metadata.yaml meanwhile); a process that stands still for the stall limit
+                # is killed
                 try:
-                    proc.wait(timeout=30.0)     # the recorder writes metadata.yaml meanwhile
+                    proc.wait(timeout=stall_limit)
                 except subprocess.TimeoutExpired:
-                    echo(f"{name} did not stop within 30 s; killed")
+                    echo(f"{name} did not stop within {stall_limit:.0f} s; killed")
                     proc.kill()
         outcome.aborts = dict(monitor.aborts)
         outcome.events = list(monitor.events)

@@ -126,6 +126,11 @@ class RosHarness:
         deadline = time.monotonic() + seconds
         self.spin_until(lambda: time.monotonic() >= deadline, seconds + 1.0)
 
+    def stall(self, seconds: float) -> None:
+        """Hold this process for ``seconds`` of wall time without spinning (no callback, no
+        timer runs): a stalled or preempted process, on purpose."""
+        time.sleep(seconds)
+
     def status(self) -> str:
         """How far each node has got (simulated time, samples, points, records), for the
         message of a wait that gave up."""

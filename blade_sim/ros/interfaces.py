@@ -7,6 +7,8 @@ msg_docs/ (one page per topic); change both together.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 
 from ..interface import *  # noqa: F401,F403  (the shared names, pure: blade_sim/interface.py)
@@ -93,8 +95,9 @@ def ns_to_stamp(ns: int, msg_time: object) -> object:
     return msg_time
 
 
-#: Seconds the node teardown may take before the process exits anyway (see run_node).
-TEARDOWN_TIMEOUT = 5.0
+#: Seconds rclpy's own teardown of a node (after the node's ``release``) may take before the
+#: process exits anyway (see run_node): it takes milliseconds, and was seen to block for good.
+TEARDOWN_TIMEOUT = 60.0
 #: Seconds to let rclpy's signal thread finish shutting the context down before teardown.
 SIGNAL_SETTLE_TIME = 1.0
 
@@ -212,6 +215,11 @@ def run_node(node_class: type, args: list[str] | None = None, *, sim_time: bool 
         argv += ["--ros-args", "-p", "use_sim_time:=true"]
     _parent_death_signal()
     debug = bool(os.environ.get("BLADE_TUNNEL_DEBUG"))
+    prepare = getattr(node_class, "prepare", None)
+    if prepare is not None:
+        stopped = _prepare(prepare, prog, debug)
+        if stopped is not None:
+            return stopped
     node = None
     executor = None
     status = 0
@@ -261,6 +269,15 @@ def run_node(node_class: type, args: list[str] | None = None, *, sim_time: bool 
 
         if node is not None and not getattr(node, "exit_requested", False):
             time.sleep(SIGNAL_SETTLE_TIME)
+        # the node's own teardown first, with no time limit (a recorder closing a large bag,
+        # an analyzer ending its worker: seconds on a slow machine); only rclpy's is watched
+        release = getattr(node, "release", None)
+        if release is not None:
+            try:
+                release()
+            except Exception as exc:  # noqa: BLE001
+                print(f"{prog}: error while stopping: {_one_line(exc)}", file=sys.stderr)
+                status = status or 1
         faulthandler.dump_traceback_later(TEARDOWN_TIMEOUT, exit=True)
         try:
             if executor is not None and node is not None:
@@ -271,6 +288,39 @@ def run_node(node_class: type, args: list[str] | None = None, *, sim_time: bool 
         finally:
             faulthandler.cancel_dump_traceback_later()
     return status
+
+
+class _Stopped(BaseException):
+    """SIGINT or SIGTERM while a node prepares (not an Exception: passes numba's handlers)."""
+
+
+def _prepare(prepare: Callable[[], None], prog: str, debug: bool) -> int | None:
+    """Run the node class's ``prepare()`` (load or compile the kernels it needs, saying so)
+    before ``rclpy.init``: a compilation can take a minute, and a SIGINT or SIGTERM meanwhile
+    ends the process at once with status 0 and one line, with no rclpy context half made.
+    Returns the exit status if the node is not to start, else None."""
+    import signal
+    import sys
+
+    def stop(signum: int, _frame: object) -> None:
+        raise _Stopped(signum)
+
+    previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        prepare()
+    except _Stopped as exc:
+        print(f"{prog}: {signal.Signals(exc.args[0]).name} while loading the simulation "
+              "kernels; stopped", file=sys.stderr)
+        return 0
+    except Exception as exc:  # noqa: BLE001  (a node that cannot start says why, once)
+        if debug:
+            raise
+        print(f"{prog}: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    return None
 
 
 def _one_line(exc: BaseException) -> str:

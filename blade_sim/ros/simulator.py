@@ -48,12 +48,16 @@ __all__ = ["SimulatorNode", "main"]
 MAX_SAMPLES_PER_TICK = 100
 #: The same when only blocks are published.
 MAX_BLOCK_SAMPLES_PER_TICK = 2000
+#: Samples integrated per step of a tick (a tick takes steps until its target or its wall
+#: budget, TICK_DUTY, is reached).
+CHUNK_SAMPLES = 100
 #: Fraction of a tick period the simulator may spend integrating and publishing. The rest is
 #: left to the subscribers: in one process (one executor, one GIL) a simulator that is always
 #: behind would otherwise run on every executor iteration and starve them (their histories
-#: overflow and samples are lost); when the cap binds, the simulator falls behind the pace
-#: instead (the achieved real-time factor drops, nothing is lost). 0.5 lost 2 blocks of 1 600
-#: unpaced once the recorder also expanded the blocks; 0.45 was lossless (bench_nodes.py).
+#: overflow and samples are lost); when the budget binds, the simulator falls behind the pace
+#: and catches up in the next ticks (nothing is lost; the lag is reported). 0.5 lost 2 blocks
+#: of 1 600 unpaced once the recorder also expanded the blocks; 0.45 was lossless
+#: (bench_nodes.py).
 TICK_DUTY = 0.45
 #: Wall seconds between "subscribers matched" and the first sample (wait_for_subscribers).
 MATCH_SETTLE_TIME = 0.5
@@ -109,12 +113,15 @@ class SimulatorNode(Node):
         self._pending: list[tuple[np.ndarray, np.ndarray]] = []
         self._pending_count = 0
 
-        self.pub_measurements = self.create_publisher(JointState, itf.MEASUREMENTS,
-                                                      itf.MEASUREMENT_QOS)
-        self.pub_blocks = self.create_publisher(Float64MultiArray, itf.MEASUREMENT_BLOCKS,
-                                                itf.BLOCK_QOS)
         self._publish_samples = bool(p("publish_samples"))
         self._publish_blocks = bool(p("publish_blocks"))
+        # a stream is advertised only when it is published: a recorder that sees the blocks
+        # topic can rely on blocks coming (it completes the per-sample topic from them)
+        self.pub_measurements = self.create_publisher(
+            JointState, itf.MEASUREMENTS, itf.MEASUREMENT_QOS) if self._publish_samples else None
+        self.pub_blocks = self.create_publisher(
+            Float64MultiArray, itf.MEASUREMENT_BLOCKS, itf.BLOCK_QOS) \
+            if self._publish_blocks else None
         self.pub_clock = self.create_publisher(Clock, itf.CLOCK, itf.CLOCK_QOS)
         self.pub_airspeed = self.create_publisher(Float64, itf.AIRSPEED, itf.STATUS_QOS)
         self.pub_events = self.create_publisher(DiagnosticArray, itf.EVENTS, itf.EVENT_QOS)
@@ -128,13 +135,25 @@ class SimulatorNode(Node):
         self._sim_start = self.rig.time
         self._publish_clock(self.rig.stamp_ns)
         self._tick_period = 1.0 / p("tick_rate")
-        self._cost_per_sample = 2e-5   # wall s per sample, learned (exponential average)
+        self.lag = 0.0                      # simulated s behind the paced target, now
+        self.worst_lag = 0.0                # and at worst (not counting horizon waits)
+        self._first_sample_wall: float | None = None
+        self._first_sample_time = self.rig.time
+        self._finished_wall: float | None = None
         self.timer = self.create_timer(self._tick_period, self._tick)
         self.get_logger().info(
             f"{self.model.name}: N={self.model.discretisation.modes}, "
             f"NN={self.model.discretisation.strips}, {self.sample_rate:g} Hz, rate factor "
             f"{p('rate_factor'):g}, {len(self.channels)} channels on "
-            f"{self.pub_measurements.topic_name}")
+            f"{self.resolve_topic_name(itf.MEASUREMENTS if self._publish_samples else itf.MEASUREMENT_BLOCKS)}")
+
+    @staticmethod
+    def prepare() -> None:
+        """Before the node starts (``run_node``, ahead of ``rclpy.init``): load the compiled
+        rig kernels from numba's cache, or compile them, saying so (blade_sim.warmup)."""
+        from ..warmup import load
+
+        load("single")
 
     # ------------------------------------------------------------------ parameters
     @staticmethod
@@ -254,8 +273,9 @@ class SimulatorNode(Node):
                 self._schedule(Command(NOISE, NoiseLevels(
                     self._param("noise_angle"), self._param("noise_deflection"),
                     self._param("noise_strain"))))
-            elif prm.name == "rate_factor":
+            elif prm.name == "rate_factor":      # a new pace starts from here
                 self._wall_start, self._sim_start = time.monotonic(), self.rig.time
+                self.lag = 0.0
 
     # ------------------------------------------------------------------ inputs
     def _schedule(self, command: object) -> bool:
@@ -287,9 +307,9 @@ class SimulatorNode(Node):
     def _prime_kernel(self) -> None:
         """Load the compiled kernel now, on a throw-away rig, not in the first tick.
 
-        The first call of a numba kernel in a process loads it from the on-disk cache (~0.2 s);
-        in the first tick that delayed the first samples by 0.2 s and, through the learned
-        cost per sample, capped the next ~30 ticks (measured in benchmarks/bench_soak.py)."""
+        The first call of a numba kernel in a process loads it from the on-disk cache (~0.2 s,
+        or compiles it: ``prepare``); in the first tick that delayed the first samples by 0.2 s
+        (measured in benchmarks/bench_soak.py)."""
         try:
             Rig(self.rig.config).advance(1)
         except Exception as exc:  # noqa: BLE001  (a failure here shows again in the first tick)
@@ -310,8 +330,9 @@ class SimulatorNode(Node):
             return False
         wanted = self._param("wait_for_subscribers")
         if self._matched_at is None:
-            if (self.pub_measurements.get_subscription_count()
-                    + self.pub_blocks.get_subscription_count()) < wanted:
+            if sum(pub.get_subscription_count() for pub in (self.pub_measurements,
+                                                            self.pub_blocks)
+                   if pub is not None) < wanted:
                 return False
             # The writer sees a reader before that reader has matched the writer, and a
             # volatile reader drops samples from writers it does not know yet: let it settle.
@@ -324,38 +345,69 @@ class SimulatorNode(Node):
             return False
         self._started = True
         self._wall_start = now   # pacing starts with the first sample
+        self._first_sample_wall, self._first_sample_time = now, self.rig.time
         self._publish_configuration()
         return True
 
     def _tick(self) -> None:
+        """Advance the rig to the paced target (``rate_factor`` × wall time since the start),
+        in chunks, within :data:`TICK_DUTY` of the tick period; what is not done now is done
+        in the next ticks. A rig that fell behind (a slow machine, a stalled process) catches
+        up to the target instead of starting its pace afresh, and reports how far behind it
+        was (:attr:`worst_lag`, the ``finished`` event)."""
         self.ticks += 1
         if self.rig.finished:
             return
         if not self._started and not self._ready():
             return
         rate = self._param("rate_factor")
-        now = self.rig.time
-        most = MAX_SAMPLES_PER_TICK if self._publish_samples else MAX_BLOCK_SAMPLES_PER_TICK
-        cap = max(1, min(most, int(TICK_DUTY * self._tick_period / self._cost_per_sample)))
-        if rate == 0.0:
-            samples = cap
-        else:
-            target = self._sim_start + (time.monotonic() - self._wall_start) * rate
-            samples = min(cap, int(math.floor((target - now) * self.sample_rate + 1e-9)))
-            if samples <= 0:
-                return
-            if samples == cap:  # falling behind: do not try to catch up later
-                self._wall_start, self._sim_start = time.monotonic(), now + samples / self.sample_rate
+        tick_start = time.monotonic()
+        budget_end = tick_start + TICK_DUTY * self._tick_period
         horizon = self.horizon_ns if self._param("wait_for_horizon") and self.fast else None
-        if horizon is not None and self.rig.samples_before(horizon) < samples:
-            self.horizon_waits += 1
-        work_start = time.monotonic()
-        out = self.rig.advance(samples, horizon_ns=horizon)
-        self._publish(out.stamps_ns, out.values)
-        self._publish_events(self.rig.pop_events())
-        if len(out):
-            cost = (time.monotonic() - work_start) / len(out)
-            self._cost_per_sample = 0.8 * self._cost_per_sample + 0.2 * cost
+        done = 0
+        while not self.rig.finished and done < MAX_BLOCK_SAMPLES_PER_TICK:
+            chunk = CHUNK_SAMPLES
+            if rate != 0.0:
+                target = self._sim_start + (time.monotonic() - self._wall_start) * rate
+                due = int(math.floor((target - self.rig.time) * self.sample_rate + 1e-9))
+                if due <= 0:
+                    break
+                chunk = min(chunk, due)
+            if horizon is not None and self.rig.samples_before(horizon) < chunk:
+                self.horizon_waits += 1
+                chunk = self.rig.samples_before(horizon)
+                if chunk <= 0:
+                    break
+            out = self.rig.advance(chunk, horizon_ns=horizon)
+            self._publish(out.stamps_ns, out.values)
+            self._publish_events(self.rig.pop_events())
+            done += len(out)
+            if len(out) < chunk or time.monotonic() >= budget_end \
+                    or (self._publish_samples and done >= MAX_SAMPLES_PER_TICK):
+                break
+        self._measure_pace(rate, horizon)
+
+    def _measure_pace(self, rate: float, horizon: int | None) -> None:
+        """The lag behind the paced target [s of simulated time] (not while the schedule
+        horizon holds the rig back: that is waiting for commands, not falling behind)."""
+        if rate == 0.0 or not self._started:
+            return
+        target = self._sim_start + (time.monotonic() - self._wall_start) * rate
+        held = horizon is not None and self.rig.samples_before(horizon) == 0
+        lag = 0.0 if held or self.rig.finished else max(0.0, target - self.rig.time)
+        self.lag = lag
+        self.worst_lag = max(self.worst_lag, lag)
+
+    def pace(self) -> dict[str, float]:
+        """The pace asked for and held so far: ``requested`` (rate_factor; 0 = unpaced),
+        ``achieved`` (simulated seconds per wall second since the first sample), ``worst_lag_s``
+        and ``lag_s`` (simulated seconds behind the paced target, worst and now)."""
+        wall = (self._finished_wall or time.monotonic()) - self._first_sample_wall \
+            if self._first_sample_wall is not None else 0.0
+        simulated = self.rig.time - self._first_sample_time
+        return {"requested": float(self._param("rate_factor")),
+                "achieved": simulated / wall if wall > 0 else 0.0,
+                "worst_lag_s": self.worst_lag, "lag_s": self.lag}
 
     # ------------------------------------------------------------------ outputs
     def _publish(self, stamps_ns: np.ndarray, values: np.ndarray) -> None:
@@ -417,7 +469,11 @@ class SimulatorNode(Node):
         for event in events:
             status = DiagnosticStatus(level=_LEVELS[event.level], name=itf.EVENT_NAMES[event.kind],
                                       hardware_id="simulator", message=event.message)
-            status.values = [KeyValue(key=k, value=v) for k, v in event.values.items()]
+            values = dict(event.values)
+            if event.kind == "finished":          # the pace the run was asked for and held
+                self._finished_wall = time.monotonic()
+                values.update({f"pace_{k}": f"{v:.6g}" for k, v in self.pace().items()})
+            status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
             array_msg = DiagnosticArray(status=[status])
             itf.ns_to_stamp(event.stamp_ns, array_msg.header.stamp)
             array_msg.header.frame_id = itf.FRAME_ID

@@ -17,15 +17,14 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 
 import pytest
 
 from blade_analysis.bagio import bag_info, read_measurements
-from procs import alive, descendants as _descendants
+from procs import FAILSAFE, alive, deliberate_delay, descendants as _descendants, wait_until
 
-pytestmark = pytest.mark.timeout(300)
+pytestmark = pytest.mark.timeout(900)
 
 CAMPAIGN = """\
 campaign: Interrupted on purpose
@@ -47,7 +46,8 @@ points:
 def test_an_interrupted_campaign_reports_and_leaves_nothing_behind(tmp_path, sig, processes):
     rng = random.Random(f"{sig.name}-{processes}-{os.environ.get('BLADE_TUNNEL_INTERRUPT_SEED', '0')}")
     point = rng.randint(1, 3)                      # interrupted during this point …
-    delay = rng.uniform(0.0, 1.5)                  # … this many wall seconds after it began
+    # … this many wall seconds after it began (at most 1.5 s of the 2.5 s point at 3x)
+    delay = rng.uniform(0.0, 0.5)
     path = tmp_path / "campaign.yaml"
     path.write_text(CAMPAIGN)
     out = tmp_path / "run"
@@ -69,16 +69,18 @@ def test_an_interrupted_campaign_reports_and_leaves_nothing_behind(tmp_path, sig
     reader.start()
     descendants: set[int] = set()
     try:
-        assert started.wait(timeout=120), "".join(lines)
-        time.sleep(delay)
+        assert started.wait(timeout=FAILSAFE), "the point's start line never came:\n" + \
+            "".join(lines)
+        deliberate_delay(delay)
         descendants = _descendants(proc.pid)
         proc.send_signal(sig)
         try:
-            code = proc.wait(timeout=150)
+            code = proc.wait(timeout=FAILSAFE)
         except subprocess.TimeoutExpired:
             proc.kill()
             reader.join(timeout=10)
-            pytest.fail("the runner did not exit within 150 s of the signal:\n" + "".join(lines))
+            pytest.fail(f"the runner did not exit within {FAILSAFE:.0f} s of the signal:\n"
+                        + "".join(lines))
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -113,8 +115,8 @@ def test_an_interrupted_campaign_reports_and_leaves_nothing_behind(tmp_path, sig
     if processes:
         assert summary["run"]["mode"] == "separate processes"
     # nothing outlives the runner: nodes, analyzer workers, their children
-    deadline = time.monotonic() + 10
-    while any(alive(p) for p in descendants) and time.monotonic() < deadline:
-        time.sleep(0.2)
-    left = [p for p in descendants if alive(p)]
-    assert not left, [Path(f"/proc/{p}/cmdline").read_text() for p in left if alive(p)]
+    def left() -> list[int]:
+        return [p for p in descendants if alive(p)]
+
+    wait_until(lambda: not left(), "every node and worker of the runner to end",
+               progress=lambda: str([Path(f"/proc/{p}/cmdline").read_text() for p in left()]))

@@ -22,8 +22,9 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
 from blade_sim.ros import interfaces as itf
+from procs import FAILSAFE, wait_until
 
-pytestmark = pytest.mark.timeout(240)
+pytestmark = pytest.mark.timeout(600)
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -41,7 +42,7 @@ def _stop(procs: list[subprocess.Popen], sig: int) -> list[int]:
     codes = []
     for p in procs:
         try:
-            codes.append(p.wait(timeout=15))
+            codes.append(p.wait(timeout=FAILSAFE))   # a failsafe: a clean exit takes ~1 s
         except subprocess.TimeoutExpired:
             p.kill()
             codes.append(-9)
@@ -49,8 +50,8 @@ def _stop(procs: list[subprocess.Popen], sig: int) -> list[int]:
 
 
 #: What faulthandler prints when run_node's teardown watchdog fires (rclpy's destroy_node
-#: blocked; the process then exits with 1 after 5 s instead of hanging).
-WATCHDOG_BANNER = "Timeout (0:00:05)!"
+#: blocked; the process then exits with 1 after 60 s instead of hanging).
+WATCHDOG_BANNER = "Timeout (0:01:00)!"
 
 
 def _clean_exits(codes: list[int], outputs: list[str]) -> bool:
@@ -65,7 +66,10 @@ def _clean_exits(codes: list[int], outputs: list[str]) -> bool:
     return True
 
 
-def _listen(seconds: float, predicate) -> tuple[list, list]:
+def _listen(predicate, what: str, procs: list[subprocess.Popen],  # noqa: ANN001
+            failsafe: float | None = None) -> tuple[list, list]:
+    """A probe's samples and metrics, spun until ``predicate(samples, metrics)`` holds; after
+    the failsafe, fail naming ``what`` and the processes' states."""
     ctx = Context()
     rclpy.init(context=ctx, domain_id=int(os.environ["ROS_DOMAIN_ID"]),
                signal_handler_options=SignalHandlerOptions.NO)
@@ -75,9 +79,15 @@ def _listen(seconds: float, predicate) -> tuple[list, list]:
     node.create_subscription(JointState, itf.MEASUREMENTS, samples.append, itf.MEASUREMENT_QOS)
     node.create_subscription(DiagnosticArray, itf.METRICS, metrics.append, itf.STATUS_QOS)
     ex.add_node(node)
-    deadline = time.monotonic() + seconds
+    start = time.monotonic()
+    limit = FAILSAFE if failsafe is None else failsafe
     try:
-        while time.monotonic() < deadline and not predicate(samples, metrics):
+        while not predicate(samples, metrics):
+            if time.monotonic() - start > limit:
+                raise AssertionError(
+                    f"waited {time.monotonic() - start:.0f} s of wall time for {what}: "
+                    f"{len(samples)} samples, {len(metrics)} metrics; processes' status "
+                    f"{[p.poll() for p in procs]}")
             ex.spin_once(timeout_sec=0.05)
     finally:
         ex.shutdown(timeout_sec=2.0)  # first: releases the handles its iterator holds
@@ -96,9 +106,8 @@ def test_three_node_processes_over_dds(sig):
         _start("blade_analysis.ros.analyzer", "-p", "window:=1.0", "-p", "update_period:=0.5"),
     ]
     try:
-        samples, metrics = _listen(40.0, lambda s, m: len(m) >= 2 and len(s) > 500)
-        assert len(samples) > 500, [p.poll() for p in procs]
-        assert len(metrics) >= 2
+        samples, metrics = _listen(lambda s, m: len(m) >= 2 and len(s) > 500,
+                                   "500 samples and two analyzer updates", procs)
         names = {s.name for s in metrics[-1].status}
         assert "blade_analysis: root_pitch" in names
     finally:
@@ -134,11 +143,12 @@ def test_install_layout_and_ros2_run_launcher(tmp_path):
                              "airspeed:=10.0"], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
     try:   # (the first start in a new install compiles the kernel: ~25 s, more under load)
-        samples, _ = _listen(120.0, lambda s, m: len(s) > 100)
+        _listen(lambda s, m: len(s) > 100, "100 samples from the launcher's simulator",
+                [proc], failsafe=3 * FAILSAFE)
     finally:
         code = _stop([proc], signal.SIGINT)[0]
     output = proc.stdout.read()
-    assert len(samples) > 100, output
+    assert "compiling the single-trajectory kernel" in output, output   # it said so
     assert _clean_exits([code], [output]), (code, output)
 
 
@@ -156,16 +166,14 @@ def test_recorder_process_keeps_the_data(tmp_path, sig):
     sim = _start("blade_sim.ros.simulator", "-p", "airspeed:=12.0", "-p", "rate_factor:=2.0")
     rec = _start("blade_analysis.ros.recorder", "-p", f"output:={bag}", "-p",
                  "topics:=['/blade/measurements']")
-    try:
-        deadline = time.monotonic() + 60
-        mcap = None
-        while time.monotonic() < deadline:  # wait until some chunks are on disk (> 1 MiB)
-            files = list(bag.glob("*.mcap"))
-            if files and files[0].stat().st_size > 2_500_000:
-                mcap = files[0]
-                break
-            time.sleep(0.2)
-        assert mcap is not None, rec.stdout.read() if rec.poll() is not None else "too slow"
+    def written() -> int:
+        files = list(bag.glob("*.mcap"))
+        return files[0].stat().st_size if files else 0
+
+    try:     # until some chunks are on disk (> 1 MiB)
+        wait_until(lambda: written() > 2_500_000 or rec.poll() is not None,
+                   "2.5 MB of bag on disk", progress=lambda: f"{written()} bytes")
+        assert rec.poll() is None, rec.stdout.read()
         code = _stop([rec], sig)[0]
     finally:
         _stop([sim], signal.SIGINT)
@@ -244,8 +252,9 @@ def test_independent_readers_read_the_recorder_bag(tmp_path, rosless_venv, stora
         rec = h.add(RecorderNode, use_sim_time=True, output=str(bag), storage=storage,
                     topics=[itf.MEASUREMENT_BLOCKS if blocks else itf.MEASUREMENTS],
                     discovery_period=0.1)
-        assert h.spin_until(lambda: sim.rig.time >= 2.0, 20.0)
-        h.pause(sim, 0.3)
+        h.wait_for_sim_time(sim, 2.0)
+        h.pause(sim, (lambda: rec.count(itf.MEASUREMENT_BLOCKS) >= sim.blocks_published)
+                if blocks else (lambda: rec.latest_sample_ns() >= sim.rig.stamp_ns))
         h.remove(rec)
     finally:
         h.close()
@@ -273,6 +282,6 @@ def test_bad_bags_give_a_clear_error_and_a_nonzero_exit(tmp_path):
                  str(tmp_path / "missing")],
                 [sys.executable, "-P", "-m", "blade_analysis.ros.replay", "--ros-args", "-p",
                  f"bag:={junk}"]):
-        result = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+        result = subprocess.run(cmd, capture_output=True, text=True, timeout=FAILSAFE)
         assert result.returncode == 2, result
         assert "error:" in result.stderr and "Traceback" not in result.stderr

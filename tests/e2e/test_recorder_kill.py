@@ -33,11 +33,12 @@ from std_msgs.msg import Float64MultiArray
 
 from blade_analysis.bagio import BagError, bag_info, read_measurements, recover
 from blade_sim.ros import interfaces as itf
+from procs import FAILSAFE, deliberate_delay, wait_until
 
 # A real-time measurement: on the worker of the ros2 CLI tests and the CPU-bound statistical
 # tests (pytest-xdist --dist loadgroup), so that none of them runs beside it; with a statistical
 # test at 100 % of the other core the recorder fell 1.8 s behind its subscription once
-pytestmark = [pytest.mark.timeout(420), pytest.mark.xdist_group("ros2cli")]
+pytestmark = [pytest.mark.timeout(1200), pytest.mark.xdist_group("ros2cli")]
 
 KILLS = int(os.environ.get("BLADE_TUNNEL_KILLS", "20"))
 #: what a kill may lose, as the README states it: the chunk being filled (the recorder's
@@ -111,10 +112,7 @@ def test_sigkill_loses_at_most_a_second(tmp_path):
     watch = _Newest()
     results: dict[str, list[dict[str, float]]] = {"mcap": [], "sqlite3": []}
     try:
-        deadline = time.monotonic() + 60
-        while not np.isfinite(watch.stamp) and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert np.isfinite(watch.stamp), "the simulator published nothing"
+        wait_until(lambda: np.isfinite(watch.stamp), "the simulator's first block")
         for kill in range(KILLS):
             running = {}
             for storage in results:
@@ -126,17 +124,15 @@ def test_sigkill_loses_at_most_a_second(tmp_path):
                     "-p", "expand_blocks:=false", "-p", "parameter_nodes:=['']", log=log))
             kills = []
             for storage, (bag, log, proc) in running.items():
-                deadline = time.monotonic() + 60
-                while not _subscribed(log) and time.monotonic() < deadline:
-                    time.sleep(0.01)
-                assert _subscribed(log), f"recorder {storage} did not subscribe: {log.read_text()}"
+                wait_until(lambda lg=log: _subscribed(lg), f"recorder {storage} to subscribe",
+                           progress=lambda lg=log: lg.read_text()[-2000:], period=0.01)
                 delay = rng.uniform(0.1, 3.0)
                 kills.append((time.monotonic() + delay, delay, watch.stamp, storage, bag, proc))
             for at, delay, first_seen, storage, bag, proc in sorted(kills, key=lambda k: k[0]):
-                time.sleep(max(0.0, at - time.monotonic()))
+                deliberate_delay(max(0.0, at - time.monotonic()))   # the random kill moment
                 seen = watch.stamp
                 proc.send_signal(signal.SIGKILL)
-                assert proc.wait(timeout=15) == -signal.SIGKILL
+                assert proc.wait(timeout=FAILSAFE) == -signal.SIGKILL
                 with pytest.raises(BagError):
                     bag_info(bag)       # no metadata.yaml: unreadable until recovered
                 newest, samples = _newest_recovered(bag, tmp_path / f"{bag.name}_recovered")
@@ -148,7 +144,7 @@ def test_sigkill_loses_at_most_a_second(tmp_path):
         watch.close()
         sim.send_signal(signal.SIGINT)
         try:
-            sim.wait(timeout=15)
+            sim.wait(timeout=FAILSAFE)
         except subprocess.TimeoutExpired:
             sim.kill()
     report = {}

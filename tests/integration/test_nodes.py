@@ -10,11 +10,12 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Float64MultiArray
 
 from blade_analysis.ros.analyzer import AnalyzerNode
 from blade_excitation.ros.excitation import ExcitationNode
 from blade_sim import BladeSystem, OperatingPoint, load_blade
+from blade_sim.rig import Command
 from blade_sim.ros import interfaces as itf
 from blade_sim.ros.simulator import SimulatorNode
 from blade_sim.stability import linear_modes
@@ -137,6 +138,41 @@ def test_other_nodes_follow_the_clock_in_fast_mode(ros):
                  "the excitation's and the analyzer's clocks to read the rig's time",
                  progress=lambda: f"clocks {clocks()} ns, rig at {sim.rig.stamp_ns} ns")
     assert sim.rig.time >= 1.5
+
+
+def test_real_time_pacing_catches_up_after_a_stall_and_reports_its_lag(ros):
+    """The process stalls for 1.5 s (nothing runs): the real-time rig falls 1.5 s behind its
+    pace, catches up to it afterwards (it does not start its pace afresh) and reports how far
+    behind it was, in its pace and in the finished event; no sample is lost on the grid."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    sim = ros.add(SimulatorNode, airspeed=12.0, rate_factor=1.0)
+    probe = ros.probe(sim_time=False)
+    samples: list = []
+    events: list = []
+    _collect(probe, itf.MEASUREMENT_BLOCKS, Float64MultiArray, itf.BLOCK_QOS, samples)
+    _collect(probe, itf.EVENTS, DiagnosticArray, itf.EVENT_QOS, events)
+    ros.wait_for_sim_time(sim, 0.5)
+    ros.stall(1.5)
+    ros.wait_for(lambda: sim.worst_lag >= 1.0, "the simulator to count its lag",
+                 progress=lambda: f"pace {sim.pace()}")
+    ros.wait_for(lambda: sim.lag < 0.05, "the simulator to catch up with its pace",
+                 progress=lambda: f"pace {sim.pace()}")
+    assert sim.pace()["worst_lag_s"] >= 1.0 and sim.pace()["requested"] == 1.0
+    sim.rig.schedule(Command(itf.STOP_JOINT, 0.0))
+    ros.wait_for(lambda: sim.rig.finished, "the end of the run")
+
+    def finished() -> dict:
+        return next(({kv.key: kv.value for kv in s.values} for m in events for s in m.status
+                     if s.name == itf.EVENT_NAMES["finished"]), {})
+
+    ros.wait_for(lambda: finished(), "the finished event")
+    assert float(finished()["pace_worst_lag_s"]) >= 1.0
+    assert float(finished()["pace_requested"]) == 1.0
+    ros.wait_for(lambda: sum(itf.block_rows(b)[1].shape[0] for b in samples)
+                 >= sim.samples_published, "every block")
+    stamps = np.concatenate([itf.block_rows(b)[1][:, 0] for b in samples])
+    assert np.all(np.diff(np.round(stamps * 1000).astype(int)) == 1)
 
 
 def test_excitation_segments_drive_the_cam_exactly(ros):

@@ -34,6 +34,7 @@ def test_the_stamp_is_read_from_the_header():
 
 def test_lost_samples_are_written_from_their_block_and_every_sample_once_in_order(rng):
     completion = SampleCompletion()
+    completion.use_blocks()
     written: list[tuple[int, bytes]] = []
     lost = set(rng.choice(np.arange(1, 1001), size=150, replace=False).tolist())
     for k in range(1, 1001):
@@ -50,6 +51,7 @@ def test_lost_samples_are_written_from_their_block_and_every_sample_once_in_orde
 
 def test_the_samples_after_the_last_block_are_written_at_the_end():
     completion = SampleCompletion()
+    completion.use_blocks()
     written: list[tuple[int, bytes]] = []
     for k in range(1, 251):
         written += completion.sample(k * MS, _raw(k * MS, 1.0))
@@ -60,20 +62,34 @@ def test_the_samples_after_the_last_block_are_written_at_the_end():
     assert [_tag(r) for s, r in written if s > 200 * MS] == [1.0] * 50
 
 
-def test_without_blocks_the_samples_are_written_as_they_came_after_the_hold():
-    completion = SampleCompletion(hold_ns=50 * MS)
-    written: list[tuple[int, bytes]] = []
-    for k in range(1, 301):
+def test_without_blocks_the_samples_are_written_as_they_came_at_once():
+    completion = SampleCompletion()
+    written = [w for k in range(1, 301) for w in completion.sample(k * MS, _raw(k * MS, 1.0))]
+    assert [s for s, _ in written] == [k * MS for k in range(1, 301)] and completion.held == 0
+    assert completion.close() == []
+
+
+def test_after_a_stall_the_queued_samples_wait_for_their_blocks():
+    """A recorder stopped for 8 s gets, when it resumes, the last 5000 per-sample messages
+    first and the blocks after them: nothing is written from the per-sample messages ahead of
+    the blocks, so the 3000 samples only the blocks still hold go in as well."""
+    completion = SampleCompletion()
+    completion.use_blocks()
+    written = completion.block(*_block(1, 100))
+    for k in range(3101, 8101):                    # what the subscription still held
         written += completion.sample(k * MS, _raw(k * MS, 1.0))
-    assert len(written) == 300 - 51 and completion.held == 51   # held 50 ms of sample time
+    for first in range(101, 8101, 100):            # then the blocks, in order
+        written += completion.block(*_block(first, 100))
     written += completion.close()
-    assert [s for s, _ in written] == [k * MS for k in range(1, 301)]
+    assert [s for s, _ in written] == [k * MS for k in range(1, 8101)]
+    assert completion.from_blocks == 8100
 
 
 def test_a_late_first_block_and_a_stray_stamp_block_nothing():
     """Samples before the first block heard are written as they came; a stray message stamped
     far ahead (another publisher) is held, and the real samples after it still go in."""
     completion = SampleCompletion()
+    completion.use_blocks()
     written: list[tuple[int, bytes]] = []
     for k in range(1, 151):
         written += completion.sample(k * MS, _raw(k * MS, 1.0))

@@ -191,3 +191,52 @@ def test_settings_are_validated():
         PointSettings(reference="strain")
     with pytest.raises(ValueError, match="min_dwell"):
         PointSettings(min_dwell=-1.0)
+
+
+def test_a_record_with_missing_samples_is_reported_incomplete_not_identified(model_ii_points):
+    """Samples lost on the way (a subscriber that fell behind) leave holes in the grid: the
+    point says how many and is not identified as if it were whole; the monitor skips it."""
+    from blade_analysis.points import point_keys
+
+    model = load_blade("model_II")
+    point, _ = _pluck(model, 15.0, 1.0, 3.0, seed=3)
+    keep = np.ones(point.times.size, dtype=bool)
+    keep[1200:1236] = False                          # 36 samples lost in a burst
+    keep[2500] = False
+    holed = TestPoint(0, 15.0, 1000.0, point.times[keep],
+                      {c: v[keep] for c, v in point.data.items()})
+    assert point.missing_samples == 0 and holed.missing_samples == 37
+    result = analyze_point(holed)
+    assert result.motion == "incomplete" and result.modes == [] and result.missing_samples == 37
+    assert "37 samples missing" in result.notes[0]
+    assert point_keys(result)["missing_samples"] == "37"
+    assert "missing_samples" not in point_keys(analyze_point(point))
+    _, full = model_ii_points
+    monitor = FlutterMonitor()
+    for r in (*full.results[:3], result):
+        monitor.add(r)
+    zw = next(p for p in monitor.predictions()["predictions"]
+              if p["method"] == "Zimmerman-Weissenburger")
+    assert zw["points"] == 3                         # the holed point is not one of them
+
+
+def test_the_segmenter_counts_the_samples_a_marked_point_missed_even_before_its_first():
+    """A point marked at t = 1.0 s whose first 500 samples and 20 in the middle never came
+    (an analyzer that fell behind): 520 missing, early or late mark alike; a whole one has 0."""
+    times, data = _stream(n=4000)
+    keep = np.ones(times.size, dtype=bool)
+    keep[999:1499] = False                  # 1.000 … 1.499 s: the start of point 1
+    keep[2500:2520] = False
+    marks = [(0.0, 0), (1.0, 1), (3.0005, 2)]
+    holed = {c: v[keep] for c, v in data.items()}
+    for lag in (0, 300):
+        seg = PointSegmenter(CHANNELS, 1000.0, PointSettings(min_dwell=0.5))
+        if not lag:
+            for m in marks:
+                seg.mark(*m)
+        points = _feed(seg, times[keep], holed, late_marks=marks if lag else (), lag=lag)
+        assert [(p.programme_point, p.missing_samples) for p in points] == \
+            [(0, 0), (1, 520), (2, 0)], lag
+    whole = _feed(PointSegmenter(CHANNELS, 1000.0, PointSettings(min_dwell=0.5)), times, data,
+                  late_marks=marks, lag=100)
+    assert [p.missing_samples for p in whole] == [0, 0, 0]

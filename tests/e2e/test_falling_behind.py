@@ -1,0 +1,204 @@
+"""When the machine falls behind: never silently wrong, never hung, never a traceback.
+
+* a node process stopped outright (SIGSTOP) in the middle of a campaign: the runner's watchdog
+  sees no simulated time gained for its stall limit, stops the run, reports the point "cut"
+  and exits non-zero;
+* a real-time run whose analyzer and recorder are stopped for longer than their subscription
+  queues hold: the recorder's bag is still complete (completed from the measurement blocks)
+  and the analyzer says how many samples its record misses instead of identifying it;
+* a node started on a cold kernel cache says at once that it compiles, and a SIGINT meanwhile
+  ends it with status 0 and one line, no traceback.
+
+Each process runs the installed package (``python -P``), as a user's would.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from procs import FAILSAFE, deliberate_delay, descendants, wait_until
+
+pytestmark = pytest.mark.timeout(900)
+
+STALLED = """\
+campaign: Stalled on purpose
+blade: model_II
+aerodynamics: {stall: false}
+rate_factor: 2.0
+tunnel: {ramp_rate: 20.0}
+theory: none
+points:
+  - airspeeds: [14, 16]
+    dwell: 4.0
+    excitation: {type: pluck, amplitude_deg: 1.0, start: 0.3}
+"""
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+    except OSError:
+        return ""
+
+
+def _reader(proc: subprocess.Popen, lines: list[str]) -> threading.Thread:
+    def read() -> None:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            lines.append(line)
+
+    thread = threading.Thread(target=read, daemon=True)
+    thread.start()
+    return thread
+
+
+def test_a_stalled_simulator_stops_the_campaign_cut_reported_and_exit_1(tmp_path):
+    path = tmp_path / "stalled.yaml"
+    path.write_text(STALLED)
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-P", "-m", "blade_sim.cli", "run", str(path),
+                             "--output", str(out), "--no-plots", "--processes",
+                             "--stall-limit", "30"], env=dict(os.environ),
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: list[str] = []
+    reader = _reader(proc, lines)
+    try:
+        wait_until(lambda: any("point 2/2: U" in line for line in lines) or proc.poll() is not None,
+                   "the second point to start", progress=lambda: "".join(lines[-5:]))
+        simulator = next((p for p in descendants(proc.pid)
+                          if "blade_sim.ros.simulator" in _cmdline(p)), None)
+        assert simulator is not None, "".join(lines)
+        os.kill(simulator, signal.SIGSTOP)            # the rig stands still, for good
+        code = proc.wait(timeout=FAILSAFE)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    reader.join(timeout=10)
+    output = "".join(lines)
+    assert code == 1, output
+    assert "no simulated time gained for 30 s of wall time" in output, output
+    assert "stopped before its programme ended" in output and "Traceback" not in output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["run"]["stopped_by"] == "watchdog" and summary["run"]["stopped_early"]
+    statuses = [p["status"] for p in summary["points"]]
+    assert statuses[0] == "completed", statuses
+    assert statuses[1].startswith("cut at ") or statuses[1] == "no data", statuses
+    assert "**Stopped early** (watchdog)" in (out / "report.md").read_text()
+
+
+def test_a_real_time_run_whose_readers_stall_is_recorded_whole_and_reported_incomplete(
+        tmp_path):
+    """Analyzer (per-sample input) and recorder (the per-sample topic) stopped for 8 s of a
+    real-time run: more than their subscriptions hold (5000 samples), so per-sample messages
+    are lost. The bag still holds every sample (from the blocks); the analyzer's point says how
+    many it misses and is not identified."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.signals import SignalHandlerOptions
+
+    from blade_analysis.bagio import read_measurements
+    from blade_sim.ros import interfaces as itf
+
+    programme = tmp_path / "programme.yaml"
+    programme.write_text("points:\n  - {airspeed: 15.0, dwell: 16.0, excitation: "
+                         "{type: pluck, amplitude: 0.0175, start: 0.5}}\n")
+    bag = tmp_path / "bag"
+
+    def start(module: str, *args: str) -> subprocess.Popen:
+        return subprocess.Popen([sys.executable, "-P", "-m", module, "--ros-args", *args],
+                                env=dict(os.environ), stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True)
+
+    context = Context()
+    rclpy.init(context=context, domain_id=int(os.environ["ROS_DOMAIN_ID"]),
+               signal_handler_options=SignalHandlerOptions.NO)
+    executor = SingleThreadedExecutor(context=context)
+    probe = Node("stall_probe", context=context)
+    points: list = []
+    events: list = []
+    probe.create_subscription(DiagnosticArray, itf.POINTS, points.append, itf.RESULT_QOS)
+    probe.create_subscription(DiagnosticArray, itf.EVENTS, events.append, itf.EVENT_QOS)
+    executor.add_node(probe)
+
+    def spin_until(predicate, what: str) -> None:  # noqa: ANN001
+        def step() -> bool:
+            executor.spin_once(timeout_sec=0.05)
+            return bool(predicate())
+        wait_until(step, what, period=0.0)
+
+    def heard(name: str) -> bool:
+        return any(s.name == itf.EVENT_NAMES[name] for m in events for s in m.status)
+
+    recorder = start("blade_analysis.ros.recorder", "-p", f"output:={bag}", "-p",
+                     "topics:=['/blade/measurements']", "-p", "discovery_period:=0.1")
+    analyzer = start("blade_analysis.ros.analyzer", "-p", "input:=samples", "-p",
+                     "min_dwell:=1.0")
+    simulator = start("blade_sim.ros.simulator", "-p", "airspeed:=15.0", "-p",
+                      "rate_factor:=1.0", "-p", "wait_for_subscribers:=2", "-p",
+                      "wait_for_horizon:=true")
+    excitation = start("blade_excitation.ros.excitation", "-p", f"programme_file:={programme}",
+                       "-p", "start_time:=0.0", "-p", "stop_at_end:=true", "-p",
+                       "wait_for_subscribers:=1")
+    procs = [recorder, analyzer, simulator, excitation]
+    try:
+        spin_until(lambda: heard("configuration"), "the rig's first sample")
+        for p in (analyzer, recorder):
+            os.kill(p.pid, signal.SIGSTOP)
+        deliberate_delay(8.0)                     # longer than a 5000-sample queue at 1 kHz
+        for p in (analyzer, recorder):
+            os.kill(p.pid, signal.SIGCONT)
+        spin_until(lambda: heard("finished"), "the rig to finish")
+        spin_until(lambda: points, "the analyzer's point")
+    finally:
+        for p in (excitation, simulator, analyzer, recorder):
+            if p.poll() is None:
+                p.send_signal(signal.SIGCONT)
+                p.send_signal(signal.SIGINT)
+                try:
+                    p.wait(timeout=FAILSAFE)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+        executor.shutdown(timeout_sec=2.0)
+        probe.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert [p.returncode for p in procs] == [0, 0, 0, 0], [p.stdout.read() for p in procs]
+    data = read_measurements(bag)
+    grid = np.round(data.stamps * 1000).astype(int)
+    assert grid[0] == 1 and np.all(np.diff(grid) == 1), "the bag has holes"
+    keys = {kv.key: kv.value for kv in points[-1].status[0].values}
+    assert keys["motion"] == "incomplete" and int(keys["missing_samples"]) > 1000, keys
+    assert keys["modes"] == "0"
+
+
+def test_a_node_on_a_cold_kernel_cache_says_it_compiles_and_stops_cleanly_on_sigint(tmp_path):
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cold_cache")}
+    proc = subprocess.Popen([sys.executable, "-P", "-m", "blade_sim.ros.simulator"], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: list[str] = []
+    reader = _reader(proc, lines)
+    try:
+        wait_until(lambda: any("compiling the single-trajectory kernel" in line
+                               for line in lines) or proc.poll() is not None,
+                   "the compilation notice", progress=lambda: "".join(lines))
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(timeout=FAILSAFE)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    reader.join(timeout=10)
+    output = "".join(lines)
+    assert code == 0, output
+    assert "SIGINT while loading the simulation kernels; stopped" in output, output
+    assert "Traceback" not in output and "context is invalid" not in output, output
