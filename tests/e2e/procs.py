@@ -1,10 +1,7 @@
-"""Process-tree helpers for the end-to-end tests, read from /proc (Linux), and their wait."""
+"""Process-tree helpers for the end-to-end tests, read from /proc (Linux)."""
 
 from __future__ import annotations
 
-import os
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 
@@ -47,30 +44,3 @@ def alive(pid: int) -> bool:
     except OSError:
         return False
 
-
-#: Wall seconds a wait may take before it fails: a failsafe against a hang, generous for a
-#: machine three times slower than a developer's (BLADE_TUNNEL_FAILSAFE overrides), as the
-#: in-process harness's (blade_sim.ros.harness.FAILSAFE).
-FAILSAFE = float(os.environ.get("BLADE_TUNNEL_FAILSAFE", "240"))
-
-
-def wait_until(predicate: Callable[[], object], what: str, *, failsafe: float | None = None,
-               progress: Callable[[], str] | None = None, period: float = 0.1) -> None:
-    """Poll ``predicate`` until it is true; after ``failsafe`` wall seconds fail, naming what
-    was awaited and how far things got (``progress()``). The poll period is the only sleep a
-    test makes (tests/README.md)."""
-    limit = FAILSAFE if failsafe is None else failsafe
-    start = time.monotonic()
-    while not predicate():
-        if time.monotonic() - start > limit:
-            state = f"; {progress()}" if progress is not None else ""
-            raise AssertionError(f"waited {time.monotonic() - start:.0f} s of wall time for "
-                                 f"{what}{state}")
-        time.sleep(period)
-
-
-def deliberate_delay(seconds: float) -> None:
-    """A wall-clock delay made on purpose (e.g. a random moment at which a signal lands).
-    What the test asserts must hold whatever the delay; waiting *for* something is
-    :func:`wait_until`."""
-    time.sleep(seconds)

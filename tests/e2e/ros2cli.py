@@ -12,7 +12,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -61,14 +60,6 @@ class Ros2:
                 proc.wait()
         return proc.returncode
 
-    def wait_for(self, predicate, timeout: float, period: float = 0.3) -> bool:  # noqa: ANN001
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if predicate():
-                return True
-            time.sleep(period)
-        return predicate()
-
 
 def make_ros2_venv(root: Path) -> Ros2:
     """Build the scratch venv under ``root`` (about a minute: the install, the ros2 wheels, and
@@ -86,10 +77,7 @@ def make_ros2_venv(root: Path) -> Ros2:
     env = {**clean, "AMENT_PREFIX_PATH": str(venv), "ROS_DISTRO": "jazzy",
            "PATH": f"{venv / 'bin'}:{clean.get('PATH', '')}",
            "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "PYTHONUNBUFFERED": "1"}
-    # compile the simulator's kernel now, into that install's cache (not in the first test)
-    subprocess.run([str(venv / "bin" / "python"), "-P", "-c",
-                    "from blade_sim.rig import Rig, RigConfig\n"
-                    "from blade_sim.params import load_blade\n"
-                    "Rig(RigConfig(load_blade('model_II'), airspeed=10.0)).advance(2)"],
+    # compile the rig's kernels now, into that install's cache (not in the first test)
+    subprocess.run([str(venv / "bin" / "python"), "-P", "-m", "blade_sim.warmup", "single"],
                    check=True, env=env, cwd=root)
     return Ros2(venv, env)

@@ -25,7 +25,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from procs import FAILSAFE, deliberate_delay, descendants, wait_until
+from procs import descendants
+from waiting import FAILSAFE, deliberate_delay, wait_until
 
 pytestmark = pytest.mark.timeout(900)
 

@@ -22,7 +22,8 @@ from pathlib import Path
 import pytest
 
 from blade_analysis.bagio import bag_info, read_measurements
-from procs import FAILSAFE, alive, deliberate_delay, descendants as _descendants, wait_until
+from procs import alive, descendants as _descendants
+from waiting import FAILSAFE, deliberate_delay, wait_until
 
 pytestmark = pytest.mark.timeout(900)
 

@@ -9,7 +9,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -22,7 +21,7 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
 from blade_sim.ros import interfaces as itf
-from procs import FAILSAFE, wait_until
+from waiting import FAILSAFE, wait_until
 
 pytestmark = pytest.mark.timeout(600)
 REPO = Path(__file__).resolve().parents[2]
@@ -79,16 +78,15 @@ def _listen(predicate, what: str, procs: list[subprocess.Popen],  # noqa: ANN001
     node.create_subscription(JointState, itf.MEASUREMENTS, samples.append, itf.MEASUREMENT_QOS)
     node.create_subscription(DiagnosticArray, itf.METRICS, metrics.append, itf.STATUS_QOS)
     ex.add_node(node)
-    start = time.monotonic()
-    limit = FAILSAFE if failsafe is None else failsafe
+
+    def heard() -> bool:
+        ex.spin_once(timeout_sec=0.05)
+        return bool(predicate(samples, metrics))
+
     try:
-        while not predicate(samples, metrics):
-            if time.monotonic() - start > limit:
-                raise AssertionError(
-                    f"waited {time.monotonic() - start:.0f} s of wall time for {what}: "
-                    f"{len(samples)} samples, {len(metrics)} metrics; processes' status "
-                    f"{[p.poll() for p in procs]}")
-            ex.spin_once(timeout_sec=0.05)
+        wait_until(heard, what, failsafe=failsafe, period=0.0,
+                   progress=lambda: f"{len(samples)} samples, {len(metrics)} metrics; "
+                                    f"processes' status {[p.poll() for p in procs]}")
     finally:
         ex.shutdown(timeout_sec=2.0)  # first: releases the handles its iterator holds
         node.destroy_node()

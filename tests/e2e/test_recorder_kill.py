@@ -33,7 +33,7 @@ from std_msgs.msg import Float64MultiArray
 
 from blade_analysis.bagio import BagError, bag_info, read_measurements, recover
 from blade_sim.ros import interfaces as itf
-from procs import FAILSAFE, deliberate_delay, wait_until
+from waiting import FAILSAFE, deliberate_delay, wait_until
 
 # A real-time measurement: on the worker of the ros2 CLI tests and the CPU-bound statistical
 # tests (pytest-xdist --dist loadgroup), so that none of them runs beside it; with a statistical

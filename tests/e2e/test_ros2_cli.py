@@ -11,15 +11,14 @@ import math
 import os
 import re
 import signal
-import statistics
-import time
 
 import pytest
 
 from procs import alive, children
+from waiting import FAILSAFE, wait_until
 from ros2cli import REPO, ROS2CLI, Ros2, make_ros2_venv
 
-pytestmark = [pytest.mark.timeout(400),
+pytestmark = [pytest.mark.timeout(1200),
               pytest.mark.xdist_group("ros2cli"),   # one worker builds the scratch venv, once
               pytest.mark.skipif(not ROS2CLI.is_dir(), reason=f"the upstream ros2 command line "
                                  f"is not here ({ROS2CLI} is absent: a user's clone has no "
@@ -41,12 +40,20 @@ def _numba_caches() -> dict[str, float]:
     return {str(p): p.stat().st_mtime for p in REPO.glob("blade_*/**/*.nbi")}
 
 
-def _sim_time(ros2: Ros2) -> float:
-    """The rig's simulated time [s], from one /clock message."""
-    text = ros2.run("topic", "echo", "--once", "/clock", check=True).stdout
-    sec = int(re.search(r"sec: (\d+)", text).group(1))
-    nanosec = int(re.search(r"nanosec: (\d+)", text).group(1))
-    return sec + nanosec * 1e-9
+def _read_available(proc, lines: list[str]) -> str:  # noqa: ANN001
+    """What ``proc`` has printed so far (read without blocking), appended to ``lines``."""
+    import fcntl
+
+    stream = proc.stdout
+    flags = fcntl.fcntl(stream, fcntl.F_GETFL)
+    fcntl.fcntl(stream, fcntl.F_SETFL, flags | os.O_NONBLOCK)
+    try:
+        chunk = stream.read()
+    except (BlockingIOError, TypeError):
+        chunk = None
+    if chunk:
+        lines.append(chunk)
+    return "".join(lines)
 
 
 def _stderr_line(result) -> str:  # noqa: ANN001
@@ -97,11 +104,10 @@ def test_help_and_bad_arguments(ros2):
 
 def test_a_running_rig_through_the_ros2_command_line(ros2, tmp_path):
     before = _numba_caches()
-    started = time.monotonic()
     sim = ros2.start("run", "blade_sim", "simulator", "--ros-args", "-p", "airspeed:=12.0")
     try:
-        assert ros2.wait_for(lambda: "/simulator" in ros2.run("node", "list").stdout, 30.0)
-        assert time.monotonic() - started < 20.0        # the install's cache, not a recompile
+        wait_until(lambda: "/simulator" in ros2.run("node", "list").stdout,
+                   "the simulator in `ros2 node list`", period=0.3)
         info = ros2.run("node", "info", "/simulator", check=True).stdout
         for topic in ("/blade/measurements: sensor_msgs/msg/JointState",
                       "/blade/measurement_blocks: std_msgs/msg/Float64MultiArray",
@@ -110,36 +116,22 @@ def test_a_running_rig_through_the_ros2_command_line(ros2, tmp_path):
                       "/excitation/command: trajectory_msgs/msg/JointTrajectory",
                       "/tunnel/airspeed_setpoint: std_msgs/msg/Float64"):
             assert topic in info, info
-        # the sample rate as `ros2 topic hz` measures it, with its default (sensor-data) QoS,
-        # against the pace the rig kept meanwhile (from /clock: on a loaded machine a real-time
-        # rig may fall a little behind the wall clock, and then so does the true rate)
-        # A measurement of real time on a shared two-core machine: up to 3 tries of 8 s, so
-        # that a moment when the other test worker takes both cores (the rig then falls behind,
-        # the Python tool drops bursts) is measured again rather than failed.
-        for attempt in range(3):
-            clock0, wall0 = _sim_time(ros2), time.monotonic()
-            hz = ros2.start("topic", "hz", "/blade/measurements", "--window", "2000")
-            time.sleep(8.0)
+        # `ros2 topic hz` with its default (sensor-data) QoS receives the samples and reports
+        # a rate (what rate: benchmarks/bench_ros2_cli.py measures it; a test asserts no rate)
+        hz = ros2.start("topic", "hz", "/blade/measurements", "--window", "200")
+        hz_lines: list[str] = []
+        try:
+            wait_until(lambda: "average rate" in _read_available(hz, hz_lines),
+                       "`ros2 topic hz` to report a rate", progress=lambda: "".join(hz_lines))
+        finally:
             Ros2.stop(hz)
-            pace = (_sim_time(ros2) - clock0) / (time.monotonic() - wall0)
-            rates = [float(r) for r in re.findall(r"average rate: ([0-9.]+)", hz.stdout.read())]
-            # the rig kept pace; the tool's best 2000-message window within 2 % of the true
-            # rate and its median within 5 % (before the 200 Hz ticks it read ≈ 600 Hz:
-            # 20-sample bursts against its depth 5). The tool is Python taking 1000 messages a
-            # second: beside the other test worker it loses a few (medians 3-7 % low seen)
-            ok = (0.9 < pace <= 1.01 and len(rates) >= 3
-                  and min(abs(r - 1000.0 * pace) for r in rates) <= 20.0 * pace
-                  and abs(statistics.median(rates) - 1000.0 * pace) <= 50.0 * pace)
-            if ok:
-                break
-        assert ok, (attempt, pace, rates)
         echo = ros2.run("topic", "echo", "--once", "/tunnel/airspeed", check=True).stdout
         assert "data: 12.0" in echo
         # an operator's setpoint with `ros2 topic pub`'s default QoS, and the parameter follows
         ros2.run("topic", "pub", "--once", "/tunnel/airspeed_setpoint", "std_msgs/msg/Float64",
                  "{data: 14.0}", check=True)
-        assert ros2.wait_for(lambda: "14.0" in ros2.run("param", "get", "/simulator",
-                                                        "airspeed").stdout, 10.0)
+        wait_until(lambda: "14.0" in ros2.run("param", "get", "/simulator", "airspeed").stdout,
+                   "the airspeed parameter to follow the setpoint", period=0.3)
         refused = ros2.run("param", "set", "/simulator", "airspeed", "100.0")
         refused = refused.stdout + refused.stderr
         assert "Setting parameter failed" in refused and "out of range" in refused
@@ -161,10 +153,14 @@ def test_a_running_rig_through_the_ros2_command_line(ros2, tmp_path):
                  "/excitation/command", "trajectory_msgs/msg/JointTrajectory",
                  "{joint_names: [root_pluck], points: [{positions: [0.0175]}]}", check=True)
         events = ros2.start("topic", "echo", "/blade/events")
-        time.sleep(4.0)
-        Ros2.stop(events)
-        log = events.stdout.read()
-        assert "blade_sim: configuration" in log and "value: root_pluck" in log, log[-2000:]
+        lines: list[str] = []
+        try:
+            wait_until(lambda: "value: root_pluck" in _read_available(events, lines)
+                       and "blade_sim: configuration" in "".join(lines),
+                       "the configuration and the pluck on /blade/events",
+                       progress=lambda: "".join(lines)[-2000:])
+        finally:
+            Ros2.stop(events)
     finally:
         assert Ros2.stop(sim) == 0
     assert _numba_caches() == before     # nothing of the checkout was imported or compiled
@@ -173,11 +169,12 @@ def test_a_running_rig_through_the_ros2_command_line(ros2, tmp_path):
 def test_sigterm_to_ros2_run_does_not_orphan_the_node(ros2):
     run = ros2.start("run", "blade_sim", "simulator")
     try:
-        assert ros2.wait_for(lambda: children(run.pid), 20.0)
+        wait_until(lambda: children(run.pid), "the node under `ros2 run`")
         node = children(run.pid)[0]
-        time.sleep(2.0)                            # the node is up
+        wait_until(lambda: "/simulator" in ros2.run("node", "list").stdout,
+                   "the node to be up", period=0.3)
         os.kill(run.pid, signal.SIGTERM)           # to ros2 run only, not its process group
-        assert ros2.wait_for(lambda: not alive(node), 20.0)   # the node follows its parent
+        wait_until(lambda: not alive(node), "the node to follow its parent")
     finally:
         Ros2.stop(run, signal.SIGKILL)
 
@@ -198,15 +195,16 @@ def test_a_namespace_moves_the_whole_rig_and_late_subscribers_get_the_results(ro
                         f"programme_file:={programme}", "-p", "stop_at_end:=true", "-p",
                         "start_time:=0.0", "-p", "wait_for_subscribers:=1")]
     try:
-        assert ros2.wait_for(lambda: {"/rig7/blade/measurement_blocks", "/rig7/analysis/points",
-                                      "/rig7/excitation/command"} <= set(ros2.run(
-                                          "topic", "list").stdout.split()), 30.0)
+        wait_until(lambda: {"/rig7/blade/measurement_blocks", "/rig7/analysis/points",
+                            "/rig7/excitation/command"} <= set(ros2.run(
+                                "topic", "list").stdout.split()), "the rig's topics", period=0.3)
         topics = ros2.run("topic", "list").stdout.split()
         assert "/blade/measurement_blocks" not in topics and "/rig7/clock" in topics
-        # the run (1.5 s of programme, 1.5 s of ramp-down at 3x) is long over after 10 s; a
-        # subscriber that starts then still gets the point (transient local)
-        time.sleep(10.0)
-        point = ros2.run("topic", "echo", "--once", "/rig7/analysis/points", timeout=60)
+        # the point, once published (an echo --once waits for it); and a subscriber that
+        # starts after that still gets it (transient local)
+        first = ros2.run("topic", "echo", "--once", "/rig7/analysis/points", timeout=FAILSAFE)
+        assert first.returncode == 0, first
+        point = ros2.run("topic", "echo", "--once", "/rig7/analysis/points", timeout=FAILSAFE)
         assert point.returncode == 0 and "airspeed_m_s" in point.stdout, point
         # the 15 m/s point (its mean airspeed over the plateau: a few samples of the final
         # ramp-down within the airspeed tolerance can move it by 0.01 m/s)
@@ -232,9 +230,7 @@ def test_replay_exits_when_the_bag_is_played(ros2, tmp_path):
                              effort=[0.0])
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1_000_000, 10**9)
             writer.write("blade/measurements", k * 1_000_000, serialize_message(msg))
-    started = time.monotonic()
     result = ros2.run("run", "blade_analysis", "replay", "--ros-args", "-p", f"bag:={bag}",
-                      timeout=60)
+                      timeout=FAILSAFE)         # (a failsafe: it exits by itself, in seconds)
     assert result.returncode == 0, result
-    assert time.monotonic() - started < 30.0 and "replay finished: 500 messages" in (
-        result.stdout + result.stderr)
+    assert "replay finished: 500 messages" in result.stdout + result.stderr

@@ -9,12 +9,12 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
 from blade_sim.maps import MapFileError, load_map, map_from_dict, read_results, run_map
+from waiting import wait_until
 
 pytestmark = pytest.mark.xdist_group("ros2cli")   # worker processes: not beside timing tests
 
@@ -63,11 +63,9 @@ def _cli(*args, **kwargs):
 def test_a_killed_map_resumes_to_the_same_table(serial_table, tmp_path):
     proc = _cli(str(SMALL), "--output", str(tmp_path), "--workers", "0", "--no-plots")
     batches = tmp_path / "batches"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
-        if batches.is_dir() and len(list(batches.glob("*.parquet"))) >= 1:
-            break
-        time.sleep(0.05)
+    wait_until(lambda: proc.poll() is not None
+               or (batches.is_dir() and len(list(batches.glob("*.parquet"))) >= 1),
+               "the map's first finished batch", period=0.05)
     proc.send_signal(signal.SIGKILL)
     proc.communicate(timeout=30)
     done = len(list(batches.glob("*.parquet")))
@@ -117,9 +115,7 @@ def test_the_map_runs_on_a_cluster_started_by_hand(serial_table, tmp_path):
                                str(scheduler_file)], env=env, start_new_session=True,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     try:
-        deadline = time.monotonic() + 60
-        while not scheduler_file.exists() and time.monotonic() < deadline:
-            time.sleep(0.1)
+        wait_until(scheduler_file.exists, "the dask scheduler's file")
         address = json.loads(scheduler_file.read_text())["address"]
         assert address.startswith("tcp://127.0.0.1:")
         for _ in range(2):
