@@ -17,8 +17,11 @@ pick_python() {
   echo "blade-tunnel: no Python >= 3.11 found on PATH" >&2; return 1
 }
 
+say() { echo "blade-tunnel: $*" >&2; }
+
 if [ ! -x .venv/bin/python ]; then
   py="$(pick_python)"
+  say "creating the virtual environment .venv with $py (first run only) …"
   if ! "$py" -m venv .venv >/dev/null 2>&1; then
     rm -rf .venv
     echo "blade-tunnel: '$py -m venv' failed; installing the Debian venv package" >&2
@@ -39,7 +42,15 @@ target="."
 # setuptools reuses build/ between builds: a module deleted from the tree would live on there
 # and in the installed copy
 rm -rf build
+say "installing blade-tunnel${extra:+ with the $extra extras} into .venv (the first run also \
+fetches ROS 2, numpy, scipy, numba …) …"
+start=$(date +%s)
 .venv/bin/python -m pip install --quiet --upgrade --upgrade-strategy only-if-needed "$target"
-# Compile the numba kernels into their on-disk cache now (about a minute on a fresh install,
-# under a second afterwards), not in the first test or simulation.
-.venv/bin/python -P -m blade_sim.warmup   # -P: the installed package, not ./blade_sim
+say "installed in $(( $(date +%s) - start )) s"
+# Compile the numba kernels into their on-disk cache now, not in the first test or simulation
+# (under half a minute on a fresh install of a 2-core machine, each family in its own process
+# at the same time, with progress lines; under a second afterwards). A campaign (./run.sh)
+# needs the single-trajectory kernel only; the tests need the ensemble kernel as well.
+families="single"
+[ -n "$extra" ] && families="single ensemble"
+.venv/bin/python -P -m blade_sim.warmup $families   # -P: the installed package, not ./blade_sim
