@@ -21,7 +21,7 @@ import numpy as np
 __all__ = [
     "FRAME_ID", "MEASUREMENTS", "MEASUREMENT_BLOCKS", "EVENTS", "AIRSPEED", "AIRSPEED_SETPOINT",
     "EXCITATION_COMMAND", "PROGRAMME_STATUS", "METRICS", "PSD", "POINTS", "FLUTTER", "CLOCK",
-    "RECORDER_STATUS",
+    "RECORDER_STATUS", "RECEIPTS",
     "TOPICS", "matches_topic", "CAM_JOINT", "TABLE_JOINT", "PLUCK_JOINT", "AIRSPEED_JOINT", "SETTING_ANGLE_JOINT",
     "STOP_JOINT", "HORIZON_JOINT", "TRAJECTORY_JOINTS", "EVENT_JOINTS", "COMMAND_JOINTS",
     "RIG_CHANNELS", "DEFAULT_ANALYSIS_CHANNELS", "EVENT_NAMES", "PROGRAMME_STATUS_NAME",
@@ -48,11 +48,12 @@ PSD = "analysis/psd"                             # std_msgs/Float64MultiArray
 POINTS = "analysis/points"                       # diagnostic_msgs/DiagnosticArray, per point
 FLUTTER = "analysis/flutter"                     # diagnostic_msgs/DiagnosticArray, predictions
 CLOCK = "/clock"                                 # rosgraph_msgs/Clock
-RECORDER_STATUS = "recorder/status"              # diagnostic_msgs/DiagnosticArray, 1 Hz wall
+RECORDER_STATUS = "recorder/status"              # diagnostic_msgs/DiagnosticArray, 2 Hz wall
+RECEIPTS = "blade/receipts"                      # std_msgs/Header: a consumer's newest sample
 #: Every topic of the rig (the recorder's default selection in a campaign, the docs' index).
 TOPICS = (MEASUREMENTS, MEASUREMENT_BLOCKS, EVENTS, AIRSPEED, AIRSPEED_SETPOINT,
           EXCITATION_COMMAND, PROGRAMME_STATUS, METRICS, PSD, POINTS, FLUTTER, CLOCK,
-          RECORDER_STATUS)
+          RECORDER_STATUS, RECEIPTS)
 
 
 def matches_topic(recorded: str, name: str) -> bool:

@@ -148,6 +148,7 @@ class AnalyzerNode(Node):
         self.pub_psd = self.create_publisher(Float64MultiArray, itf.PSD, itf.STATUS_QOS)
         self.pub_points = self.create_publisher(DiagnosticArray, itf.POINTS, itf.RESULT_QOS)
         self.pub_flutter = self.create_publisher(DiagnosticArray, itf.FLUTTER, itf.RESULT_QOS)
+        self.receipts = itf.Receipts(self)     # what it has taken: the rig's flow control
         self.point_analysis = bool(p("point_analysis"))
         # (the horizon comes with the programme marks, which only point analysis reads)
         self.follow_programme = bool(p("follow_programme")) and self.point_analysis
@@ -211,6 +212,7 @@ class AnalyzerNode(Node):
         self.stream_closed = False
         self.received = 0
         self.latest = {}
+        self.receipts.reset()
 
     def _on_event(self, msg: DiagnosticArray) -> None:
         """The rig's "finished" event ends the stream at its sample."""
@@ -263,6 +265,7 @@ class AnalyzerNode(Node):
                                   throttle_duration_sec=5.0)
 
     def _on_sample(self, msg: JointState) -> None:
+        self.receipts.heard(itf.stamp_to_ns(msg.header.stamp))
         names = list(msg.name)
         row = np.array([[itf.stamp_to_seconds(msg.header.stamp), *msg.position]], dtype=float)
         try:
@@ -279,6 +282,8 @@ class AnalyzerNode(Node):
         except ValueError as exc:
             self._reject("measurement block", exc)
             return
+        if rows.shape[0]:
+            self.receipts.heard(itf.seconds_to_ns(float(rows[-1, 0])))
         for row in rows.tolist():
             self._ingest(row[0], names, row[1:])
 

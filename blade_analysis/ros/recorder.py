@@ -143,6 +143,7 @@ class RecorderNode(Node):
         # (the campaign runner with --processes); also `ros2 topic echo /recorder/status`
         self.pub_status = self.create_publisher(DiagnosticArray, itf.RECORDER_STATUS,
                                                 itf.STATUS_QOS)
+        self.receipts = itf.Receipts(self)     # what it has taken: the rig's flow control
         self.create_timer(STATUS_PERIOD, self.publish_status,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._discover()
@@ -227,7 +228,7 @@ class RecorderNode(Node):
                        key=lambda entry: entry[0].endswith("/" + itf.MEASUREMENT_BLOCKS))
         for topic, types in found:
             if topic in self._subscribed or topic in _SKIP \
-                    or topic.endswith("/" + itf.RECORDER_STATUS):
+                    or topic.endswith(("/" + itf.RECORDER_STATUS, "/" + itf.RECEIPTS)):
                 continue
             source_only = bool(self.wanted) and topic not in self.wanted
             if source_only and not (self._block_source_of(topic) in self._subscribed):
@@ -311,14 +312,27 @@ class RecorderNode(Node):
             except ValueError:
                 stamp = None
             if stamp is not None:
+                self.receipts.heard(stamp)
                 self._write_completed(topic, completion.sample(stamp, raw))
                 return
+        if topic.endswith("/" + itf.MEASUREMENT_BLOCKS) and topic not in self._derived:
+            self._receipt_of_block(raw)
         if topic not in self._source_only:
             self._writer.write(topic, now, raw)
             self._counts[topic] = self._counts.get(topic, 0) + 1
         derived = self._derived.get(topic)
         if derived is not None:
             self._write_samples(derived, raw)
+
+    def _receipt_of_block(self, raw: bytes) -> None:
+        """The newest sample of a block recorded as it came (not expanded), for the receipts."""
+        try:
+            msg = TYPESTORE.deserialize_cdr(raw, FLOAT64_MULTI_ARRAY)
+            width = int(msg.layout.dim[1].size)
+            if width > 0 and len(msg.data) >= width:
+                self.receipts.heard(itf.seconds_to_ns(float(msg.data[-width])))
+        except Exception:  # noqa: BLE001  (a malformed block: recorded, not receipted)
+            return
 
     def _write_completed(self, topic: str, due: list[tuple[int, bytes]]) -> None:
         """Samples of a per-sample topic, each logged at its own stamp."""
@@ -342,6 +356,8 @@ class RecorderNode(Node):
         if encoder is None:
             encoder = self._encoders[key] = JointStateEncoder(names, itf.FRAME_ID)
         stamps = np.rint(rows[:, 0] * 1e9).astype(np.int64)
+        if stamps.size:
+            self.receipts.heard(int(stamps[-1]))
         assert self._writer is not None
         encoded = encoder.encode_array(stamps, rows[:, 1:])
         completion = self._completion.get(topic)

@@ -399,8 +399,10 @@ def run_campaign(campaign: Campaign, run_dir: Path, *, processes: bool = False,
                               encoding="utf-8")
     bag = run_dir / "bag"
     params = {
+        # the analyzer and the recorder must take every block: in fast mode the rig never runs
+        # further ahead of the slower of them than their subscriptions hold (flow control)
         "simulator": {**campaign.simulator_parameters(), "wait_for_subscribers": 2,
-                      "wait_for_horizon": horizon},
+                      "wait_for_horizon": horizon, "wait_for_consumers": 2},
         # the simulator and the recorder must hear every command (the bag can then be rerun)
         "excitation": {"use_sim_time": True, "programme_file": str(programme_file),
                        "sample_rate": campaign.sample_rate, "wait_for_subscribers": 2,

@@ -57,6 +57,59 @@ CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                        reliability=ReliabilityPolicy.RELIABLE)
 
 
+#: Receipts (/blade/receipts): each consumer's newest sample, for the simulator's flow control.
+RECEIPT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+#: Sample time between two receipts of a consumer [ns] (and a wall-clock receipt every
+#: RECEIPT_WALL_PERIOD s, so that a rig waiting for its consumers hears from them).
+RECEIPT_PERIOD_NS = 250_000_000
+RECEIPT_WALL_PERIOD = 0.5
+
+
+class Receipts:
+    """A consumer's receipts on ``blade/receipts`` (``std_msgs/Header``: ``stamp`` = the newest
+    sample it has taken, ``frame_id`` = its node name): every :data:`RECEIPT_PERIOD_NS` of
+    sample time and every :data:`RECEIPT_WALL_PERIOD` s of wall time. A simulator in fast mode
+    with ``wait_for_consumers`` never runs further ahead of the slowest consumer than its
+    subscriptions hold, so a consumer that falls behind slows the rig instead of losing
+    samples (msg_docs/topics/blade_receipts.md)."""
+
+    def __init__(self, node: object) -> None:
+        from rclpy.clock import Clock, ClockType
+        from std_msgs.msg import Header
+
+        self._header = Header
+        self._node = node
+        self._pub = node.create_publisher(Header, RECEIPTS, RECEIPT_QOS)  # type: ignore[attr-defined]
+        self.newest_ns = 0
+        self._sent_ns = -1
+        node.create_timer(RECEIPT_WALL_PERIOD, self.send,  # type: ignore[attr-defined]
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def heard(self, stamp_ns: int) -> None:
+        """A sample stamped ``stamp_ns`` has been taken."""
+        if stamp_ns > self.newest_ns:
+            self.newest_ns = stamp_ns
+            if stamp_ns - self._sent_ns >= RECEIPT_PERIOD_NS:
+                self.send()
+
+    def reset(self) -> None:
+        """Simulated time went back (a new run): start the receipts afresh."""
+        self.newest_ns, self._sent_ns = 0, -1
+        self.send()
+
+    def send(self) -> None:
+        msg = self._header()
+        ns_to_stamp(self.newest_ns, msg.stamp)
+        msg.frame_id = self._node.get_fully_qualified_name()  # type: ignore[attr-defined]
+        try:
+            self._pub.publish(msg)
+        except Exception:  # noqa: BLE001  (the context is shutting down)
+            return
+        self._sent_ns = self.newest_ns
+
+
 #: Blocks of samples (``block_samples`` each): a fast tick may publish many at once; 1000 blocks
 #: are 20 s of data at 20 samples per block.
 BLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,

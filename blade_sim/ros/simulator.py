@@ -32,7 +32,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray
+from std_msgs.msg import Float64, Float64MultiArray, Header
 from trajectory_msgs.msg import JointTrajectory
 
 from ..errors import BladeSimError
@@ -129,6 +129,14 @@ class SimulatorNode(Node):
                                  itf.SETPOINT_QOS)
         self.create_subscription(JointTrajectory, itf.EXCITATION_COMMAND, self._on_command,
                                  itf.COMMAND_QOS)
+        self.create_subscription(Header, itf.RECEIPTS, self._on_receipt, itf.RECEIPT_QOS)
+        self._receipts: dict[str, int] = {}     # consumer → its newest sample taken [ns]
+        self.consumer_waits = 0                 # ticks held back by a slow consumer
+        # how far ahead of the slowest consumer the rig may run: half of what the smallest
+        # subscription history it feeds holds (per-sample depth 5000, blocks 1000 blocks)
+        depths = ([itf.MEASUREMENT_QOS.depth] if self._publish_samples else []) + \
+            ([itf.BLOCK_QOS.depth * int(p("block_samples"))] if self._publish_blocks else [])
+        self._max_ahead_ns = int(0.5 * min(depths, default=1000) / self.rig.fs * 1e9)
         self._started = False
         self._matched_at: float | None = None
         self._wall_start = time.monotonic() + p("start_delay")
@@ -229,7 +237,11 @@ class SimulatorNode(Node):
                      "5 for 5 ms latency in real time)", 1, MAX_BLOCK_SAMPLES_PER_TICK),
                 _int("wait_for_subscribers", 0, "do not start until this many subscribers have "
                      "matched /blade/measurements and /blade/measurement_blocks (e.g. 1 for a "
-                     "recorder)", 0, 100)):
+                     "recorder)", 0, 100),
+                _int("wait_for_consumers", 0, "flow control in fast and unpaced modes: never "
+                     "run further ahead of the slowest of this many consumers (their receipts "
+                     "on blade/receipts) than their subscriptions hold, so a consumer that "
+                     "falls behind slows the rig instead of losing samples; 0 = off", 0, 100)):
             node.declare_parameter(name, default, d)
 
     #: The parameters that make the rig (rig_config_from_parameters) and its first sample.
@@ -290,6 +302,23 @@ class SimulatorNode(Node):
     def _on_setpoint(self, msg: Float64) -> None:
         """An unstamped setpoint: applied at the next sample (an operator's command)."""
         self._schedule(Command(itf.AIRSPEED_JOINT, msg.data))
+
+    def _on_receipt(self, msg: Header) -> None:
+        """A consumer's newest sample taken (flow control, ``wait_for_consumers``)."""
+        if msg.frame_id:
+            stamp = itf.stamp_to_ns(msg.stamp)
+            self._receipts[msg.frame_id] = max(stamp, self._receipts.get(msg.frame_id, 0))
+
+    def _consumer_bound(self) -> int | None:
+        """The newest stamp the rig may reach [ns] for its slowest consumer (None: no flow
+        control): ``max_ahead`` beyond the slowest of the ``wait_for_consumers`` consumers
+        heard (beyond 0 while fewer have been heard)."""
+        wanted = self._param("wait_for_consumers")
+        if not wanted or not self.fast:
+            return None
+        heard = sorted(self._receipts.values())
+        slowest = heard[0] if len(heard) >= wanted else 0
+        return slowest + self._max_ahead_ns
 
     def _on_command(self, msg: JointTrajectory) -> None:
         try:
@@ -376,6 +405,12 @@ class SimulatorNode(Node):
             if horizon is not None and self.rig.samples_before(horizon) < chunk:
                 self.horizon_waits += 1
                 chunk = self.rig.samples_before(horizon)
+                if chunk <= 0:
+                    break
+            bound = self._consumer_bound()
+            if bound is not None and self.rig.samples_before(bound) < chunk:
+                self.consumer_waits += 1
+                chunk = self.rig.samples_before(bound)
                 if chunk <= 0:
                     break
             out = self.rig.advance(chunk, horizon_ns=horizon)
@@ -473,6 +508,7 @@ class SimulatorNode(Node):
             if event.kind == "finished":          # the pace the run was asked for and held
                 self._finished_wall = time.monotonic()
                 values.update({f"pace_{k}": f"{v:.6g}" for k, v in self.pace().items()})
+                values["consumer_waits"] = str(self.consumer_waits)
             status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
             array_msg = DiagnosticArray(status=[status])
             itf.ns_to_stamp(event.stamp_ns, array_msg.header.stamp)

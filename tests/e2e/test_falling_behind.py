@@ -96,6 +96,62 @@ def test_a_stalled_simulator_stops_the_campaign_cut_reported_and_exit_1(tmp_path
     assert "**Stopped early** (watchdog)" in (out / "report.md").read_text()
 
 
+LONG = """\
+campaign: Flow control
+blade: model_II
+aerodynamics: {stall: false}
+rate_factor: 0
+tunnel: {ramp_rate: 20.0}
+theory: none
+points:
+  - airspeeds: [14, 16, 18]
+    dwell: 30.0
+    excitation: {type: pluck, amplitude_deg: 1.0, start: 0.3}
+"""
+
+
+def test_an_unpaced_campaign_waits_for_a_stopped_analyzer_and_loses_nothing(tmp_path):
+    """Unpaced, the rig outruns any consumer; its analyzer process stopped for 10 s: the rig
+    waits for it (flow control on /blade/receipts) instead of overflowing its subscription, and
+    the run is whole: every sample recorded, live = offline, exit 0."""
+    from blade_analysis.bagio import read_statuses
+    from blade_sim.interface import EVENTS
+
+    path = tmp_path / "long.yaml"
+    path.write_text(LONG)
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-P", "-m", "blade_sim.cli", "run", str(path),
+                             "--output", str(out), "--no-plots", "--processes"],
+                            env=dict(os.environ), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    lines: list[str] = []
+    reader = _reader(proc, lines)
+    try:
+        wait_until(lambda: any("point 1/3: U" in line for line in lines) or proc.poll() is not None,
+                   "the first point to start", progress=lambda: "".join(lines[-5:]))
+        analyzer = next((p for p in descendants(proc.pid)
+                         if "blade_analysis.ros.analyzer" in _cmdline(p)), None)
+        assert analyzer is not None, "".join(lines)
+        os.kill(analyzer, signal.SIGSTOP)
+        deliberate_delay(10.0)
+        os.kill(analyzer, signal.SIGCONT)
+        code = proc.wait(timeout=FAILSAFE)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    reader.join(timeout=10)
+    output = "".join(lines)
+    assert code == 0, output
+    summary = json.loads((out / "summary.json").read_text())
+    run = summary["run"]
+    assert run["samples_recorded"] == run["samples_published"] > 90_000 and run["grid_gaps"] == 0
+    assert summary["live_vs_offline"]["points_identical"], summary["live_vs_offline"]
+    assert [p["status"] for p in summary["points"]] == ["completed"] * 3
+    finished = [k for _m, k in read_statuses(out / "bag", EVENTS)
+                if _m.startswith("run finished") or "consumer_waits" in k]
+    assert finished and int(finished[-1]["consumer_waits"]) > 0, finished   # it did wait
+
+
 def test_a_real_time_run_whose_readers_stall_is_recorded_whole_and_reported_incomplete(
         tmp_path):
     """Analyzer (per-sample input) and recorder (the per-sample topic) stopped for 8 s of a
