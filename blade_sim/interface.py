@@ -25,6 +25,7 @@ __all__ = [
     "TOPICS", "matches_topic", "CAM_JOINT", "TABLE_JOINT", "PLUCK_JOINT", "AIRSPEED_JOINT", "SETTING_ANGLE_JOINT",
     "STOP_JOINT", "HORIZON_JOINT", "TRAJECTORY_JOINTS", "EVENT_JOINTS", "COMMAND_JOINTS",
     "RIG_CHANNELS", "DEFAULT_ANALYSIS_CHANNELS", "EVENT_NAMES", "PROGRAMME_STATUS_NAME",
+    "STREAM_END_NAME",
     "BLOCK_TIME", "block_rows", "check_samples", "MAX_SAMPLE_TIME", "ns_seconds", "seconds_to_ns", "ns_to_seconds",
     "sample_stamp_ns", "stamps_to_seconds", "first_sample_at_or_after", "last_sample_at_or_before",
 ]
@@ -101,6 +102,9 @@ EVENT_NAMES = {
     "finished": "blade_sim: finished",             # the run ended (rig_stop, or a trip that stops)
 }
 PROGRAMME_STATUS_NAME = "blade_excitation: programme"
+#: The analyzer's end-of-stream status on /analysis/metrics (keys received, missing,
+#: points_published, pending; msg_docs/topics/analysis_metrics.md).
+STREAM_END_NAME = "blade_analysis: stream end"
 
 # ------------------------------------------------------------ the measurement-block format
 #: First column of a block: the sample's stamp [s], rounded to the nanosecond like a header.

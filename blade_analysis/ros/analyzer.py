@@ -56,7 +56,7 @@ MAX_HELD_SAMPLES = 60_000
 
 DEFAULT_CHANNELS = list(itf.DEFAULT_ANALYSIS_CHANNELS)
 #: The status name of the end-of-stream report on /analysis/metrics.
-STREAM_END = "blade_analysis: stream end"
+STREAM_END = itf.STREAM_END_NAME
 
 
 class AnalyzerNode(Node):

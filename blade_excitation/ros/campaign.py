@@ -203,10 +203,8 @@ class CampaignMonitor(Node):
                     pass
 
     def _on_metrics(self, msg: DiagnosticArray) -> None:
-        from blade_analysis.ros.analyzer import STREAM_END
-
         for status in msg.status:
-            if status.name == STREAM_END:
+            if status.name == itf.STREAM_END_NAME:
                 self.analysis_end = _keys(status)
 
     def _on_recorder(self, msg: DiagnosticArray) -> None:

@@ -381,9 +381,9 @@ class SimulatorNode(Node):
     def _tick(self) -> None:
         """Advance the rig to the paced target (``rate_factor`` × wall time since the start),
         in chunks, within :data:`TICK_DUTY` of the tick period; what is not done now is done
-        in the next ticks. A rig that fell behind (a slow machine, a stalled process) catches
-        up to the target instead of starting its pace afresh, and reports how far behind it
-        was (:attr:`worst_lag`, the ``finished`` event)."""
+        in the next ticks. In real time a rig that fell behind (a slow machine, a stalled
+        process) catches up to the target instead of starting its pace afresh; either way it
+        reports how far behind it was (:attr:`worst_lag`, the ``finished`` event)."""
         self.ticks += 1
         if self.rig.finished:
             return
@@ -424,14 +424,22 @@ class SimulatorNode(Node):
 
     def _measure_pace(self, rate: float, horizon: int | None) -> None:
         """The lag behind the paced target [s of simulated time] (not while the schedule
-        horizon holds the rig back: that is waiting for commands, not falling behind)."""
+        horizon holds the rig back: that is waiting for commands, not falling behind).
+
+        In real time (``rate_factor`` ≤ 1) the rig follows the wall clock, as a tunnel does:
+        a lag is caught up in the next ticks. In fast mode the rate is a ceiling: a rig that
+        cannot hold it goes on from where it is (a burst to catch up would overflow per-sample
+        subscribers that are behind too); the achieved pace says how fast it went."""
         if rate == 0.0 or not self._started:
             return
-        target = self._sim_start + (time.monotonic() - self._wall_start) * rate
+        now = time.monotonic()
+        target = self._sim_start + (now - self._wall_start) * rate
         held = horizon is not None and self.rig.samples_before(horizon) == 0
         lag = 0.0 if held or self.rig.finished else max(0.0, target - self.rig.time)
         self.lag = lag
         self.worst_lag = max(self.worst_lag, lag)
+        if rate > 1.0 and lag > 0.0:
+            self._wall_start, self._sim_start = now, self.rig.time
 
     def pace(self) -> dict[str, float]:
         """The pace asked for and held so far: ``requested`` (rate_factor; 0 = unpaced),
