@@ -105,15 +105,16 @@ tunnel: {ramp_rate: 20.0}
 theory: none
 points:
   - airspeeds: [14, 16, 18]
-    dwell: 30.0
+    dwell: 60.0
     excitation: {type: pluck, amplitude_deg: 1.0, start: 0.3}
 """
 
 
 def test_an_unpaced_campaign_waits_for_a_stopped_analyzer_and_loses_nothing(tmp_path):
-    """Unpaced, the rig outruns any consumer; its analyzer process stopped for 10 s: the rig
-    waits for it (flow control on /blade/receipts) instead of overflowing its subscription, and
-    the run is whole: every sample recorded, live = offline, exit 0."""
+    """Unpaced, the rig outruns any consumer; its analyzer process stopped for 10 s as the run
+    begins: the rig runs at most 50 s of samples ahead of it (half its block subscription) and
+    waits (flow control on /blade/receipts) instead of overflowing it, and the 180 s run is
+    whole: every sample recorded, live = offline, exit 0."""
     from blade_analysis.bagio import read_statuses
     from blade_sim.interface import EVENTS
 
@@ -144,7 +145,7 @@ def test_an_unpaced_campaign_waits_for_a_stopped_analyzer_and_loses_nothing(tmp_
     assert code == 0, output
     summary = json.loads((out / "summary.json").read_text())
     run = summary["run"]
-    assert run["samples_recorded"] == run["samples_published"] > 90_000 and run["grid_gaps"] == 0
+    assert run["samples_recorded"] == run["samples_published"] > 180_000 and run["grid_gaps"] == 0
     assert summary["live_vs_offline"]["points_identical"], summary["live_vs_offline"]
     assert [p["status"] for p in summary["points"]] == ["completed"] * 3
     finished = [k for _m, k in read_statuses(out / "bag", EVENTS)

@@ -4,10 +4,12 @@ at most one second of what the recorder had received (issue 17), for mcap and sq
 One simulator runs at real time (1 kHz samples, blocks of 100). Recorders are started one after
 another (one mcap and one sqlite3 at a time), each killed with SIGKILL at a random moment
 0.1-3 s after it logged its subscription (so some kills fall inside the first chunk), 20 kills
-per storage. A subscriber in this process
-sees the same samples; the loss of a kill is the stamp of the newest sample it had seen when
-the signal was sent minus the newest sample recovered from the bag (so delivery in flight at
-the kill counts as lost too). Every recovered bag must also lie on the unbroken 1 ms grid.
+per storage. What a recorder had received is its own last receipt on /blade/receipts (the
+newest sample it had taken, sent every 0.25 s of sample time) before the signal; the loss of a
+kill is that minus the newest sample recovered from the bag. (Measured against what a
+subscriber in this process had seen instead, the loss also held how long the new recorder's
+subscription took to match and deliver on a loaded machine: 2.5 s once, which is not what
+the recorder lost.) Every recovered bag must also lie on the unbroken 1 ms grid.
 """
 
 from __future__ import annotations
@@ -42,10 +44,9 @@ pytestmark = [pytest.mark.timeout(1200), pytest.mark.xdist_group("ros2cli")]
 
 KILLS = int(os.environ.get("BLADE_TUNNEL_KILLS", "20"))
 #: what a kill may lose, as the README states it: the chunk being filled (the recorder's
-#: chunk_duration, 0.5 s of bag time), plus the block being received and what was in flight,
-#: plus, for a kill inside the first chunk, the recorder's start under load (a clean-clone CI
-#: run on a 2-core AMD EPYC lost 1.18 s so, the other test worker busy)
-MAX_LOSS_S = 1.5
+#: chunk_duration, 0.5 s of bag time), plus the block being written (0.1 s), plus what the
+#: recorder took after its last receipt (at most 0.25 s of sample time)
+MAX_LOSS_S = 1.0
 
 
 def _start(module: str, *ros_args: str, log: Path | None = None) -> subprocess.Popen:
@@ -64,12 +65,17 @@ class _Newest:
     """The newest sample stamp seen on /blade/measurement_blocks, from a spinning thread."""
 
     def __init__(self) -> None:
+        from std_msgs.msg import Header
+
         self.context = Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = Node("kill_watch", context=self.context)
         self.stamp = float("nan")
+        self.receipts: dict[str, float] = {}     # recorder node → its newest sample [s]
+        self.first: dict[str, float] = {}        # … and the first it receipted
         self.node.create_subscription(Float64MultiArray, itf.MEASUREMENT_BLOCKS, self._on_block,
                                       itf.MEASUREMENT_QOS)
+        self.node.create_subscription(Header, itf.RECEIPTS, self._on_receipt, itf.RECEIPT_QOS)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
@@ -78,6 +84,12 @@ class _Newest:
     def _on_block(self, msg: Float64MultiArray) -> None:
         _names, rows = itf.block_rows(msg)
         self.stamp = float(rows[-1, 0])
+
+    def _on_receipt(self, msg) -> None:  # noqa: ANN001
+        stamp = itf.stamp_to_ns(msg.stamp) * 1e-9
+        self.receipts[msg.frame_id] = max(stamp, self.receipts.get(msg.frame_id, 0.0))
+        if stamp > 0.0:
+            self.first.setdefault(msg.frame_id, stamp)
 
     def _spin(self) -> None:
         while self.context.ok():
@@ -119,7 +131,8 @@ def test_sigkill_loses_at_most_a_second(tmp_path):
                 bag = tmp_path / f"{storage}_{kill}"
                 log = tmp_path / f"{storage}_{kill}.log"
                 running[storage] = (bag, log, _start(
-                    "blade_analysis.ros.recorder", "-p", f"output:={bag}", "-p",
+                    "blade_analysis.ros.recorder", "-r", f"__node:=rec_{storage}_{kill}", "-p",
+                    f"output:={bag}", "-p",
                     f"storage:={storage}", "-p", f"topics:=['{itf.MEASUREMENT_BLOCKS}']",
                     "-p", "expand_blocks:=false", "-p", "parameter_nodes:=['']", log=log))
             kills = []
@@ -128,18 +141,21 @@ def test_sigkill_loses_at_most_a_second(tmp_path):
                            progress=lambda lg=log: lg.read_text()[-2000:], period=0.01)
                 delay = rng.uniform(0.1, 3.0)
                 kills.append((time.monotonic() + delay, delay, watch.stamp, storage, bag, proc))
-            for at, delay, first_seen, storage, bag, proc in sorted(kills, key=lambda k: k[0]):
+            for at, delay, _first_seen, storage, bag, proc in sorted(kills, key=lambda k: k[0]):
                 deliberate_delay(max(0.0, at - time.monotonic()))   # the random kill moment
-                seen = watch.stamp
+                name = f"/rec_{storage}_{kill}"
+                received = watch.receipts.get(name, 0.0)
+                first = watch.first.get(name, received)
                 proc.send_signal(signal.SIGKILL)
                 assert proc.wait(timeout=FAILSAFE) == -signal.SIGKILL
                 with pytest.raises(BagError):
                     bag_info(bag)       # no metadata.yaml: unreadable until recovered
                 newest, samples = _newest_recovered(bag, tmp_path / f"{bag.name}_recovered")
-                # a kill inside the first chunk recovers no sample: what it had is what came
-                # after its subscription
-                results[storage].append({"after_s": delay, "seen_s": seen, "samples": samples,
-                                         "newest_s": newest if samples else first_seen})
+                # a kill before anything was written recovers no sample: the loss is what it
+                # had taken by then, from its first receipt to its last
+                results[storage].append({"after_s": delay, "seen_s": received,
+                                         "samples": samples,
+                                         "newest_s": newest if samples else first})
     finally:
         watch.close()
         sim.send_signal(signal.SIGINT)
