@@ -31,9 +31,8 @@ run stops and reports when it happened; no NaN or inf sample is ever returned.
 from __future__ import annotations
 
 import math
+import threading
 import time as _time
-from concurrent.futures import ThreadPoolExecutor
-from contextlib import nullcontext
 from dataclasses import dataclass
 
 import numpy as np
@@ -573,6 +572,11 @@ def simulate(system: BladeSystem, duration: float, *, sample_rate: float = 1000.
 
 
 
+#: numba's default threading layer (workqueue) aborts the process if two Python threads launch
+#: parallel kernels at once: ensembles from several threads take turns.
+_ENSEMBLE_LOCK = threading.Lock()
+
+
 @dataclass
 class EnsembleResult:
     """Samples of M trajectories of one model (:func:`simulate_ensemble`).
@@ -680,28 +684,23 @@ def simulate_ensemble(system: BladeSystem, duration: float, *, airspeeds: FloatA
     crossings = np.zeros(count, dtype=np.int64)
     h = 1.0 / (sample_rate * substeps)
     check_events = system.switching_functions(0.0, states[0]).size > 0
-    # threads: numba's thread count (NUMBA_NUM_THREADS, or numba.set_num_threads, as the maps'
-    # workers set it to 1), each running whole batches without the GIL
-    threads = numba.get_num_threads()
-    batch = kernel_ensemble.batch_width(count, threads)
+    batch = kernel_ensemble.batch_width(count, numba.get_num_threads())
     start = _time.perf_counter()
     position = 0
-    with ThreadPoolExecutor(max_workers=threads) if threads > 1 else nullcontext() as pool:
-        while position < samples and np.any(status == kernel.STATUS_DONE):
-            block = min(_BLOCK_SAMPLES, samples - position)
-            exc = _stage_excitation(system, 0.0, position * substeps, block * substeps, h)
-            block_out = np.empty((count, block, len(channels)))
-            done = np.zeros(count, dtype=np.int64)
-            with warmup.compiling("ensemble"):
-                kernel_ensemble.integrate_ensemble_block(
-                    km, speeds, states, h, substeps, block, exc, check_events,
-                    limits.tip_deflection, limits.twist, block_out, status, done, crossings,
-                    batch, pool)
-            for m in range(count):
-                if done[m]:
-                    outputs[m, valid[m]:valid[m] + done[m]] = block_out[m, :done[m]]
-                    valid[m] += done[m]
-            position += block
+    while position < samples and np.any(status == kernel.STATUS_DONE):
+        block = min(_BLOCK_SAMPLES, samples - position)
+        exc = _stage_excitation(system, 0.0, position * substeps, block * substeps, h)
+        block_out = np.empty((count, block, len(channels)))
+        done = np.zeros(count, dtype=np.int64)
+        with _ENSEMBLE_LOCK, warmup.compiling("ensemble"):
+            kernel_ensemble.integrate_ensemble_block(
+                km, speeds, states, h, substeps, block, exc, check_events,
+                limits.tip_deflection, limits.twist, block_out, status, done, crossings, batch)
+        for m in range(count):
+            if done[m]:
+                outputs[m, valid[m]:valid[m] + done[m]] = block_out[m, :done[m]]
+                valid[m] += done[m]
+        position += block
     wall = _time.perf_counter() - start
     reasons = {kernel.STATUS_NONFINITE: "the state became non-finite",
                kernel.STATUS_LIMIT: "the measured amplitude exceeded the divergence limits",

@@ -4,8 +4,7 @@ on all cores.
 The same model as :mod:`blade_sim.kernel` (the same :class:`~blade_sim.kernel.KernelModel`), with
 the trajectory index as the innermost, contiguous axis: every array is ``[..., trajectory]``, so
 each loop of the right-hand side runs over a batch of trajectories and compiles to SIMD code.
-Batches of trajectories (:func:`batch_width`) run in parallel (threads, each running the
-GIL-free :func:`integrate_batch`). What differs from the
+Batches of trajectories (:func:`batch_width`) run in parallel (numba ``prange``). What differs from the
 single-trajectory kernel, and why:
 
 * the mass matrix (structural plus aerodynamic added mass) is factorised *without* pivoting
@@ -23,10 +22,8 @@ over θ₀ is one ensemble per θ₀.
 
 from __future__ import annotations
 
-from concurrent.futures import Executor
-
 import numpy as np
-from numba import njit
+from numba import njit, prange
 from numpy.typing import NDArray
 
 from . import equations as eq
@@ -34,8 +31,7 @@ from .aero import AERO_STATES_PER_STRIP
 from .kernel import (STATUS_DONE, STATUS_EVENT, STATUS_LIMIT, STATUS_NONFINITE, KernelModel,
                      _substep_with_events, new_step_scratch)
 
-__all__ = ["MAX_BATCH", "batch_width", "rhs_batch", "new_rows", "integrate_batch",
-           "integrate_ensemble_block"]
+__all__ = ["MAX_BATCH", "batch_width", "rhs_batch", "new_rows", "integrate_ensemble_block"]
 
 FloatArray = NDArray[np.float64]
 
@@ -566,65 +562,38 @@ def _run_batch(km: KernelModel, airspeed: FloatArray, y: FloatArray, h: float, s
             break
 
 
-@njit(nogil=True, **_JIT)
-def integrate_batch(km: KernelModel, airspeed: FloatArray, states: FloatArray, h: float,
-                    substeps: int, samples: int, exc: FloatArray, check_events: bool,
-                    limit_deflection: float, limit_twist: float, outputs: FloatArray,
-                    status: NDArray[np.int64], done: NDArray[np.int64],
-                    crossings: NDArray[np.int64]) -> None:
-    """Advance one batch of trajectories ``states`` (B, size) in place by ``samples`` samples
-    (:func:`_run_batch` on the transposed batch). ``outputs`` is (B, samples, channels);
-    ``status``, ``done`` (samples completed in this call) and ``crossings`` are per trajectory.
-    A trajectory whose status is not DONE keeps its state (the last valid sample).
-
-    Without the GIL (``nogil``): :func:`integrate_ensemble_block` runs the batches on Python
-    threads, one per core. (A ``prange`` over the batches did the same, but its parallel
-    lowering cost half the first compilation of the ensemble: 26 of 50 s, issue 25.)"""
-    width, size = states.shape
-    y = np.empty((size, width))
-    for b in range(width):
-        for i in range(size):
-            y[i, b] = states[b, i]
-    st = status.copy()
-    dn = np.zeros(width, dtype=np.int64)
-    cr = np.zeros(width, dtype=np.int64)
-    out = np.empty((width, samples, outputs.shape[2]))
-    _run_batch(km, airspeed.copy(), y, h, substeps, samples, exc, check_events,
-               limit_deflection, limit_twist, out, st, dn, cr)
-    for b in range(width):
-        for s in range(dn[b]):
-            for r in range(outputs.shape[2]):
-                outputs[b, s, r] = out[b, s, r]
-        for i in range(size):
-            states[b, i] = y[i, b]
-        status[b] = st[b]
-        done[b] = dn[b]
-        crossings[b] += cr[b]
-
-
+@njit(parallel=True, **_JIT)
 def integrate_ensemble_block(km: KernelModel, airspeed: FloatArray, states: FloatArray, h: float,
                              substeps: int, samples: int, exc: FloatArray, check_events: bool,
                              limit_deflection: float, limit_twist: float, outputs: FloatArray,
                              status: NDArray[np.int64], done: NDArray[np.int64],
-                             crossings: NDArray[np.int64], batch: int,
-                             pool: Executor | None = None) -> None:
+                             crossings: NDArray[np.int64], batch: int) -> None:
     """Advance the trajectories ``states`` (M, size) in place by ``samples`` samples, in batches
-    of ``batch`` trajectories (:func:`batch_width`), run at once on ``pool``'s threads (one
-    after the other without a pool). ``outputs`` is (M, samples, channels); ``status``,
-    ``done`` (samples completed in this call) and ``crossings`` are per trajectory. A
-    trajectory's result does not depend on the batch it is in or on the threads (each batch is
-    :func:`integrate_batch`)."""
-    total = states.shape[0]
-    bounds = [(lo, min(lo + batch, total)) for lo in range(0, total, batch)]
-
-    def one(lo: int, hi: int) -> None:
-        integrate_batch(km, airspeed[lo:hi], states[lo:hi], h, substeps, samples, exc,
-                        check_events, limit_deflection, limit_twist, outputs[lo:hi],
-                        status[lo:hi], done[lo:hi], crossings[lo:hi])
-
-    if pool is None or len(bounds) == 1:
-        for lo, hi in bounds:
-            one(lo, hi)
-        return
-    for future in [pool.submit(one, lo, hi) for lo, hi in bounds]:
-        future.result()
+    of ``batch`` trajectories run in parallel (:func:`batch_width`). ``outputs`` is (M, samples, channels); ``status``, ``done``
+    (samples completed in this call) and ``crossings`` are per trajectory. A trajectory whose
+    status is not DONE keeps its state (the last valid sample)."""
+    total, size = states.shape
+    batches = (total + batch - 1) // batch
+    for index in prange(batches):
+        lo = index * batch
+        hi = min(lo + batch, total)
+        width = hi - lo
+        y = np.empty((size, width))
+        for b in range(width):
+            for i in range(size):
+                y[i, b] = states[lo + b, i]
+        st = status[lo:hi].copy()
+        dn = np.zeros(width, dtype=np.int64)
+        cr = np.zeros(width, dtype=np.int64)
+        out = np.empty((width, samples, outputs.shape[2]))
+        _run_batch(km, airspeed[lo:hi].copy(), y, h, substeps, samples, exc, check_events,
+                   limit_deflection, limit_twist, out, st, dn, cr)
+        for b in range(width):
+            for s in range(dn[b]):
+                for r in range(outputs.shape[2]):
+                    outputs[lo + b, s, r] = out[b, s, r]
+            for i in range(size):
+                states[lo + b, i] = y[i, b]
+            status[lo + b] = st[b]
+            done[lo + b] = dn[b]
+            crossings[lo + b] += cr[b]

@@ -21,8 +21,7 @@ machine), which must not look like a hang. So:
   asks only for the single-trajectory kernel (a campaign needs no ensemble); the test extra
   asks for all of them.
 
-Compile times (benchmarks/RESULTS.md, "First compilation"): the single-trajectory kernel
-with the Jacobian about 28 s, the ensemble about 26 s on its own, on the machine of those figures.
+Compile times: benchmarks/RESULTS.md, "First compilation" (``benchmarks/bench_compile.py``).
 """
 
 from __future__ import annotations
@@ -59,7 +58,7 @@ def _dispatchers(family: str) -> list:
     if family == "single":
         return [kernel.integrate_block, kernel.rhs_jacobian, turbulence._advance_filters]  # noqa: SLF001
     if family == "ensemble":
-        return [kernel_ensemble.integrate_batch]
+        return [kernel_ensemble.integrate_ensemble_block]
     raise ValueError(f"unknown kernel family {family!r}; choose from {sorted(FAMILIES)}")
 
 
