@@ -70,7 +70,8 @@ def run(rate: float, stream: str, block_samples: int = 20) -> tuple[float, int, 
         t_sim0, wall0 = sim.rig.time, time.monotonic()
         h.spin_for(WALL_SECONDS)
         rtf = (sim.rig.time - t_sim0) / (time.monotonic() - wall0)
-        h.pause(sim, 1.0)  # let the queues drain before counting
+        h.pause(sim)
+        h.spin_for(1.0)  # let the queues drain before counting
         published = sim.samples_published
         grid = sorted(set(stamps))
         if blocks:   # the block in progress at the pause is not published yet

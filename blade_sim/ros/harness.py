@@ -119,6 +119,12 @@ class RosHarness:
         self.wait_for(lambda: rig.time >= t - 1e-9 or rig.finished,
                       f"the simulator to reach t = {t:g} s", **kwargs)  # type: ignore[arg-type]
 
+    def spin_for(self, seconds: float) -> None:
+        """Spin for a fixed wall time: for benchmarks, which measure over one (a test waits
+        for an event instead: :meth:`wait_for`; tests/README.md)."""
+        deadline = time.monotonic() + seconds
+        self.spin_until(lambda: time.monotonic() >= deadline, seconds + 1.0)
+
     def jitter(self, seconds: float) -> None:
         """Spin for ``seconds`` of wall time: a delivery delay made on purpose (e.g. random, to
         shuffle what arrives when). What a test checks must not depend on it; waiting *for*

@@ -143,6 +143,7 @@ class SimulatorNode(Node):
         self._sim_start = self.rig.time
         self._publish_clock(self.rig.stamp_ns)
         self._tick_period = 1.0 / p("tick_rate")
+        self._cost_per_sample = 2e-5        # wall s per sample, learned (exponential average)
         self.lag = 0.0                      # simulated s behind the paced target, now
         self.worst_lag = 0.0                # and at worst (not counting horizon waits)
         self._first_sample_wall: float | None = None
@@ -394,14 +395,20 @@ class SimulatorNode(Node):
         budget_end = tick_start + TICK_DUTY * self._tick_period
         horizon = self.horizon_ns if self._param("wait_for_horizon") and self.fast else None
         done = 0
-        while not self.rig.finished and done < MAX_BLOCK_SAMPLES_PER_TICK:
-            chunk = CHUNK_SAMPLES
-            if rate != 0.0:
-                target = self._sim_start + (time.monotonic() - self._wall_start) * rate
-                due = int(math.floor((target - self.rig.time) * self.sample_rate + 1e-9))
-                if due <= 0:
-                    break
-                chunk = min(chunk, due)
+        # what is due at this tick's start (the target is not chased within a tick: each step
+        # publishes /clock, and a stream of tiny steps would flood every node's clock)
+        due = MAX_BLOCK_SAMPLES_PER_TICK
+        if rate != 0.0:
+            target = self._sim_start + (tick_start - self._wall_start) * rate
+            due = int(math.floor((target - self.rig.time) * self.sample_rate + 1e-9))
+        while not self.rig.finished and done < min(due, MAX_BLOCK_SAMPLES_PER_TICK):
+            # as many samples as fit in what is left of the budget (at the cost learned so
+            # far), at least one per tick
+            left = budget_end - time.monotonic()
+            fits = int(left / self._cost_per_sample)
+            if fits <= 0 and done:
+                break
+            chunk = max(1, min(CHUNK_SAMPLES, fits, due - done))
             if horizon is not None and self.rig.samples_before(horizon) < chunk:
                 self.horizon_waits += 1
                 chunk = self.rig.samples_before(horizon)
@@ -413,16 +420,20 @@ class SimulatorNode(Node):
                 chunk = self.rig.samples_before(bound)
                 if chunk <= 0:
                     break
+            work_start = time.monotonic()
             out = self.rig.advance(chunk, horizon_ns=horizon)
             self._publish(out.stamps_ns, out.values)
             self._publish_events(self.rig.pop_events())
             done += len(out)
+            if len(out):
+                cost = (time.monotonic() - work_start) / len(out)
+                self._cost_per_sample = 0.8 * self._cost_per_sample + 0.2 * cost
             if len(out) < chunk or time.monotonic() >= budget_end \
                     or (self._publish_samples and done >= MAX_SAMPLES_PER_TICK):
                 break
-        self._measure_pace(rate, horizon)
+        self._measure_pace(rate, horizon, behind=rate != 0.0 and done < due)
 
-    def _measure_pace(self, rate: float, horizon: int | None) -> None:
+    def _measure_pace(self, rate: float, horizon: int | None, behind: bool = False) -> None:
         """The lag behind the paced target [s of simulated time] (not while the schedule
         horizon holds the rig back: that is waiting for commands, not falling behind).
 
@@ -438,7 +449,7 @@ class SimulatorNode(Node):
         lag = 0.0 if held or self.rig.finished else max(0.0, target - self.rig.time)
         self.lag = lag
         self.worst_lag = max(self.worst_lag, lag)
-        if rate > 1.0 and lag > 0.0:
+        if rate > 1.0 and behind and not held:   # (the tick could not do what was due)
             self._wall_start, self._sim_start = now, self.rig.time
 
     def pace(self) -> dict[str, float]:
