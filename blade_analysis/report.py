@@ -118,6 +118,9 @@ def build_report(run_dir: str | Path, *, campaign: Mapping[str, Any], bag: str |
                        key=lambda pk: -pk.density)]
 
     stopped = _stop_time(bag, campaign["points"], fs)
+    if stopped is None and run.get("stopped_by") in ("watchdog", "node exit") \
+            and data.stamps.size:
+        stopped = float(data.stamps[-1])      # the rig stood still or died: its last sample
     rows = []
     for i, point in enumerate(campaign["points"]):
         ks = by_programme.get(i, [])
@@ -126,7 +129,7 @@ def build_report(run_dir: str | Path, *, campaign: Mapping[str, Any], bag: str |
                   else "no data")
         start = point.get("start")
         if stopped is not None and start is not None:
-            if status == "completed" and start <= stopped < start + point["dwell"]:
+            if status in ("completed", "no data") and start <= stopped < start + point["dwell"]:
                 # the run stopped (a signal, the watchdog) during this point's dwell
                 status = f"cut at {stopped - start:.2f} s of its {point['dwell']:g} s dwell"
             elif status == "no data" and start > stopped:

@@ -580,7 +580,11 @@ def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
         # progress: simulated time, or before the first sample the nodes coming up (a node
         # process starts in seconds, more on a slow machine; it may be loading its kernels)
         def moved() -> tuple[float, int]:
-            return monitor.sim_time, len(monitor.get_node_names())
+            # (nodes come and go from the graph for other reasons too: a stopped process's
+            # participant is dropped when its lease expires; only the start counts them)
+            if monitor.sim_time > 0.0:
+                return monitor.sim_time, -1
+            return 0.0, len(monitor.get_node_names())
 
         # a signal while the nodes started stops the run at once, as one during it does
         h.spin_until(lambda: done() or state.count > 0 or progress.stalled(moved()), math.inf)

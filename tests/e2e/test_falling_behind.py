@@ -38,8 +38,11 @@ rate_factor: 2.0
 tunnel: {ramp_rate: 20.0}
 theory: none
 points:
-  - airspeeds: [14, 16]
+  - airspeed: 14
     dwell: 4.0
+    excitation: {type: pluck, amplitude_deg: 1.0, start: 0.3}
+  - airspeed: 16
+    dwell: 30.0
     excitation: {type: pluck, amplitude_deg: 1.0, start: 0.3}
 """
 
@@ -68,13 +71,15 @@ def test_a_stalled_simulator_stops_the_campaign_cut_reported_and_exit_1(tmp_path
     out = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-P", "-m", "blade_sim.cli", "run", str(path),
                              "--output", str(out), "--no-plots", "--processes",
-                             "--stall-limit", "30"], env=dict(os.environ),
+                             "--stall-limit", "20"], env=dict(os.environ),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines: list[str] = []
     reader = _reader(proc, lines)
     try:
-        wait_until(lambda: any("point 2/2: U" in line for line in lines) or proc.poll() is not None,
-                   "the second point to start", progress=lambda: "".join(lines[-5:]))
+        wait_until(lambda: any("analysed U = 14 m/s" in line for line in lines)
+               or proc.poll() is not None,
+               "the first point's analysis (the second point is under way)",
+               progress=lambda: "".join(lines[-5:]))
         simulator = next((p for p in descendants(proc.pid)
                           if "blade_sim.ros.simulator" in _cmdline(p)), None)
         assert simulator is not None, "".join(lines)
@@ -86,13 +91,14 @@ def test_a_stalled_simulator_stops_the_campaign_cut_reported_and_exit_1(tmp_path
     reader.join(timeout=10)
     output = "".join(lines)
     assert code == 1, output
-    assert "no simulated time gained for 30 s of wall time" in output, output
+    assert "no simulated time gained for 20 s of wall time" in output, output
     assert "stopped before its programme ended" in output and "Traceback" not in output
     summary = json.loads((out / "summary.json").read_text())
     assert summary["run"]["stopped_by"] == "watchdog" and summary["run"]["stopped_early"]
     statuses = [p["status"] for p in summary["points"]]
     assert statuses[0] == "completed", statuses
-    assert statuses[1].startswith("cut at ") or statuses[1] == "no data", statuses
+    assert statuses[1].startswith("cut at ") and statuses[1].endswith("of its 30 s dwell"), \
+        statuses
     assert "**Stopped early** (watchdog)" in (out / "report.md").read_text()
 
 
@@ -170,7 +176,7 @@ def test_a_real_time_run_whose_readers_stall_is_recorded_whole_and_reported_inco
     from blade_sim.ros import interfaces as itf
 
     programme = tmp_path / "programme.yaml"
-    programme.write_text("points:\n  - {airspeed: 15.0, dwell: 16.0, excitation: "
+    programme.write_text("points:\n  - {airspeed: 15.0, dwell: 13.0, excitation: "
                          "{type: pluck, amplitude: 0.0175, start: 0.5}}\n")
     bag = tmp_path / "bag"
 
@@ -205,7 +211,7 @@ def test_a_real_time_run_whose_readers_stall_is_recorded_whole_and_reported_inco
                      "min_dwell:=1.0")
     simulator = start("blade_sim.ros.simulator", "-p", "airspeed:=15.0", "-p",
                       "rate_factor:=1.0", "-p", "wait_for_subscribers:=2", "-p",
-                      "wait_for_horizon:=true")
+                      "wait_for_horizon:=true", "-p", "airspeed_ramp_rate:=15.0")
     excitation = start("blade_excitation.ros.excitation", "-p", f"programme_file:={programme}",
                        "-p", "start_time:=0.0", "-p", "stop_at_end:=true", "-p",
                        "wait_for_subscribers:=1")
