@@ -29,12 +29,12 @@ from scipy.signal import welch
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-from machine import cpu_name  # noqa: E402  (benchmarks/machine.py)
+from machine import cpu_name
 
-from blade_analysis.points import (FlutterMonitor, PointSettings, TestPoint,  # noqa: E402
+from blade_analysis.points import (FlutterMonitor, PointSettings, TestPoint,
                                    analyze_point)
-from blade_analysis.rolling import RollingAnalyzer  # noqa: E402
-from blade_sim import BladeSystem, OperatingPoint, load_blade, simulate  # noqa: E402
+from blade_analysis.rolling import RollingAnalyzer
+from blade_sim import BladeSystem, OperatingPoint, load_blade, simulate
 
 CHANNELS = ("tip_twist", "tip_flap", "tip_lag", "root_pitch")
 BUDGET = 0.020

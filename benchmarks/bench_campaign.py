@@ -23,11 +23,11 @@ from pathlib import Path
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", "92")
 
-from blade_excitation.campaign import load_campaign  # noqa: E402
-from blade_excitation.ros.campaign import run_campaign  # noqa: E402
+from blade_tunnel.campaign import load_campaign
+from blade_tunnel.ros.campaign import run_campaign
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from machine import cpu_name  # noqa: E402
+from machine import cpu_name
 
 
 def main() -> None:

@@ -26,7 +26,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from machine import cpu_name  # noqa: E402
+from machine import cpu_name
 
 
 def compile_cold(*families: str, parallel: bool = False) -> float:

@@ -41,10 +41,10 @@ from scipy.integrate import solve_ivp
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-from blade_sim import BladeSystem, OperatingPoint, load_blade, simulate  # noqa: E402
-from blade_sim import kernel  # noqa: E402
+from blade_sim import BladeSystem, OperatingPoint, load_blade, simulate
+from blade_sim import kernel
 
-from machine import cpu_name  # noqa: E402  (benchmarks/machine.py)
+from machine import cpu_name
 
 DEG = math.pi / 180.0
 

@@ -13,7 +13,7 @@ over 19-26 m/s (decays, then stall LCOs past the onset). Paths:
 Accuracy: LCO frequency and amplitude of the tip twist over the last 3 s, against the same
 ensemble with RK4 at 16 substeps: the largest error over the trajectories in LCO, and the median.
 
-Then what a user waits for: :func:`blade_sim.sweeps.lco_sweep` over 32 airspeeds (statics at
+Then what a user waits for: :func:`blade_tunnel.sweeps.lco_sweep` over 32 airspeeds (statics at
 each, then the runs), the ensemble (default) against one process per core running one trajectory
 at a time.
 
@@ -32,11 +32,11 @@ import numpy as np
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-from blade_sim import BladeSystem, OperatingPoint, load_blade, simulate, simulate_ensemble  # noqa: E402
-from blade_sim.sweeps import lco_sweep  # noqa: E402
+from blade_sim import BladeSystem, OperatingPoint, load_blade, simulate, simulate_ensemble
+from blade_tunnel.sweeps import lco_sweep
 
-from bench_core import lco_frequency_and_amplitude  # noqa: E402
-from machine import cpu_name  # noqa: E402
+from bench_core import lco_frequency_and_amplitude
+from machine import cpu_name
 
 DEG = math.pi / 180.0
 TRAJECTORIES = 64

@@ -19,13 +19,13 @@ import time
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", "92")
 
-import numpy as np  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
+import numpy as np
+from sensor_msgs.msg import JointState
 
-from blade_analysis.ros.analyzer import AnalyzerNode  # noqa: E402
-from blade_sim.ros import interfaces as itf  # noqa: E402
-from blade_sim.ros.harness import RosHarness  # noqa: E402
-from blade_sim.ros.simulator import SimulatorNode  # noqa: E402
+from blade_analysis.ros.analyzer import AnalyzerNode
+from blade_sim.ros import interfaces as itf
+from blade_sim.ros.harness import RosHarness
+from blade_sim.ros.simulator import SimulatorNode
 
 
 def run(tick_rate: float, seconds: float) -> tuple[np.ndarray, int, int]:
@@ -42,7 +42,7 @@ def run(tick_rate: float, seconds: float) -> tuple[np.ndarray, int, int]:
                     initial_root_pitch=0.0175, wait_for_subscribers=2)
         h.spin_until(lambda: sim.rig.time >= seconds, seconds + 30.0)
         h.spin_for(0.5)
-        origin_wall, origin_sim = sim._wall_start, sim._sim_start  # noqa: SLF001 (pacing origin)
+        origin_wall, origin_sim = sim._wall_start, sim._sim_start
         data = np.array(arrivals)
         due = origin_wall + (data[:, 1] - origin_sim)
         latency = data[:, 0] - due

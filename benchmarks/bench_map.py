@@ -1,4 +1,4 @@
-"""Map throughput: `blade_sim.maps.run_map` on a local Dask cluster of 1 and of 2 workers, and
+"""Map throughput: `blade_tunnel.maps.run_map` on a local Dask cluster of 1 and of 2 workers, and
 serially in this process (the baseline), on the same map.
 
 The map: model II, freeplay half-width 0.75°, θ₀ = 0, stall on, type 1; airspeed 8-13 m/s ×
@@ -18,9 +18,9 @@ import time
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-from blade_sim.maps import map_from_dict, read_results, run_map  # noqa: E402
+from blade_tunnel.maps import map_from_dict, read_results, run_map
 
-from machine import cpu_name  # noqa: E402  (benchmarks/machine.py)
+from machine import cpu_name
 
 MAP = {"map": "bench", "blade": "model_II", "overrides": {"root.freeplay_half_width": 0.01309},
        "axes": {"airspeed": {"start": 8.0, "stop": 13.0, "num": 16},

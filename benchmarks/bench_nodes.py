@@ -28,15 +28,15 @@ from pathlib import Path
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", "91")
 
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
-from blade_analysis.ros.analyzer import AnalyzerNode  # noqa: E402
-from blade_analysis.ros.recorder import RecorderNode  # noqa: E402
-from blade_excitation.ros.excitation import ExcitationNode  # noqa: E402
-from blade_sim.ros import interfaces as itf  # noqa: E402
-from blade_sim.ros.harness import RosHarness  # noqa: E402
-from blade_sim.ros.simulator import SimulatorNode  # noqa: E402
+from blade_analysis.ros.analyzer import AnalyzerNode
+from blade_analysis.ros.recorder import RecorderNode
+from blade_excitation.ros.excitation import ExcitationNode
+from blade_sim.ros import interfaces as itf
+from blade_sim.ros.harness import RosHarness
+from blade_sim.ros.simulator import SimulatorNode
 
 WALL_SECONDS = 6.0
 

@@ -25,8 +25,8 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", "92")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "e2e"))
 
-from machine import cpu_name  # noqa: E402
-from ros2cli import ROS2CLI, Ros2, make_ros2_venv  # noqa: E402
+from machine import cpu_name
+from ros2cli import ROS2CLI, Ros2, make_ros2_venv
 
 SECONDS = 8.0
 TRIES = 3

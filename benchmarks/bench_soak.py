@@ -21,16 +21,16 @@ from pathlib import Path
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", "92")
 
-import numpy as np  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
+import numpy as np
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
 
-from blade_analysis.bagio import read_measurements  # noqa: E402
-from blade_analysis.ros.analyzer import AnalyzerNode  # noqa: E402
-from blade_analysis.ros.recorder import RecorderNode  # noqa: E402
-from blade_sim.ros import interfaces as itf  # noqa: E402
-from blade_sim.ros.harness import RosHarness  # noqa: E402
-from blade_sim.ros.simulator import SimulatorNode  # noqa: E402
+from blade_analysis.bagio import read_measurements
+from blade_analysis.ros.analyzer import AnalyzerNode
+from blade_analysis.ros.recorder import RecorderNode
+from blade_sim.ros import interfaces as itf
+from blade_sim.ros.harness import RosHarness
+from blade_sim.ros.simulator import SimulatorNode
 
 
 def rss_mb() -> float:
@@ -62,7 +62,7 @@ def main() -> None:
     origins: list[tuple[float, float]] = []
 
     def note_origin() -> None:
-        origin = (sim._wall_start, sim._sim_start)  # noqa: SLF001 (pacing origin)
+        origin = (sim._wall_start, sim._sim_start)
         if not origins or origins[-1] != origin:
             origins.append(origin)
 

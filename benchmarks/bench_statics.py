@@ -17,10 +17,10 @@ import time
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-from blade_sim import BladeSystem, OperatingPoint, load_blade  # noqa: E402
-from blade_sim.statics import ConvergenceError, _newton, solve_static  # noqa: E402
+from blade_sim import BladeSystem, OperatingPoint, load_blade
+from blade_sim.statics import ConvergenceError, _newton, solve_static
 
-from machine import cpu_name  # noqa: E402  (benchmarks/machine.py)
+from machine import cpu_name
 
 SPEEDS = (9.0, 10.5, 12.0, 15.0, 20.0)
 

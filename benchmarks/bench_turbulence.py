@@ -16,13 +16,13 @@ import time
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-from blade_analysis.points import PointSettings, TestPoint, analyze_point  # noqa: E402
-from blade_sim.interface import PLUCK_JOINT  # noqa: E402
-from blade_sim.params import load_blade  # noqa: E402
-from blade_sim.rig import Command, Rig, RigConfig  # noqa: E402
-from blade_sim.turbulence import Turbulence  # noqa: E402
+from blade_analysis.points import PointSettings, TestPoint, analyze_point
+from blade_sim.interface import PLUCK_JOINT
+from blade_sim.params import load_blade
+from blade_sim.rig import Command, Rig, RigConfig
+from blade_sim.turbulence import Turbulence
 
-from machine import cpu_name  # noqa: E402  (benchmarks/machine.py)
+from machine import cpu_name
 
 SECONDS = 60.0
 

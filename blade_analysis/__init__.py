@@ -1,5 +1,7 @@
 """blade_analysis: the signal analyzer, flutter and limit-cycle metrics, recording and replay.
 
-Populated by the analysis and recording issues; the package is installed now so that the ROS
-package layout (ament marker, package.xml) is complete.
+The methods are pure (no rclpy): spectra, modal identification, mode tracking, flutter
+prediction, LCO and motion classes, forced response, the per-point analysis and the stream
+pipeline shared by the live analyzer and the offline analysis of a bag, bag I/O. The nodes
+(analyzer, recorder, replay) are in :mod:`blade_analysis.ros`.
 """

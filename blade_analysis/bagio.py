@@ -521,7 +521,8 @@ def read_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC) -> Meas
     """Deserialize every measurement sample of a bag (in bag order), into memory."""
     stamps, rows = [], []
     names: list[str] = []
-    for stamp, names, values in iter_measurements(path, topic):
+    for stamp, sample_names, values in iter_measurements(path, topic):
+        names = sample_names
         stamps.append(stamp)
         rows.append(values)
     return Measurements(np.asarray(stamps), names, np.vstack(rows) if rows else np.zeros((0, 0)))
@@ -864,7 +865,7 @@ def recover(path: str | Path, output: str | Path | None = None) -> dict[str, Any
         raise BagError(f"{src}: no channel record reached the disk; nothing to recover")
     counts: dict[str, int] = {}
     with BagWriter(out) as writer:
-        for cid, (topic, sid, meta) in channels.items():
+        for topic, sid, meta in channels.values():
             msgtype = schemas[sid][0] if sid in schemas else None
             if msgtype is None:
                 continue

@@ -21,19 +21,32 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from scipy import signal as sps  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from scipy import signal as sps
 
-from blade_sim.plots import save_figure as _save  # noqa: E402
-from .spectra import SpectrumSettings, find_peaks_spectrum, power_spectrum  # noqa: E402
-from .tracking import Track  # noqa: E402
+from .spectra import SpectrumSettings, find_peaks_spectrum, power_spectrum
+from .tracking import Track
 
 __all__ = ["plot_vg_vf_measured", "plot_psd_peaks", "plot_phase_plane", "plot_poincare",
-           "plot_bifurcation", "plot_spectrogram", "plot_time_history", "display_scale"]
+           "plot_bifurcation", "plot_spectrogram", "plot_time_history", "display_scale",
+           "save_figure"]
 
 ANGLE_CHANNELS = ("tip_twist", "root_pitch", "tip_elastic_twist", "cam_pitch")
 
+
+def save_figure(fig: plt.Figure, path: str | Path) -> Path:
+    """Write ``fig`` as a PNG (110 dpi, tight layout), creating the folder; close it (every
+    plot of the project, blade_tunnel.plots too)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+_save = save_figure
 
 def display_scale(channel: str) -> tuple[float, str]:
     """(factor, unit) for showing a channel: degrees for angles, mm for deflections."""

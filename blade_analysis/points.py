@@ -34,7 +34,7 @@ from . import classify, forced, lco, modal, prediction, spectra, tracking
 
 __all__ = ["PointSettings", "TestPoint", "PointResult", "PointSegmenter", "analyze_point",
            "programme_mark",
-           "FlutterMonitor", "FlutterSummary", "analyze_stream", "analyze_and_predict", "point_keys",
+           "FlutterMonitor", "FlutterSummary", "analyze_and_predict", "point_keys",
            "prediction_keys"]
 
 FloatArray = NDArray[np.float64]
@@ -579,7 +579,7 @@ class FlutterMonitor:
         current = max((r.airspeed for r in self.results), default=0.0)
         if crit is None:
             return FlutterSummary(len(self.modal_points), [
-                prediction._refuse(m, 0, "no identified modes")
+                prediction.refused(m, 0, "no identified modes")
                 for m in ("damping extrapolation", "Zimmerman-Weissenburger",
                           "envelope function")], [], None, None, current)
         preds = [prediction.damping_extrapolation(crit.speeds, crit.damping, crit.damping_std,
@@ -596,7 +596,7 @@ class FlutterMonitor:
             preds.append(prediction.zimmerman_weissenburger(common, rows, stds,
                                                             density=s.air_density))
         else:
-            preds.append(prediction._refuse("Zimmerman-Weissenburger", len(crit.speeds),
+            preds.append(prediction.refused("Zimmerman-Weissenburger", len(crit.speeds),
                                             "no second mode tracked"))
         env = [(r.airspeed, r.envelope_margin) for r in self.results
                if r.envelope_margin is not None]
@@ -632,27 +632,6 @@ class FlutterSummary:
                 "alarm": list(self.alarm), "critical_track": self.critical_track,
                 "partner_track": self.partner_track,
                 "current_airspeed_m_s": self.current_airspeed}
-
-
-def analyze_stream(times: FloatArray, data: Mapping[str, FloatArray], sample_rate: float,
-                   settings: PointSettings = PointSettings(),
-                   marks: Sequence[tuple[float, int | None]] = ()) -> FlutterMonitor:
-    """Offline: a whole recorded stream (with programme ``marks`` (time, index) if known)
-    through :class:`~blade_analysis.stream.StreamAnalyzer`; returns its flutter monitor."""
-    from .stream import StreamAnalyzer, StreamSettings   # (stream imports this module)
-
-    stream = StreamAnalyzer(StreamSettings(sample_rate=sample_rate, points=settings,
-                                           rolling_analysis=False))
-    names = list(data)
-    columns = np.column_stack([np.asarray(data[c], dtype=float) for c in names])
-    for time, index in marks:
-        stream.mark(time, index)
-    for stamp, row in zip(times, columns.tolist()):
-        for point in stream.add(float(stamp), names, row).points:
-            stream.analyze(point)
-    for point in stream.close():
-        stream.analyze(point)
-    return stream.monitor
 
 
 def _g(value: float | None, digits: int = 9) -> str:

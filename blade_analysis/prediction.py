@@ -60,7 +60,7 @@ class Prediction:
         return asdict(self)
 
 
-def _refuse(method: str, n: int, why: str) -> Prediction:
+def refused(method: str, n: int, why: str) -> Prediction:
     return Prediction(method, None, None, "none", n, why)
 
 
@@ -68,10 +68,10 @@ def _too_few(method: str, speeds: FloatArray) -> Prediction | None:
     """A refusal if there are fewer than MIN_POINTS points or distinct airspeeds."""
     n = int(np.size(speeds))
     if n < MIN_POINTS:
-        return _refuse(method, n, f"needs at least {MIN_POINTS} points, has {n}")
+        return refused(method, n, f"needs at least {MIN_POINTS} points, has {n}")
     distinct = int(np.unique(np.round(np.asarray(speeds, float), 9)).size)
     if distinct < MIN_POINTS:
-        return _refuse(method, n, f"needs at least {MIN_POINTS} distinct airspeeds, has "
+        return refused(method, n, f"needs at least {MIN_POINTS} distinct airspeeds, has "
                                   f"{distinct}")
     return None
 
@@ -305,7 +305,7 @@ def envelope_prediction(speeds: Sequence[float], margins: Sequence[float]) -> Pr
     if refusal is not None:
         return refusal
     if not np.all(np.isfinite(g)):
-        return _refuse(method, n, "non-finite envelope margins")
+        return refused(method, n, "non-finite envelope margins")
     coef, cov = np.polyfit(u, g, 1, cov=True) if n > 3 else (np.polyfit(u, g, 1), None)
     root = _first_root_above(coef, float(np.max(u)) * (1 - 1e-9))
     if root is None:

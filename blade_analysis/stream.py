@@ -23,7 +23,7 @@ prediction_keys`, :func:`~blade_analysis.rolling.format_metrics`).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -33,7 +33,7 @@ from .points import (FlutterMonitor, FlutterSummary, PointResult, PointSegmenter
                      TestPoint, analyze_and_predict)
 from .rolling import ChannelMetrics, RollingAnalyzer
 
-__all__ = ["StreamSettings", "MetricsUpdate", "StreamStep", "StreamAnalyzer"]
+__all__ = ["StreamSettings", "MetricsUpdate", "StreamStep", "StreamAnalyzer", "analyze_stream"]
 
 FloatArray = NDArray[np.float64]
 
@@ -134,3 +134,22 @@ class StreamAnalyzer:
         """A point analysed elsewhere (the node's worker) joins the tracks."""
         self.monitor.add(result)
         self.summary = summary
+
+
+def analyze_stream(times: FloatArray, data: Mapping[str, FloatArray], sample_rate: float,
+                   settings: PointSettings = PointSettings(),
+                   marks: Sequence[tuple[float, int | None]] = ()) -> FlutterMonitor:
+    """Offline: a whole recorded stream (with programme ``marks`` (time, index) if known)
+    through :class:`StreamAnalyzer`; returns its flutter monitor."""
+    stream = StreamAnalyzer(StreamSettings(sample_rate=sample_rate, points=settings,
+                                           rolling_analysis=False))
+    names = list(data)
+    columns = np.column_stack([np.asarray(data[c], dtype=float) for c in names])
+    for time, index in marks:
+        stream.mark(time, index)
+    for stamp, row in zip(times, columns.tolist()):
+        for point in stream.add(float(stamp), names, row).points:
+            stream.analyze(point)
+    for point in stream.close():
+        stream.analyze(point)
+    return stream.monitor

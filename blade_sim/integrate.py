@@ -481,7 +481,7 @@ class Integrator:
                         ) -> tuple[FloatArray, FloatArray]:
         """Up to ``samples`` samples in the kernel, (states, outputs); stops before an event or
         a failing sample."""
-        from . import kernel, warmup
+        from . import compilation, kernel
 
         km = self._kernel_model()
         m = self.substeps
@@ -492,7 +492,7 @@ class Integrator:
         states = np.empty((samples, size))
         outputs = np.empty((samples, len(self.system.output_channels)))
         check_events = self.system.switching_functions(self.time, self.y).size > 0
-        with warmup.compiling("single"):
+        with compilation.compiling("single"):
             done, _status, crossings = kernel.integrate_block(
                 km, np.ascontiguousarray(airspeeds[:samples]), self.y, h, m, samples, exc,
                 check_events, self.limits.tip_deflection, self.limits.twist, states, outputs)
@@ -643,7 +643,7 @@ def simulate_ensemble(system: BladeSystem, duration: float, *, airspeeds: FloatA
     """
     import numba
 
-    from . import kernel, kernel_ensemble, warmup
+    from . import compilation, kernel, kernel_ensemble
 
     if not (math.isfinite(duration) and duration > 0.0):
         raise SimulationError(f"duration={duration!r} s must be finite and > 0")
@@ -692,7 +692,7 @@ def simulate_ensemble(system: BladeSystem, duration: float, *, airspeeds: FloatA
         exc = _stage_excitation(system, 0.0, position * substeps, block * substeps, h)
         block_out = np.empty((count, block, len(channels)))
         done = np.zeros(count, dtype=np.int64)
-        with _ENSEMBLE_LOCK, warmup.compiling("ensemble"):
+        with _ENSEMBLE_LOCK, compilation.compiling("ensemble"):
             kernel_ensemble.integrate_ensemble_block(
                 km, speeds, states, h, substeps, block, exc, check_events,
                 limits.tip_deflection, limits.twist, block_out, status, done, crossings, batch)

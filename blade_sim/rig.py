@@ -617,7 +617,7 @@ def rig_config_from_parameters(parameters: Mapping[str, Any], *,
     if blade_text is not None:
         import yaml
 
-        from .params import _apply_overrides  # noqa: PLC2701  (the loader's own override rule)
+        from .params import _apply_overrides
         from .textfiles import InputFileError, load_yaml
 
         try:

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq, linear_sum_assignment
 
-from . import kernel, warmup
+from . import compilation, kernel
 from .errors import BladeSimError
 from .params import BladeModel
 from .statics import StaticEquilibrium, solve_static
@@ -65,7 +65,7 @@ def jacobian(system: BladeSystem, state: FloatArray) -> FloatArray:
     km = kernel.pack(system, method="rk4")   # the right-hand side only: no step is taken
     y = np.ascontiguousarray(state, dtype=float)
     steps = 1e-6 * np.maximum(1.0, np.abs(y))
-    with warmup.compiling("single"):
+    with compilation.compiling("single"):
         return kernel.rhs_jacobian(km, float(system.airspeed), y, steps)
 
 

@@ -350,8 +350,10 @@ class BladeSystem:
 
         tip_lag, tip_flap = embed(0, R * psi_tip), embed(1, R * psi_tip)
         tip_twist, root_pitch = embed(2, th_tip), embed(2, th_root)
-        row(tip_lag); row(tip_flap); row(tip_twist); row(root_pitch); row(tip_twist - root_pitch)
-        row(vel=tip_lag); row(vel=tip_flap); row(vel=tip_twist); row(vel=root_pitch)
+        for displacement in (tip_lag, tip_flap, tip_twist, root_pitch, tip_twist - root_pitch):
+            row(displacement)
+        for velocity in (tip_lag, tip_flap, tip_twist, root_pitch):
+            row(vel=velocity)
         self.output_channels = list(OUTPUT_CHANNELS)
         # Strain gauges: ε_flap = z w'', ε_lag = y v'', 45° torsion gauge ε = γ/2 = arm φ'/2.
         for station in inst.bending_gauge_stations:

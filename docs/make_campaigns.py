@@ -35,7 +35,7 @@ def main(names: list[str]) -> int:
         run_dir = RUNS / f"docs-{path.stem}"
         shutil.rmtree(run_dir, ignore_errors=True)
         start = time.monotonic()
-        proc = subprocess.run([sys.executable, "-m", "blade_sim.cli", "run", str(path),
+        proc = subprocess.run([sys.executable, "-m", "blade_tunnel.cli", "run", str(path),
                                "--output", str(run_dir), "--quiet"], capture_output=True,
                               text=True)
         wall = time.monotonic() - start

@@ -17,7 +17,7 @@ import math
 from collections import Counter
 from pathlib import Path
 
-from blade_sim.maps import read_results
+from blade_tunnel.maps import read_results
 
 MAPS = Path(__file__).resolve().parent / "maps"
 CASES = (("type1_half", 1, "half-width 1.5° (Eqs. 4 and 17)"),
@@ -64,7 +64,7 @@ def main() -> None:
         "chaotic or random |",
         "|---|---|---|---|---|---|",
     ]
-    for key, value in summary.items():
+    for value in summary.values():
         c = Counter(value["classes"])
         other = sum(n for k, n in c.items() if k.startswith("period-") and k != "period-1")
         lines.append(f"| {value['type']} | {value['reading']} | {c['static']} | {c['period-1']} | "
@@ -80,7 +80,7 @@ def main() -> None:
                          f"{u['frequency_hz']:.2f} Hz |")
     found = {k: v["aperiodic"] for k, v in summary.items()}
     lines += ["", "## Reading", "",
-              f"Aperiodic (quasi-periodic, chaotic or random) trajectories: "
+              "Aperiodic (quasi-periodic, chaotic or random) trajectories: "
               + ", ".join(f"{k} {n}" for k, n in found.items()) + ". "
               "Where they occur they are small oscillations about the rest position beside a "
               "band edge, not the large limit cycle: the kind of motion the paper's Fig. 12 shows. "

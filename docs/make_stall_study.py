@@ -24,7 +24,7 @@ import numpy as np
 from blade_sim import BladeSystem, OperatingPoint, load_blade
 from blade_sim.polar_fit import LIFT_CURVE_SLOPE, inline_polar
 from blade_sim.statics import solve_static
-from blade_sim.sweeps import lco_sweep, onset_and_divergence
+from blade_tunnel.sweeps import lco_sweep, onset_and_divergence
 
 DOCS = Path(__file__).resolve().parent
 DEG = math.pi / 180.0
@@ -116,7 +116,7 @@ def main() -> None:
         print(f"{label}: {cells}", flush=True)
     # every Fig. 3 row for the variants that pass θ₀ = 10° on both types
     wide_rows = []
-    for entry, (group, label, overrides) in zip(results, VARIANTS):
+    for entry, (_group, label, overrides) in zip(results, VARIANTS):
         if not (label.startswith("shipped") or (entry["type1"]["within_15_percent"]
                                                 and entry["type0"]["within_15_percent"])):
             continue

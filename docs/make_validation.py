@@ -22,12 +22,12 @@ from scipy.signal import find_peaks, welch
 from blade_excitation.waveforms import Sine
 from blade_sim import BladeSystem, Excitation, OperatingPoint, load_blade, simulate
 from blade_sim.describing import freeplay_lco
-from blade_sim.plots import (plot_forced, plot_lco_amplitude, plot_lco_branches, plot_psd,
+from blade_tunnel.plots import (plot_forced, plot_lco_amplitude, plot_lco_branches, plot_psd,
                              plot_root_locus, plot_statics, plot_vg_vf)
 from blade_sim.polar_fit import inline_polar
 from blade_sim.stability import flutter_search
 from blade_sim.statics import ConvergenceError, solve_static
-from blade_sim.sweeps import forced_response, lco_sweep, onset_and_divergence
+from blade_tunnel.sweeps import forced_response, lco_sweep, onset_and_divergence
 
 DOCS = Path(__file__).resolve().parent
 FIG = DOCS / "figures"
@@ -608,7 +608,7 @@ def forced_section(out: dict, lines: list[str]) -> None:
 def identification_section(out: dict, lines: list[str]) -> None:
     """Signal analysis on simulated test data: plucks at 15-24 m/s against the eigenvalues."""
     from blade_analysis.plots import plot_vg_vf_measured
-    from blade_analysis.points import FlutterMonitor, PointSettings, TestPoint, analyze_point
+    from blade_analysis.points import FlutterMonitor, TestPoint, analyze_point
 
     m2 = load_blade(BLADE)
     speeds = [15.0, 18.0, 21.0, 24.0]
@@ -929,7 +929,7 @@ def observations_section(out: dict, lines: list[str]) -> None:
     if search_file.exists() and BLADE == "model_II":
         search = json.loads(search_file.read_text())
         where = []
-        for key, value in search.items():
+        for value in search.values():
             odd = [u for u in value["unusual"] if u["motion_class"] in
                    ("quasi-periodic", "chaotic", "random")]
             if odd:

@@ -13,16 +13,16 @@ from pathlib import Path
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-import rclpy  # noqa: E402
-from rclpy.context import Context  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from rclpy.signals import SignalHandlerOptions  # noqa: E402
+import rclpy
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
-from blade_analysis.ros.analyzer import AnalyzerNode  # noqa: E402
-from blade_analysis.ros.recorder import RecorderNode  # noqa: E402
-from blade_analysis.ros.replay import ReplayNode  # noqa: E402
-from blade_excitation.ros.excitation import ExcitationNode  # noqa: E402
-from blade_sim.ros.simulator import SimulatorNode  # noqa: E402
+from blade_analysis.ros.analyzer import AnalyzerNode
+from blade_analysis.ros.recorder import RecorderNode
+from blade_analysis.ros.replay import ReplayNode
+from blade_excitation.ros.excitation import ExcitationNode
+from blade_sim.ros.simulator import SimulatorNode
 
 NODES = {"simulator": SimulatorNode, "excitation": ExcitationNode, "analyzer": AnalyzerNode,
          "recorder": RecorderNode, "replay": ReplayNode}

@@ -231,7 +231,7 @@ class RecorderNode(Node):
                     or topic.endswith(("/" + itf.RECORDER_STATUS, "/" + itf.RECEIPTS)):
                 continue
             source_only = bool(self.wanted) and topic not in self.wanted
-            if source_only and not (self._block_source_of(topic) in self._subscribed):
+            if source_only and self._block_source_of(topic) not in self._subscribed:
                 continue
             type_name = types[0]
             infos = self.get_publishers_info_by_topic(topic)

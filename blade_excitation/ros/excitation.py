@@ -141,7 +141,7 @@ class ExcitationNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.timer = self.create_timer(TICK_PERIOD, self._tick, clock=self._steady)
 
-    def _p(self, name: str):  # noqa: ANN202
+    def _p(self, name: str):
         return self.get_parameter(name).value
 
     # ------------------------------------------------------------------ parameters

@@ -14,7 +14,6 @@ something to happen (tests/README.md).
 from __future__ import annotations
 
 import os
-import random
 import time
 from collections.abc import Callable
 
@@ -88,7 +87,7 @@ class RosHarness:
                 self.executor.spin_once(timeout_sec=0.01)
             except (KeyboardInterrupt, SystemExit):
                 raise
-            except Exception as exc:  # noqa: BLE001
+            except Exception as exc:
                 if not self.context.ok():
                     raise
                 self.callback_errors += 1

@@ -11,8 +11,8 @@ from collections.abc import Callable
 
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 
-from ..interface import *  # noqa: F401,F403  (the shared names, pure: blade_sim/interface.py)
-from ..interface import BLOCK_TIME, seconds_to_ns
+from ..interface import *  # noqa: F403  (the shared names, pure: blade_sim/interface.py)
+from ..interface import BLOCK_TIME, RECEIPTS, seconds_to_ns
 
 #: Measurement streams: reliable so that recorders and tools receive them, and deep: a reliable
 #: KEEP_LAST *writer* drops its oldest samples once `depth` are unacknowledged, and then no reader
@@ -287,7 +287,7 @@ def run_node(node_class: type, args: list[str] | None = None, *, sim_time: bool 
                                  "section applies to every node)")
         except (KeyboardInterrupt, ExternalShutdownException):
             raise
-        except Exception as exc:  # noqa: BLE001  (a node that cannot start says why, once)
+        except Exception as exc:
             if debug:
                 raise
             print(f"{prog}: error: {_one_line(exc)}", file=sys.stderr)
@@ -365,7 +365,7 @@ def _prepare(prepare: Callable[[], None], prog: str, debug: bool) -> int | None:
         print(f"{prog}: {signal.Signals(exc.args[0]).name} while loading the simulation "
               "kernels; stopped", file=sys.stderr)
         return 0
-    except Exception as exc:  # noqa: BLE001  (a node that cannot start says why, once)
+    except Exception as exc:
         if debug:
             raise
         print(f"{prog}: error: {_one_line(exc)}", file=sys.stderr)

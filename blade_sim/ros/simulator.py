@@ -253,7 +253,7 @@ class SimulatorNode(Node):
                        "initial_root_pitch", "on_trip", "turbulence_intensity",
                        "turbulence_length_scale", "turbulence_seed")
 
-    def _param(self, name: str):  # noqa: ANN202
+    def _param(self, name: str):
         return self.get_parameter(name).value
 
     def _validate(self, params: list[Parameter]) -> SetParametersResult:

@@ -12,7 +12,7 @@ import json
 import pytest
 
 from blade_analysis.bagio import bag_info
-from blade_sim.cli import main
+from blade_tunnel.cli import main
 
 pytestmark = pytest.mark.timeout(300)
 

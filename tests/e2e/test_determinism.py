@@ -16,7 +16,7 @@ import pytest
 from rosbags.rosbag2 import Reader, Writer
 
 from blade_analysis.bagio import TYPESTORE
-from blade_sim.cli import main
+from blade_tunnel.cli import main
 from blade_sim.interface import MEASUREMENT_BLOCKS, matches_topic
 
 pytestmark = pytest.mark.timeout(400)

@@ -69,7 +69,7 @@ def test_a_stalled_simulator_stops_the_campaign_cut_reported_and_exit_1(tmp_path
     path = tmp_path / "stalled.yaml"
     path.write_text(STALLED)
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-P", "-m", "blade_sim.cli", "run", str(path),
+    proc = subprocess.Popen([sys.executable, "-P", "-m", "blade_tunnel.cli", "run", str(path),
                              "--output", str(out), "--no-plots", "--processes",
                              "--stall-limit", "20"], env=dict(os.environ),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -127,7 +127,7 @@ def test_an_unpaced_campaign_waits_for_a_stopped_analyzer_and_loses_nothing(tmp_
     path = tmp_path / "long.yaml"
     path.write_text(LONG)
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-P", "-m", "blade_sim.cli", "run", str(path),
+    proc = subprocess.Popen([sys.executable, "-P", "-m", "blade_tunnel.cli", "run", str(path),
                              "--output", str(out), "--no-plots", "--processes"],
                             env=dict(os.environ), stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
@@ -196,7 +196,7 @@ def test_a_real_time_run_whose_readers_stall_is_recorded_whole_and_reported_inco
     probe.create_subscription(DiagnosticArray, itf.EVENTS, events.append, itf.EVENT_QOS)
     executor.add_node(probe)
 
-    def spin_until(predicate, what: str) -> None:  # noqa: ANN001
+    def spin_until(predicate, what: str) -> None:
         def step() -> bool:
             executor.spin_once(timeout_sec=0.05)
             return bool(predicate())

@@ -3,7 +3,7 @@
 writes report.md and summary.json marked "interrupted at point k", exits 130 / 143 without a
 traceback, and leaves no process behind (nodes, analyzer workers).
 
-`blade-tunnel run` runs as a real process (`python -P -m blade_sim.cli`, the installed package),
+`blade-tunnel run` runs as a real process (`python -P -m blade_tunnel.cli`, the installed package),
 as a user's Ctrl-C or a batch system's SIGTERM would find it.
 """
 
@@ -52,7 +52,7 @@ def test_an_interrupted_campaign_reports_and_leaves_nothing_behind(tmp_path, sig
     path = tmp_path / "campaign.yaml"
     path.write_text(CAMPAIGN)
     out = tmp_path / "run"
-    cmd = [sys.executable, "-P", "-m", "blade_sim.cli", "run", str(path), "--output", str(out),
+    cmd = [sys.executable, "-P", "-m", "blade_tunnel.cli", "run", str(path), "--output", str(out),
            "--no-plots"] + (["--processes"] if processes else [])
     proc = subprocess.Popen(cmd, env=dict(os.environ), stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)

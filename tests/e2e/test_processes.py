@@ -59,13 +59,14 @@ def _clean_exits(codes: list[int], outputs: list[str]) -> bool:
 
     for code, out in zip(codes, outputs):
         if code == 1 and WATCHDOG_BANNER in out:
-            warnings.warn("a node's teardown blocked inside rclpy; the watchdog ended it")
+            warnings.warn("a node's teardown blocked inside rclpy; the watchdog ended it",
+                          stacklevel=2)
         elif code != 0:
             return False
     return True
 
 
-def _listen(predicate, what: str, procs: list[subprocess.Popen],  # noqa: ANN001
+def _listen(predicate, what: str, procs: list[subprocess.Popen],
             failsafe: float | None = None) -> tuple[list, list]:
     """A probe's samples and metrics, spun until ``predicate(samples, metrics)`` holds; after
     the failsafe, fail naming ``what`` and the processes' states."""
@@ -158,7 +159,7 @@ def test_recorder_process_keeps_the_data(tmp_path, sig):
     import numpy as np
 
     from blade_analysis.bagio import BagError, bag_info, read_measurements
-    from blade_sim.cli import main as cli
+    from blade_tunnel.cli import main as cli
 
     bag = tmp_path / "bag"
     sim = _start("blade_sim.ros.simulator", "-p", "airspeed:=12.0", "-p", "rate_factor:=2.0")
@@ -275,8 +276,8 @@ def test_bad_bags_give_a_clear_error_and_a_nonzero_exit(tmp_path):
     junk = tmp_path / "junk"
     junk.mkdir()
     (junk / "metadata.yaml").write_text("not: [a bag")
-    for cmd in ([sys.executable, "-P", "-m", "blade_sim.cli", "bag", "analyze", str(junk)],
-                [sys.executable, "-P", "-m", "blade_sim.cli", "bag", "info",
+    for cmd in ([sys.executable, "-P", "-m", "blade_tunnel.cli", "bag", "analyze", str(junk)],
+                [sys.executable, "-P", "-m", "blade_tunnel.cli", "bag", "info",
                  str(tmp_path / "missing")],
                 [sys.executable, "-P", "-m", "blade_analysis.ros.replay", "--ros-args", "-p",
                  f"bag:={junk}"]):

@@ -85,7 +85,7 @@ class _Newest:
         _names, rows = itf.block_rows(msg)
         self.stamp = float(rows[-1, 0])
 
-    def _on_receipt(self, msg) -> None:  # noqa: ANN001
+    def _on_receipt(self, msg) -> None:
         stamp = itf.stamp_to_ns(msg.stamp) * 1e-9
         self.receipts[msg.frame_id] = max(stamp, self.receipts.get(msg.frame_id, 0.0))
         if stamp > 0.0:

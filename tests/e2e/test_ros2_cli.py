@@ -40,7 +40,7 @@ def _numba_caches() -> dict[str, float]:
     return {str(p): p.stat().st_mtime for p in REPO.glob("blade_*/**/*.nbi")}
 
 
-def _read_available(proc, lines: list[str]) -> str:  # noqa: ANN001
+def _read_available(proc, lines: list[str]) -> str:
     """What ``proc`` has printed so far (read without blocking), appended to ``lines``."""
     import fcntl
 
@@ -56,7 +56,7 @@ def _read_available(proc, lines: list[str]) -> str:  # noqa: ANN001
     return "".join(lines)
 
 
-def _stderr_line(result) -> str:  # noqa: ANN001
+def _stderr_line(result) -> str:
     lines = [line for line in (result.stderr + result.stdout).splitlines()
              if "error:" in line]
     return lines[0] if lines else ""

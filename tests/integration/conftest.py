@@ -12,7 +12,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from ros_harness import RosHarness  # noqa: E402
+from ros_harness import RosHarness
 
 pytestmark = pytest.mark.timeout(120)
 

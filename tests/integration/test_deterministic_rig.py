@@ -6,7 +6,6 @@ for bit; and the analyzer starts afresh when simulated time jumps back (a bag re
 from __future__ import annotations
 
 import numpy as np
-import pytest
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 

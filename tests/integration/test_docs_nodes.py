@@ -23,7 +23,7 @@ def test_node_parameters_are_documented(ros, tmp_path, name, node_class):
     extra = {"output": str(tmp_path / "bag")} if node_class is RecorderNode else {}
     node = ros.add(node_class, **extra)
     page = (DOCS / "nodes" / f"{name}.md").read_text()
-    missing = [p for p in node._parameters  # noqa: SLF001
+    missing = [p for p in node._parameters
                if p not in ("use_sim_time", "start_type_description_service")
                and f"`{p}`" not in page]
     assert not missing, f"{name}: undocumented parameters {missing}"

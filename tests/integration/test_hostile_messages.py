@@ -20,8 +20,8 @@ from hypothesis import strategies as st
 
 from blade_analysis.ros.analyzer import AnalyzerNode
 from blade_analysis.ros.recorder import RecorderNode
-from blade_excitation.campaign import parse_campaign
-from blade_excitation.ros.campaign import CampaignMonitor
+from blade_tunnel.campaign import parse_campaign
+from blade_tunnel.ros.campaign import CampaignMonitor
 from blade_excitation.ros.excitation import ExcitationNode
 from blade_sim import interface as itf
 from blade_sim.ros.simulator import SimulatorNode

@@ -141,8 +141,8 @@ def test_replaying_a_bag_into_a_live_analyzer_reproduces_its_metrics(ros, tmp_pa
     bag = tmp_path / "run"
     sim = ros.add(SimulatorNode, airspeed=15.0, initial_root_pitch=math.radians(1.0),
                   wait_for_subscribers=2, rate_factor=0.5)   # half real time, as above
-    recorder = ros.add(RecorderNode, use_sim_time=True, output=str(bag),
-                       topics=[itf.MEASUREMENTS], discovery_period=0.1)
+    ros.add(RecorderNode, use_sim_time=True, output=str(bag), topics=[itf.MEASUREMENTS],
+            discovery_period=0.1)
     live = ros.add(AnalyzerNode, use_sim_time=True, window=1.0, update_period=0.5)
     live_metrics: list = []
     ros.probe().create_subscription(DiagnosticArray, itf.METRICS, live_metrics.append,

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from blade_analysis.bagio import BagWriter, JointStateEncoder, bag_info
-from blade_sim.cli import main
+from blade_tunnel.cli import main
 
 
 @pytest.fixture(scope="module")

@@ -51,7 +51,7 @@ def test_recover_a_killed_mcap_bag(tmp_path, compress):
     writer.add_topic(TOPIC, "sensor_msgs/msg/JointState", [qos_record()])
     for k in range(1, 6001):  # > 3 MiB: several 1 MiB chunks reach the disk
         writer.write(TOPIC, k * 1_000_000, _joint_state(k))
-    writer._writer.storage.bio.flush()  # noqa: SLF001  (what the OS had when the process died)
+    writer._writer.storage.bio.flush()
     killed = tmp_path / "killed"
     killed.mkdir()
     shutil.copy(next(bag.glob("*.mcap")), killed / "killed.mcap")

@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 from blade_analysis.points import (FlutterMonitor, PointSegmenter, PointSettings, TestPoint,
-                                   analyze_point, analyze_stream)
+                                   analyze_point)
+from blade_analysis.stream import analyze_stream
 from blade_sim.integrate import simulate
 from blade_sim.params import load_blade
 from blade_sim.stability import flutter_search
@@ -177,7 +178,7 @@ def test_a_long_plateau_keeps_only_the_latest_max_point_duration():
     sizes = set()
     for k, t in enumerate(times):
         seg.add(float(t), {c: float(v[k]) for c, v in data.items()})
-        sizes.add(seg._buffer._t.size)  # noqa: SLF001  (the storage, for the bound)
+        sizes.add(seg._buffer._t.size)
     (point,) = seg.close()
     assert point.times.size == 3000
     np.testing.assert_array_equal(point.times, times[-3000:])

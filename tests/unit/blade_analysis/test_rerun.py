@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from blade_analysis.bagio import BagError, BagWriter, qos_record
-from blade_analysis.rerun import rerun_bag
-from blade_sim.cli import main
+from blade_tunnel.rerun import rerun_bag
+from blade_tunnel.cli import main
 
 
 def test_a_bag_without_the_rig_configuration_cannot_be_rerun(tmp_path, capsys):

@@ -69,7 +69,7 @@ def test_the_stream_analyzer_fed_by_hand_gives_the_bag_analysis(pluck_bag):
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-P", "-m", "blade_sim.cli", "bag", "analyze", *args],
+    return subprocess.run([sys.executable, "-P", "-m", "blade_tunnel.cli", "bag", "analyze", *args],
                           capture_output=True, text=True, timeout=300)
 
 

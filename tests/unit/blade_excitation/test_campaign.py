@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from blade_excitation.campaign import (CampaignError, campaign_info, load_campaign,
+from blade_tunnel.campaign import (CampaignError, campaign_info, load_campaign,
                                        parse_campaign, point_settings, shipped_campaigns)
 
 GOOD = """\

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from blade_sim.calibrate import (CalibrationError, calibrate, calibration_from_dict, evaluate,
+from blade_tunnel.calibrate import (CalibrationError, calibrate, calibration_from_dict, evaluate,
                                  write_report)
 
 pytestmark = pytest.mark.xdist_group("ros2cli")   # CPU-bound: not beside the timing tests
@@ -71,7 +71,7 @@ def test_sweep_targets_refine_the_grid_and_the_polar_parameters_regenerate_the_p
     """stall_lco_onset / divergence_speed at θ₀ = 10°, type 1, on a 1 m/s grid: each lies
     within the grid step above the sweep's own first event and is refined to 1/32 of it; the
     polar parameters move them (the shipped α_st = 13° has no event below 18 m/s)."""
-    from blade_sim.sweeps import lco_sweep, onset_and_divergence
+    from blade_tunnel.sweeps import lco_sweep, onset_and_divergence
 
     grid = {"start": 10.0, "stop": 18.0, "step": 1.0}
     targets = [{"quantity": q, "value": 14.0, "sigma": 0.5, "setting_angle_deg": 10.0,
@@ -84,7 +84,7 @@ def test_sweep_targets_refine_the_grid_and_the_polar_parameters_regenerate_the_p
     assert onset < divergence
     for value in (onset, divergence):
         assert (value * 32) % 1.0 == pytest.approx(0.0, abs=1e-9)     # on the 1/32 m/s grid
-    from blade_sim.calibrate import _fields
+    from blade_tunnel.calibrate import _fields
     from blade_sim.params import load_blade
 
     model = load_blade("model_II", _fields(spec, [10.0, 4.0]))
@@ -158,7 +158,7 @@ def test_lco_amplitude_is_the_analyzer_amplitude_of_the_settled_record():
     import math
 
     from blade_sim import load_blade
-    from blade_sim.sweeps import lco_sweep
+    from blade_tunnel.sweeps import lco_sweep
 
     spec = calibration_from_dict(
         {"blade": "model_II", "overrides": {"root.freeplay_half_width": math.radians(0.75)},

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from blade_sim.cli import main
+from blade_tunnel.cli import main
 
 
 def _json(capsys: pytest.CaptureFixture[str], *argv: str) -> dict:

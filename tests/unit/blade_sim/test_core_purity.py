@@ -1,7 +1,8 @@
 """The cores import no ROS (architecture: thin nodes around a pure core).
 
-Every module of the three packages outside their ``ros/`` subpackages imports without rclpy and
-without any package's ``ros/``; the numerical cores also without rosbags and matplotlib.
+Every module of the four packages outside their ``ros/`` subpackages imports without rclpy and
+without any package's ``ros/``; the numerical cores also without rosbags and matplotlib. (Which
+package may import which: the import-linter contracts in pyproject.toml, run by ./test.sh.)
 """
 
 from __future__ import annotations
@@ -13,12 +14,13 @@ import sys
 import blade_analysis
 import blade_excitation
 import blade_sim
+import blade_tunnel
 
-PACKAGES = (blade_sim, blade_excitation, blade_analysis)
-#: Modules that may read bags (rosbags) or draw (matplotlib), but still no rclpy.
-BAG_AND_PLOT_MODULES = {"blade_analysis.bagio", "blade_analysis.bag_cli", "blade_analysis.report",
-                        "blade_analysis.rerun", "blade_analysis.plots", "blade_sim.plots",
-                        "blade_sim.cli", "blade_sim.analyze_cli", "blade_excitation.campaign_cli"}
+PACKAGES = (blade_sim, blade_excitation, blade_analysis, blade_tunnel)
+#: Modules that may read bags (rosbags) or draw (matplotlib), but still no rclpy: the bag I/O
+#: and the plots of the analysis, and the whole orchestration layer.
+BAG_AND_PLOT_PACKAGES = ("blade_tunnel",)
+BAG_AND_PLOT_MODULES = {"blade_analysis.bagio", "blade_analysis.plots"}
 
 
 def _modules() -> list[str]:
@@ -42,17 +44,18 @@ def _imports_only(modules: list[str], forbidden: tuple[str, ...]) -> None:
 def test_no_core_module_imports_rclpy_or_a_ros_subpackage():
     modules = _modules()
     assert {"blade_sim.rig", "blade_sim.interface", "blade_excitation.schedule",
-            "blade_excitation.campaign", "blade_analysis.points"} <= set(modules)
+            "blade_tunnel.campaign", "blade_analysis.points", "blade_tunnel.cli"} <= set(modules)
     _imports_only(modules, ("rclpy",))
 
 
 def test_the_numerical_cores_import_no_rosbags_or_matplotlib():
-    _imports_only([m for m in _modules() if m not in BAG_AND_PLOT_MODULES],
+    _imports_only([m for m in _modules() if m not in BAG_AND_PLOT_MODULES
+                   and not m.startswith(BAG_AND_PLOT_PACKAGES)],
                   ("rclpy", "rosbags", "matplotlib"))
 
 
-#: The command line sits on top of the three packages and may start the nodes.
-ORCHESTRATION = {"blade_sim.cli", "blade_excitation.campaign_cli", "blade_analysis.bag_cli"}
+#: The orchestration layer sits on top of the three packages and may start the nodes.
+ORCHESTRATION = ("blade_tunnel",)
 
 
 def test_no_core_module_imports_ros_even_inside_a_function():
@@ -62,7 +65,7 @@ def test_no_core_module_imports_ros_even_inside_a_function():
 
     offenders = []
     for name in _modules():
-        if name in ORCHESTRATION:
+        if name.startswith(ORCHESTRATION):
             continue
         source = importlib.util.find_spec(name).origin
         tree = ast.parse(open(source, encoding="utf-8").read())

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from blade_sim.maps import MapFileError, load_map, map_from_dict, read_results, run_map
+from blade_tunnel.maps import MapFileError, load_map, map_from_dict, read_results, run_map
 from waiting import wait_until
 
 pytestmark = pytest.mark.xdist_group("ros2cli")   # worker processes: not beside timing tests
@@ -55,7 +55,7 @@ def test_a_local_cluster_of_two_workers_gives_the_serial_table(serial_table, tmp
 def _cli(*args, **kwargs):
     # -P: the installed package, whose numba cache the install warmed (a cold cache in the
     # source tree compiles for a minute, and the kill below waits for the first batch)
-    return subprocess.Popen([sys.executable, "-P", "-m", "blade_sim.cli", "map", *args],
+    return subprocess.Popen([sys.executable, "-P", "-m", "blade_tunnel.cli", "map", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             cwd=ROOT, **kwargs)
 

@@ -143,7 +143,7 @@ def test_random_cuts_do_not_matter_with_every_option_on(model_ii, rng):
         return np.concatenate(pieces)
 
     whole = run(None)
-    for trial in range(3):
+    for _trial in range(3):
         cuts = [int(c) for c in rng.integers(1, 700, size=int(rng.integers(1, 6)))]
         got = run(cuts)
         assert got.shape == whole.shape, cuts
@@ -198,7 +198,7 @@ def test_the_noise_of_a_sample_depends_only_on_its_index(model_ii):
     c = Rig(noisy)
     first = 1501
     k = np.arange(first, first + 2000)
-    rows = c._normals(first, 2000)  # noqa: SLF001
+    rows = c._normals(first, 2000)
     angle = [i for i, n in enumerate(c.channels) if n == "root_pitch"][0]
     np.testing.assert_allclose(noise[:, angle], 2e-4 * rows[:, angle], rtol=0, atol=1e-15)
     chunks = {int(x) for x in k // NOISE_CHUNK}

@@ -9,7 +9,7 @@ import pytest
 
 from blade_sim import load_blade
 from blade_sim.stability import flutter_search
-from blade_sim.sweeps import classify_motion, forced_response, lco_sweep, onset_and_divergence
+from blade_tunnel.sweeps import classify_motion, forced_response, lco_sweep, onset_and_divergence
 
 
 def test_motion_classification_on_synthetic_signals():

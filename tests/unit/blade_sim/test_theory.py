@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from blade_sim import BladeSystem, OperatingPoint, load_blade, simulate
+from blade_sim import BladeSystem, OperatingPoint, simulate
 from blade_sim.stability import flutter_search, linear_modes
 from blade_sim.statics import ConvergenceError, solve_static
 

@@ -10,7 +10,7 @@ from scipy.signal import find_peaks, welch
 
 from blade_excitation.waveforms import Sine
 from blade_sim import BladeSystem, Excitation, OperatingPoint, load_blade, simulate
-from blade_sim.sweeps import lco_sweep, onset_and_divergence
+from blade_tunnel.sweeps import lco_sweep, onset_and_divergence
 
 DEG = math.pi / 180.0
 PAPER_PHI_A = 1.5 * DEG

@@ -13,7 +13,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from blade_excitation.campaign import CampaignError, parse_campaign
+from blade_tunnel.campaign import CampaignError, parse_campaign
 from blade_excitation.programme import MAX_CAM_AMPLITUDE, ProgrammeError, parse_excitation
 from blade_sim.errors import BladeSimError
 from blade_sim.params import ParameterError, load_blade

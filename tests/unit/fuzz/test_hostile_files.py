@@ -11,7 +11,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from blade_excitation.campaign import CampaignError, load_campaign, parse_campaign
+from blade_tunnel.campaign import CampaignError, load_campaign, parse_campaign
 from blade_excitation.programme import ProgrammeError, load_programme
 from blade_sim.params import ParameterError, load_blade, shipped_blade_path
 from blade_sim.textfiles import MAX_YAML_NODES, InputFileError, load_yaml

@@ -1,7 +1,7 @@
 """PNG plots of the theory results (matplotlib, headless). Imported lazily by the CLI and report.
 
 Each function takes a result object from :mod:`blade_sim.stability`, :mod:`blade_sim.describing`
-or :mod:`blade_sim.sweeps` and a path, and writes one figure. Angles are shown in degrees.
+or :mod:`blade_tunnel.sweeps` and a path, and writes one figure. Angles are shown in degrees.
 """
 
 from __future__ import annotations
@@ -13,25 +13,16 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from .describing import FreeplayLCO  # noqa: E402
-from .stability import FlutterResult  # noqa: E402
-from .sweeps import ForcedResponse, SweepPoint  # noqa: E402
+from blade_analysis.plots import save_figure
+from blade_sim.describing import FreeplayLCO
+from blade_sim.stability import FlutterResult
+from blade_tunnel.sweeps import ForcedResponse, SweepPoint
 
 __all__ = ["plot_forced", "plot_lco_amplitude", "plot_lco_branches", "plot_map", "plot_psd",
            "plot_root_locus", "plot_statics", "plot_vg_vf"]
-
-
-def save_figure(fig: plt.Figure, path: str | Path) -> Path:
-    """Write ``fig`` as a PNG (110 dpi, tight layout), creating the folder; close it."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 _save = save_figure
@@ -165,7 +156,7 @@ REGIME_COLOURS = {"static": "#bbbbbb", "lco": "#1f77b4", "quasi-periodic": "#2ca
 
 
 def plot_map(spec, table, folder: str | Path) -> list[Path]:
-    """The plots of a map (:mod:`blade_sim.maps`): the bifurcation diagram (section values of
+    """The plots of a map (:mod:`blade_tunnel.maps`): the bifurcation diagram (section values of
     the measured channel against the first axis), and with two axes or more the regime map
     (status over the first two) and the amplitude map."""
     folder = Path(folder)
@@ -224,7 +215,7 @@ def plot_map(spec, table, folder: str | Path) -> list[Path]:
 
 def plot_calibration(report: dict, path: str | Path) -> Path:
     """Normalised residuals (model − target)/σ of the fitted and the held-out targets of a
-    calibration (:mod:`blade_sim.calibrate`), before the fit's ±1 band."""
+    calibration (:mod:`blade_tunnel.calibrate`), before the fit's ±1 band."""
     rows = [("fit", r) for r in report["targets"]] + [("held out", r) for r in report["held_out"]]
     fig, ax = plt.subplots(figsize=(7.0, 0.45 * len(rows) + 1.6))
     y = np.arange(len(rows))

@@ -3,7 +3,7 @@
 A **map file** (YAML, msg_docs/map_file.md) names the blade, the fixed settings, the axes (the
 airspeed, the initial root pitch φ_r(0), θ₀, or any blade-file field) with their values, the
 duration, the settle time and the channel measured. Every grid point is one trajectory of
-:func:`blade_sim.sweeps.lco_sweep`'s kind: the static equilibrium (branch-wise with freeplay)
+:func:`blade_tunnel.sweeps.lco_sweep`'s kind: the static equilibrium (branch-wise with freeplay)
 plucked by φ_r(0), integrated without forcing, classified over the window after ``settle`` by
 the analyzer's motion classes (one vocabulary with the live analysis).
 
@@ -42,8 +42,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import BladeSimError
-from .threads import ALL_THREAD_VARIABLES, one_thread_in_children
+from blade_sim.errors import BladeSimError
+from blade_sim.threads import ALL_THREAD_VARIABLES, one_thread_in_children
 
 __all__ = ["MapSpec", "MapBatch", "MapFileError", "load_map", "map_from_dict", "batches",
            "run_batch", "run_map", "read_results", "COLUMNS"]
@@ -202,7 +202,7 @@ def load_map(path: str | Path) -> MapSpec:
     """Read and validate a map file."""
     import yaml
 
-    from .textfiles import InputFileError, load_yaml, read_text_file
+    from blade_sim.textfiles import InputFileError, load_yaml, read_text_file
 
     try:
         data, _lines = load_yaml(read_text_file(path))
@@ -212,7 +212,7 @@ def load_map(path: str | Path) -> MapSpec:
 
 
 def _model_for(spec: MapSpec, fields: Mapping[str, float]):
-    from .params import load_blade
+    from blade_sim.params import load_blade
 
     blade = spec.blade
     candidate = Path(spec.base_dir) / blade
@@ -252,7 +252,7 @@ def run_batch(spec: MapSpec, batch: MapBatch) -> list[dict[str, Any]]:
     numba thread, so the rows do not depend on where it runs."""
     import numba
 
-    from .sweeps import _ensemble_sweep
+    from blade_tunnel.sweeps import _ensemble_sweep
 
     first = _grid_values(spec, batch.indices[0])
     fields = {a: v for a, v in first.items() if a not in OPERATING_AXES}
@@ -495,7 +495,7 @@ def _assemble(spec: MapSpec, output: Path, todo: list[MapBatch], run: MapRun,
                          "numba": numba.__version__}}
     (output / "metadata.json").write_text(json.dumps(meta, indent=1, default=str) + "\n")
     if plots and table is not None:
-        from .plots import plot_map
+        from blade_tunnel.plots import plot_map
 
         plot_map(spec, table, output)
 

@@ -1,5 +1,5 @@
 """``blade-tunnel map MAPFILE --output DIR``: a bifurcation / basin map on Dask
-(:mod:`blade_sim.maps`; the map file: msg_docs/map_file.md).
+(:mod:`blade_tunnel.maps`; the map file: msg_docs/map_file.md).
 
 Exit status: 0 when every batch is in the table, 1 when some failed (named in
 ``metadata.json`` and on stderr), 2 for a bad map file or argument.
@@ -10,13 +10,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .arguments import bounded_int
+from blade_tunnel.arguments import bounded_int
 
 __all__ = ["add_parser"]
 
 
 def _map(args: argparse.Namespace) -> int:
-    from .maps import _progress_printer, load_map, run_map
+    from blade_tunnel.maps import _progress_printer, load_map, run_map
 
     spec = load_map(args.mapfile)
     if not args.quiet:

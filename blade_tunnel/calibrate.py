@@ -63,7 +63,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import BladeSimError
+from blade_sim.errors import BladeSimError
 
 __all__ = ["CalibrationError", "Parameter", "Target", "CalibrationSpec", "load_calibration",
            "calibration_from_dict", "evaluate", "calibrate", "record_feature", "QUANTITIES"]
@@ -393,8 +393,8 @@ def calibration_from_dict(data: Any, base_dir: str | Path | None = None) -> Cali
              "held_out", "speeds", "starts", "seed"}
     if set(data) - known:
         raise CalibrationError(f"unknown keys {sorted(set(data) - known)}")
-    from .params import load_blade
-    from .system import output_channel_names
+    from blade_sim.params import load_blade
+    from blade_sim.system import output_channel_names
 
     blade = data.get("blade")
     if not isinstance(blade, str):
@@ -461,7 +461,7 @@ def calibration_from_dict(data: Any, base_dir: str | Path | None = None) -> Cali
 def load_calibration(path: str | Path) -> CalibrationSpec:
     import yaml
 
-    from .textfiles import InputFileError, load_yaml, read_text_file
+    from blade_sim.textfiles import InputFileError, load_yaml, read_text_file
 
     try:
         data, _lines = load_yaml(read_text_file(path))
@@ -474,9 +474,9 @@ def load_calibration(path: str | Path) -> CalibrationSpec:
 def _value(spec: CalibrationSpec, values: Sequence[float], target: Target,
            cache: dict) -> float:
     """One target's model value at the parameter ``values``."""
-    from .params import load_blade
-    from .stability import _label, flutter_search, linear_modes
-    from .system import BladeSystem, OperatingPoint
+    from blade_sim.params import load_blade
+    from blade_sim.stability import _label, flutter_search, linear_modes
+    from blade_sim.system import BladeSystem, OperatingPoint
 
     fields = _fields(spec, values)
     model = load_blade(spec.blade, {**spec.overrides, **target.overrides, **fields})
@@ -503,7 +503,7 @@ def _value(spec: CalibrationSpec, values: Sequence[float], target: Target,
         airspeed=target.airspeed, setting_angle=theta0, stall=target.stall,
         geometric_nonlinearity=target.geometric_nonlinearity))
     if target.quantity == "static_tip_twist":
-        from .statics import solve_static
+        from blade_sim.statics import solve_static
 
         return math.degrees(solve_static(system).tip_elastic_twist)
     modes = linear_modes(system)
@@ -517,7 +517,7 @@ def _value(spec: CalibrationSpec, values: Sequence[float], target: Target,
 
 
 def _polar_defaults() -> dict[str, float]:
-    from . import polar_fit
+    from blade_sim import polar_fit
 
     return {"polar.stall_angle_deg": polar_fit.STALL_ANGLE_DEG,
             "polar.stall_width_deg": polar_fit.STALL_WIDTH_DEG,
@@ -527,7 +527,7 @@ def _polar_defaults() -> dict[str, float]:
 def _fields(spec: CalibrationSpec, values: Sequence[float]) -> dict[str, Any]:
     """Blade-file overrides for the parameter ``values``: the polar parameters become a
     regenerated ``airfoil.static_polar`` and ``airfoil.stall_angle``."""
-    from .polar_fit import inline_polar
+    from blade_sim.polar_fit import inline_polar
 
     fields = {p.name: float(v) for p, v in zip(spec.parameters, values)
               if p.name not in POLAR_PARAMETERS}
@@ -546,7 +546,7 @@ def _sweep_value(model: Any, target: Target, theta0: float, values: Sequence[flo
                  cache: dict) -> float:
     """Onset or divergence speed: the grid sweep (cached per case), then bisection between the
     last grid point without and the first with the event, to 1/32 of the grid step."""
-    from .sweeps import NONPERIODIC, lco_sweep
+    from blade_tunnel.sweeps import NONPERIODIC, lco_sweep
 
     def run(speeds: Sequence[float]) -> list:
         return lco_sweep(model, speeds, setting_angle=theta0,
@@ -585,9 +585,9 @@ def _sweep_value(model: Any, target: Target, theta0: float, values: Sequence[flo
 def _record_value(model: Any, target: Target, theta0: float, values: Sequence[float],
                   cache: dict) -> float:
     """A record target's feature of the simulated channel (one run per case, cached)."""
-    from .excitation import Excitation
-    from .integrate import simulate
-    from .system import BladeSystem, OperatingPoint
+    from blade_sim.excitation import Excitation
+    from blade_sim.integrate import simulate
+    from blade_sim.system import BladeSystem, OperatingPoint
 
     key = ("record", tuple(values), json.dumps(target.overrides, sort_keys=True), theta0,
            target.stall, target.geometric_nonlinearity, target.airspeed, target.channel,
@@ -780,7 +780,7 @@ def write_report(result: CalibrationResult, folder: str | Path, *, plots: bool =
                          f"{model} | {r['residual']:+.3g} | {r['normalised']:+.2f} |")
     (folder / "report.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     if plots:
-        from .plots import plot_calibration
+        from blade_tunnel.plots import plot_calibration
 
         plot_calibration(data, folder / "residuals.png")
     return folder / "report.md"

@@ -16,9 +16,9 @@ import argparse
 import json
 import sys
 
-from blade_sim.arguments import bounded_float, new_file
+from blade_tunnel.arguments import bounded_float, new_file
 
-from .bagio import BagError, analyze_bag, bag_info, read_measurements, recover, write_report
+from blade_analysis.bagio import BagError, analyze_bag, bag_info, read_measurements, recover, write_report
 
 __all__ = ["add_parser"]
 
@@ -54,7 +54,7 @@ def _sample_rate_of(bag: str) -> float | None:
 
     import numpy as np
 
-    from .bagio import iter_measurements
+    from blade_analysis.bagio import iter_measurements
 
     stamps = [stamp for stamp, _names, _values in itertools.islice(iter_measurements(bag), 200)]
     if len(stamps) < 2:
@@ -104,7 +104,7 @@ def _analyze(args: argparse.Namespace) -> int:
 
 
 def _rerun(args: argparse.Namespace) -> int:
-    from .rerun import rerun_bag
+    from blade_tunnel.rerun import rerun_bag
 
     result = rerun_bag(args.bag)
     print(f"{args.bag}: {result.summary()}")
@@ -148,7 +148,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     ana.set_defaults(func=_guard(_analyze))
 
 
-def _guard(function):  # noqa: ANN001, ANN202
+def _guard(function):
     def run(args: argparse.Namespace) -> int:
         try:
             return function(args)

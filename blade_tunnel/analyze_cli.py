@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from .params import BladeModel, load_blade
-from .structure import StructuralModel
-from .system import BladeSystem, OperatingPoint
+from blade_sim.params import BladeModel, load_blade
+from blade_sim.structure import StructuralModel
+from blade_sim.system import BladeSystem, OperatingPoint
 
 __all__ = ["add_parser"]
 
@@ -72,7 +72,7 @@ def _frequencies(args: argparse.Namespace) -> None:
 
 
 def _statics(args: argparse.Namespace) -> None:
-    from .statics import ConvergenceError, solve_static
+    from blade_sim.statics import ConvergenceError, solve_static
 
     model = _model(args)
     thetas = _speeds(args.theta0_range)
@@ -108,7 +108,7 @@ def _statics(args: argparse.Namespace) -> None:
                      + ("" if r["converged"] else "  (no convergence)"))
     _emit(args, {"analysis": "statics", "airspeed": args.airspeed, "rows": rows}, lines)
     if args.plot:
-        from .plots import plot_statics
+        from blade_tunnel.plots import plot_statics
 
         curves = {aero: [math.degrees(r["tip_elastic_twist"]) for r in rows if r["aero"] == aero]
                   for aero in ("linear", "nonlinear")}
@@ -116,7 +116,7 @@ def _statics(args: argparse.Namespace) -> None:
 
 
 def _flutter(args: argparse.Namespace) -> None:
-    from .stability import flutter_search
+    from blade_sim.stability import flutter_search
 
     model = _model(args)
     speeds = _speeds(args.speeds)
@@ -141,14 +141,14 @@ def _flutter(args: argparse.Namespace) -> None:
             for c in range(len(result.mode_labels))))
     _emit(args, payload, lines)
     if args.plot:
-        from .plots import plot_root_locus, plot_vg_vf
+        from blade_tunnel.plots import plot_root_locus, plot_vg_vf
 
         plot_vg_vf(result, args.plot, f"{model.name}: V-g / V-f")
         plot_root_locus(result, args.plot.replace(".png", "_locus.png"), f"{model.name}: root locus")
 
 
 def _lco(args: argparse.Namespace) -> None:
-    from .describing import freeplay_lco
+    from blade_sim.describing import freeplay_lco
 
     model = _model(args)
     if model.root.freeplay_half_width <= 0:
@@ -171,13 +171,13 @@ def _lco(args: argparse.Namespace) -> None:
                  "curve1": {"ratio": result.curve.ratio, "speed": result.curve.speed,
                             "kind": result.curve.kind}}, lines)
     if args.plot:
-        from .plots import plot_lco_branches
+        from blade_tunnel.plots import plot_lco_branches
 
         plot_lco_branches(result, args.plot)
 
 
 def _sweep(args: argparse.Namespace) -> None:
-    from .sweeps import lco_sweep, onset_and_divergence
+    from blade_tunnel.sweeps import lco_sweep, onset_and_divergence
 
     model = _model(args)
     plucks = [math.radians(float(p)) for p in args.pluck.split(",")]
@@ -197,13 +197,13 @@ def _sweep(args: argparse.Namespace) -> None:
     _emit(args, {"analysis": "sweep", "onset_speed": onset, "divergence_speed": divergence,
                  "points": rows}, lines)
     if args.plot:
-        from .plots import plot_lco_amplitude
+        from blade_tunnel.plots import plot_lco_amplitude
 
         plot_lco_amplitude({f"theta0 {args.theta0:g} deg type {args.type}": points}, args.plot)
 
 
 def _forced(args: argparse.Namespace) -> None:
-    from .sweeps import RESPONSE_CHANNELS, forced_response
+    from blade_tunnel.sweeps import RESPONSE_CHANNELS, forced_response
 
     model = _model(args)
     amplitude = math.radians(args.amplitude) if args.excitation == "pitch" else args.amplitude
@@ -225,7 +225,7 @@ def _forced(args: argparse.Namespace) -> None:
                "amplitude": {ch: result.amplitude[ch] for ch in RESPONSE_CHANNELS}}
     _emit(args, payload, lines)
     if args.plot:
-        from .plots import plot_forced
+        from blade_tunnel.plots import plot_forced
 
         plot_forced({args.method: result}, "tip_flap", args.plot, 1e3, "[mm]")
 

@@ -12,11 +12,11 @@ Subcommands
     One time history written as CSV (SI units, radians), with a one-line summary.
 ``analyze BLADE ANALYSIS``
     The paper's theory analyses (frequencies, statics, flutter, lco, sweep, forced); see
-    :mod:`blade_sim.analyze_cli`.
+    :mod:`blade_tunnel.analyze_cli`.
 ``bag info|recover|analyze BAG``
-    rosbag2 bags offline; see :mod:`blade_analysis.bag_cli`.
+    rosbag2 bags offline; see :mod:`blade_tunnel.bag_cli`.
 ``run CAMPAIGN`` / ``campaigns``
-    A tunnel campaign end to end (nodes, bag, report); see :mod:`blade_excitation.campaign_cli`.
+    A tunnel campaign end to end (nodes, bag, report); see :mod:`blade_tunnel.campaign_cli`.
 
 Every physical option is SI with angles in degrees on the command line only (converted at once).
 """
@@ -33,14 +33,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .arguments import bounded_float, new_file
-from .errors import BladeSimError, SimulationError
-from .excitation import Excitation
-from .integrate import SimulationResult, simulate
-from .params import load_blade
-from .structure import StructuralModel
-from .system import BladeSystem, OperatingPoint
-from .tunnel import MAX_AIRSPEED
+from blade_tunnel.arguments import bounded_float, new_file
+from blade_sim.errors import BladeSimError, SimulationError
+from blade_sim.excitation import Excitation
+from blade_sim.integrate import SimulationResult, simulate
+from blade_sim.params import load_blade
+from blade_sim.structure import StructuralModel
+from blade_sim.system import BladeSystem, OperatingPoint
+from blade_sim.tunnel import MAX_AIRSPEED
 
 __all__ = ["main"]
 
@@ -195,21 +195,21 @@ def _parser() -> argparse.ArgumentParser:
                      help="CSV file, or - for standard output")
     sim.set_defaults(func=_simulate)
 
-    from .analyze_cli import add_parser
-    from .calibrate_cli import add_parser as add_calibrate_parser
-    from .map_cli import add_parser as add_map_parser
+    from blade_tunnel.analyze_cli import add_parser
+    from blade_tunnel.calibrate_cli import add_parser as add_calibrate_parser
+    from blade_tunnel.map_cli import add_parser as add_map_parser
 
     add_parser(sub)
     add_map_parser(sub)
     add_calibrate_parser(sub)
     try:  # the bag commands live with the analyzer package (they need rosbags)
-        from blade_analysis.bag_cli import add_parser as add_bag_parser
+        from blade_tunnel.bag_cli import add_parser as add_bag_parser
     except ImportError:  # pragma: no cover
         pass
     else:
         add_bag_parser(sub)
     try:  # the campaign runner needs all three packages
-        from blade_excitation.campaign_cli import add_parser as add_campaign_parser
+        from blade_tunnel.campaign_cli import add_parser as add_campaign_parser
     except ImportError:  # pragma: no cover
         pass
     else:

@@ -1,5 +1,5 @@
 """``blade-tunnel calibrate CALFILE --output DIR``: fit blade parameters to targets and check
-held-out ones (:mod:`blade_sim.calibrate`; the file: msg_docs/calibration_file.md).
+held-out ones (:mod:`blade_tunnel.calibrate`; the file: msg_docs/calibration_file.md).
 
 Prints the fitted values with their 90 % intervals and every target's residual; writes
 ``calibration.json``, ``report.md`` and ``residuals.png``. Exit status 2 for a bad file.
@@ -13,7 +13,7 @@ __all__ = ["add_parser"]
 
 
 def _calibrate(args: argparse.Namespace) -> int:
-    from .calibrate import calibrate, load_calibration, write_report
+    from blade_tunnel.calibrate import calibrate, load_calibration, write_report
 
     spec = load_calibration(args.calfile)
     result = calibrate(spec)

@@ -39,14 +39,14 @@ from numpy.typing import NDArray
 
 from blade_analysis import classify as motion_classes
 
-from . import kernel
-from .errors import BladeSimError
-from .excitation import Excitation
-from .integrate import DivergenceLimits, simulate, simulate_ensemble
-from .params import BladeModel
-from .stability import _kept_states, jacobian
-from .statics import ConvergenceError, solve_static
-from .system import BladeSystem, OperatingPoint
+from blade_sim import kernel
+from blade_sim.errors import BladeSimError
+from blade_sim.excitation import Excitation
+from blade_sim.integrate import DivergenceLimits, simulate, simulate_ensemble
+from blade_sim.params import BladeModel
+from blade_sim.stability import _kept_states, jacobian
+from blade_sim.statics import ConvergenceError, solve_static
+from blade_sim.system import BladeSystem, OperatingPoint
 
 __all__ = ["ForcedResponse", "SweepPoint", "classify_motion", "forced_response", "lco_sweep",
            "onset_and_divergence"]

@@ -2,8 +2,8 @@
 
 ``run`` validates the campaign file (nothing starts if it is malformed: exit status 2 with the
 file, line and field), computes the theory reference, runs the tunnel entry
-(:func:`blade_excitation.ros.campaign.run_campaign`), writes the report
-(:func:`blade_analysis.report.build_report`) and prints the summary table. Exit status 0 when the
+(:func:`blade_tunnel.ros.campaign.run_campaign`), writes the report
+(:func:`blade_tunnel.report.build_report`) and prints the summary table. Exit status 0 when the
 run completed and the offline re-analysis matches the live one, 1 otherwise.
 """
 
@@ -16,7 +16,7 @@ import sys
 import time
 from pathlib import Path
 
-from .campaign import (CampaignError, CampaignInterrupted, campaign_info, load_campaign,
+from blade_tunnel.campaign import (CampaignError, CampaignInterrupted, campaign_info, load_campaign,
                        point_settings, shipped_campaigns, theory_reference)
 
 __all__ = ["add_parser"]
@@ -61,7 +61,7 @@ class _Signals:
     * before the nodes start (loading, the theory reference): :class:`CampaignInterrupted`;
       there is nothing to report and the command ends at once with one line;
     * while the nodes start and during the run, ``run_campaign`` counts the signals itself and
-      turns the first into an orderly stop and a report (``blade_excitation.ros.campaign``);
+      turns the first into an orderly stop and a report (``blade_tunnel.ros.campaign``);
     * while the report is written: the first signal is remembered and the report finished
       (it takes seconds), a second one ends the command at once.
     """
@@ -130,11 +130,11 @@ def _run_command(args: argparse.Namespace, signals: _Signals) -> int:
         if theory.get("flutter_speed"):
             echo(f"  eigen flutter speed {theory['flutter_speed']:.2f} m/s at "
                  f"{theory['flutter_frequency']:.2f} Hz ({theory.get('critical_mode', '')})")
-    from blade_analysis.report import build_report
+    from blade_tunnel.report import build_report
 
-    from .ros.campaign import run_campaign
+    from blade_tunnel.ros.campaign import run_campaign
 
-    from .ros.campaign import STALL_LIMIT
+    from blade_tunnel.ros.campaign import STALL_LIMIT
 
     stall = STALL_LIMIT if args.stall_limit is None else args.stall_limit
     if not (math.isfinite(stall) and stall > 0):

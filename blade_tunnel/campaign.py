@@ -29,7 +29,7 @@ from blade_sim.params import load_blade
 from blade_sim.textfiles import InputFileError, load_yaml, read_text_file
 from blade_sim.tunnel import MAX_AIRSPEED
 
-from .programme import ProgrammeError, TestProgramme, parse_programme
+from blade_excitation.programme import ProgrammeError, TestProgramme, parse_programme
 
 __all__ = ["Campaign", "CampaignError", "SafetyLimits", "find_campaign", "load_campaign",
            "parse_campaign", "shipped_campaigns"]

@@ -25,10 +25,10 @@ import numpy as np
 
 from blade_sim.interface import FLUTTER, POINTS
 
-from .bagio import analyze_bag, bag_info, read_measurements, read_statuses
-from .classify import poincare_maxima
-from .points import PointSettings
-from .spectra import find_peaks_spectrum, power_spectrum
+from blade_analysis.bagio import analyze_bag, bag_info, read_measurements, read_statuses
+from blade_analysis.classify import poincare_maxima
+from blade_analysis.points import PointSettings
+from blade_analysis.spectra import find_peaks_spectrum, power_spectrum
 
 __all__ = ["live_statuses", "build_report"]
 
@@ -250,7 +250,7 @@ class _PointWindows:
 def _plots(run_dir: Path, campaign: Mapping[str, Any], data: Any, offline: Mapping[str, Any],
            results: Sequence[Mapping[str, Any]], settings: PointSettings,
            theory: Mapping[str, Any], windows: _PointWindows) -> list[tuple[str, str]]:
-    from . import plots
+    from blade_analysis import plots
 
     figures = []
     ref = settings.reference

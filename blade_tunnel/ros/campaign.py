@@ -5,7 +5,7 @@ the analyzer and the recorder — in this process by default, or as separate pro
 over DDS (``--processes``) — steps through the points, prints progress (point, airspeed,
 simulated time, real-time factor, the latest analysis and flutter prediction), and writes the
 run folder: ``bag/``, ``report.md``, ``summary.json``, ``*.png`` (see
-:mod:`blade_analysis.report`).
+:mod:`blade_tunnel.report`).
 
 The run is one deterministic experiment: the excitation node sends the whole programme as
 stamped commands ahead of time (ending with ``rig_stop``), the simulator in fast mode never
@@ -44,7 +44,7 @@ from trajectory_msgs.msg import JointTrajectory
 from blade_sim.rig import Command
 from blade_sim.ros import interfaces as itf
 
-from ..campaign import Campaign, CampaignInterrupted
+from blade_tunnel.campaign import Campaign, CampaignInterrupted
 
 __all__ = ["CampaignInterrupted", "CampaignMonitor", "RunOutcome", "run_campaign"]
 
@@ -453,7 +453,7 @@ def _run_in_process(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
     from blade_sim.ros.harness import RosHarness
     from blade_sim.ros.simulator import SimulatorNode
 
-    from .excitation import ExcitationNode
+    from blade_excitation.ros.excitation import ExcitationNode
 
     start = time.monotonic()
     h = RosHarness()
@@ -467,7 +467,7 @@ def _run_in_process(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
         analyzer = h.add(AnalyzerNode, **params["analyzer"])
         recorder = h.add(RecorderNode, **params["recorder"])
         sim = h.add(SimulatorNode, **params["simulator"])
-        excitation = h.add(ExcitationNode, **params["excitation"])
+        h.add(ExcitationNode, **params["excitation"])
         monitor.pace_source = sim.pace
         progress = _Progress(stall_limit)
 
@@ -560,7 +560,7 @@ def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
     try:
         monitor = h.add(lambda **kw: CampaignMonitor(campaign, echo, **kw), use_sim_time=True)
         for name, module in modules.items():
-            log = open(logs / f"{name}.log", "w", encoding="utf-8")  # noqa: SIM115
+            log = open(logs / f"{name}.log", "w", encoding="utf-8")
             # -P: the installed package, not a checkout in the current directory; the node
             # exits with this process (no orphans if the runner is killed)
             # their own session: a Ctrl-C in the terminal reaches this runner only, which then

@@ -1,0 +1,1 @@
+"""The campaign runner's ROS side: the nodes of a campaign started, followed and stopped."""
