@@ -204,7 +204,7 @@ class BagWriter:
         After a SIGKILL the data up to the last flush survive (``recover``)."""
         if self.closed:
             return
-        storage = self._writer.storage
+        storage: Any = self._writer.storage   # rosbags internals (see write_many)
         try:
             if self.storage_name == "mcap":
                 if storage.chunk.bio.tell():
@@ -230,7 +230,7 @@ class BagWriter:
         rows = np.ascontiguousarray(data, dtype=np.uint8)
         connection = self._connections[_absolute(topic)]
         writer = self._writer
-        storage = writer.storage
+        storage: Any = writer.storage
         chunk = getattr(storage, "chunk", None)
         if (chunk is None or not hasattr(storage, "channel_stats") or not stamps.size
                 or writer.compression_mode == CompressionMode.MESSAGE):
@@ -481,7 +481,7 @@ def iter_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC
                 raise BagError(f"{path}: {topic} has type {wrong[0]}, expected {JOINT_STATE}")
             names: list[str] = []
             for conn, _t, raw in reader.messages(connections=conns):
-                msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
+                msg: Any = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
                 if len(msg.name) != len(names) or list(msg.name) != names:
                     names = list(msg.name)
                 stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
@@ -549,7 +549,7 @@ def read_status_records(path: str | Path, topic: str) -> list[StatusRecord]:
             if not conns:           # (an empty list would make rosbags read every topic)
                 return out
             for conn, _t, raw in reader.messages(connections=conns):
-                msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
+                msg: Any = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
                 stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
                 out += [StatusRecord(stamp, st.name, st.message,
                                      {kv.key: kv.value for kv in st.values}) for st in msg.status]

@@ -444,9 +444,9 @@ def analyze_point(point: TestPoint, settings: PointSettings = PointSettings()) -
         # freeplay edge, paper Fig. 8) is a decay even if the tail is a steady wiggle.
         start = int(np.argmax(np.abs(ref - np.median(ref))))
         head = ref[start:start + int(fs)]
-        tail = ref[-max(int(min(2.0, 0.2 * point.duration) * fs), 2):]
-        a0, a1 = 0.5 * np.ptp(head), 0.5 * np.ptp(tail)
-        settled = bool(start < ref.size - tail.size and a1 < settings.settle_ratio * a0)
+        ending = ref[-max(int(min(2.0, 0.2 * point.duration) * fs), 2):]
+        a0, a1 = 0.5 * np.ptp(head), 0.5 * np.ptp(ending)
+        settled = bool(start < ref.size - ending.size and a1 < settings.settle_ratio * a0)
         if settled and growth.state == "steady":
             notes.append(f"settles: amplitude {a0:.4g} → {a1:.4g} "
                          f"(< {settings.settle_ratio:g} of the initial)")
@@ -590,7 +590,7 @@ class FlutterMonitor:
             common = [u for u in crit.speeds if u in partner.speeds]
             rows, stds = [], []
             for u in common:
-                a, b = crit.at(u), partner.at(u)
+                a, b = crit.mode_at(u), partner.mode_at(u)
                 rows.append((a.frequency, a.damping_ratio, b.frequency, b.damping_ratio))
                 stds.append((a.frequency_std, a.damping_std, b.frequency_std, b.damping_std))
             preds.append(prediction.zimmerman_weissenburger(common, rows, stds,

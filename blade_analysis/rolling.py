@@ -73,7 +73,8 @@ class RollingAnalyzer:
         self.channels = list(channels)
         self.sample_rate = sample_rate
         self.capacity = max(8, int(round(window * sample_rate)))
-        self._buffers = {c: deque(maxlen=self.capacity) for c in self.channels}
+        self._buffers: dict[str, deque[float]] = {c: deque(maxlen=self.capacity)
+                                                  for c in self.channels}
         self._stamps: deque[float] = deque(maxlen=self.capacity)
         self.noise_floor = noise_floor or {}
         self.growth_threshold = growth_threshold

@@ -288,7 +288,8 @@ def prediction_coverage(kind: str, method: str, points: int, damping_noise: floa
     from scipy.stats import norm
 
     k = float(norm.ppf(0.5 + level / 2))
-    covered, predicted, declined, high, worst_high = 0, 0, Counter(), 0, 0.0
+    covered, predicted, high, worst_high = 0, 0, 0, 0.0
+    declined: Counter[str] = Counter()
     for trial in range(first_seed, first_seed + trials):
         rng = np.random.default_rng([points, int(damping_noise * 1e5), trial])
         speeds, rows, stds, vf, density = flutter_sequence(kind, rng, points, damping_noise)

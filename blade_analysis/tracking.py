@@ -54,6 +54,13 @@ class Track:
                 return m
         return None
 
+    def mode_at(self, speed: float) -> Mode:
+        """The mode at one of this track's ``speeds`` (KeyError at any other)."""
+        mode = self.at(speed)
+        if mode is None:
+            raise KeyError(f"no mode of this track at {speed} m/s")
+        return mode
+
 
 def track_modes(points: Sequence[tuple[float, Sequence[Mode]]], *, frequency_gate: float = 0.25,
                 mac_gate: float = 0.3, mac_weight: float = 0.5) -> list[Track]:
@@ -108,14 +115,14 @@ def coupling_pair(tracks: Sequence[Track], *, min_common: int = 2
             common = [u for u in a.speeds if u in b.speeds]
             if len(common) < min_common:
                 continue
-            gap = [abs(a.at(u).frequency - b.at(u).frequency) for u in common]
+            gap = [abs(a.mode_at(u).frequency - b.mode_at(u).frequency) for u in common]
             score = (gap[0] - gap[-1]) / max(gap[0], 1e-12)
             if score > best_score:
                 best, best_score = (a, b, common[-1]), score
     if best is None:
         return None
     a, b, last = best
-    return (a, b) if a.at(last).damping_ratio <= b.at(last).damping_ratio else (b, a)
+    return (a, b) if a.mode_at(last).damping_ratio <= b.mode_at(last).damping_ratio else (b, a)
 
 
 def critical_track(tracks: Sequence[Track], *, min_points: int = 2) -> Track | None:

@@ -26,7 +26,7 @@ import yaml
 
 from blade_sim.rig import CAM_LIMIT, MAX_SETTING_ANGLE, TABLE_LIMIT
 
-from .waveforms import Burst, LinearSweep, LogSweep, Sine, Sum
+from .waveforms import Burst, LinearSweep, LogSweep, Sine, Sum, Waveform
 
 __all__ = ["ExcitationSpec", "ProgrammeError", "TestPoint", "TestProgramme", "load_programme",
            "parse_excitation"]
@@ -61,7 +61,7 @@ class ExcitationSpec:
     stop: float = math.inf
     ramp: float = 0.0
 
-    def waveform(self, origin: float = 0.0) -> object | None:
+    def waveform(self, origin: float = 0.0) -> Waveform | None:
         """The waveform with its times offset by ``origin`` [s]; None for none and pluck."""
         t0 = origin + self.start
         stop = origin + self.stop

@@ -98,7 +98,7 @@ class CommandSchedule:
             t += p.dwell
             points.append(ScheduledPoint(start, origin_ns + seconds_to_ns(t), p.excitation,
                                          p.airspeed, p.setting_angle))
-        return cls(points, origin_ns, **kwargs)  # type: ignore[arg-type]
+        return cls(points, origin_ns, **kwargs)
 
     # ------------------------------------------------------------------ what to send
     def horizon_after(self, time_ns: int) -> int:
@@ -132,7 +132,7 @@ class CommandSchedule:
             out.append(Command(STOP_JOINT, 0.0, self.end_ns) if self.stop_at_end
                        else Command(AIRSPEED_JOINT, 0.0, self.end_ns))
         out = [c for c in out if start_ns <= c.stamp_ns < end_ns]  # type: ignore[operator]
-        return sorted(out, key=lambda c: c.stamp_ns)  # type: ignore[arg-type,return-value]
+        return sorted(out, key=lambda c: c.stamp_ns)
 
     def marks(self, start_ns: int, end_ns: int) -> list[ProgrammeMark]:
         """Point starts (and the programme's end) with stamps in [start_ns, end_ns)."""

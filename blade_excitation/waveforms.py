@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["Burst", "Constant", "LinearSweep", "LogSweep", "Sine", "Step", "Sum"]
+__all__ = ["Burst", "Constant", "LinearSweep", "LogSweep", "Sine", "Step", "Sum", "Waveform"]
 
 _TWO_PI = 2.0 * math.pi
 Triple = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
@@ -69,8 +69,9 @@ def _product(env: Triple, sig: Triple) -> Triple:
     return e * s, de * s + e * ds, dde * s + 2.0 * de * ds + e * dds
 
 
-class _Waveform:
-    """Scalar call on top of the vectorised :meth:`evaluate`."""
+class Waveform:
+    """A waveform of time: position, rate and acceleration, vectorised (:meth:`evaluate`), with a
+    scalar call on top."""
 
     def evaluate(self, t: ArrayLike) -> Triple:  # pragma: no cover - overridden
         raise NotImplementedError
@@ -88,7 +89,7 @@ def _chirp(amplitude: float, arg: NDArray[np.float64], w: NDArray[np.float64],
 
 
 @dataclass(frozen=True)
-class Constant(_Waveform):
+class Constant(Waveform):
     """x = value (e.g. a static cam offset)."""
 
     value: float
@@ -100,7 +101,7 @@ class Constant(_Waveform):
 
 
 @dataclass(frozen=True)
-class Sine(_Waveform):
+class Sine(Waveform):
     """x = A sin(2πf(t − start) + phase), on [start, stop] with optional ramps."""
 
     amplitude: float
@@ -125,7 +126,7 @@ class Sine(_Waveform):
 
 
 @dataclass(frozen=True)
-class LinearSweep(_Waveform):
+class LinearSweep(Waveform):
     """Linear chirp from f0 to f1 over ``duration``: phase 2π(f0 τ + (f1−f0)τ²/(2T))."""
 
     amplitude: float
@@ -151,7 +152,7 @@ class LinearSweep(_Waveform):
 
 
 @dataclass(frozen=True)
-class LogSweep(_Waveform):
+class LogSweep(Waveform):
     """Exponential chirp from f0 to f1 over ``duration``: f(τ) = f0 (f1/f0)^{τ/T}."""
 
     amplitude: float
@@ -180,7 +181,7 @@ class LogSweep(_Waveform):
 
 
 @dataclass(frozen=True)
-class Step(_Waveform):
+class Step(Waveform):
     """A step of ``amplitude`` at ``time`` with a C² quintic rise of ``rise_time`` (0 = ideal)."""
 
     amplitude: float
@@ -205,7 +206,7 @@ class Step(_Waveform):
 
 
 @dataclass(frozen=True)
-class Burst(_Waveform):
+class Burst(Waveform):
     """``cycles`` whole cycles of A sin(2πf(t − start)), then rest (a modal-test burst)."""
 
     amplitude: float
@@ -224,10 +225,10 @@ class Burst(_Waveform):
 
 
 @dataclass(frozen=True)
-class Sum(_Waveform):
+class Sum(Waveform):
     """The sum of several waveforms."""
 
-    parts: tuple[_Waveform, ...] = field(default_factory=tuple)
+    parts: tuple[Waveform, ...] = field(default_factory=tuple)
 
     def evaluate(self, t: ArrayLike) -> Triple:
         t = np.asarray(t, dtype=float)

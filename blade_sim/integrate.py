@@ -34,6 +34,7 @@ import math
 import threading
 import time as _time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -339,7 +340,7 @@ class Integrator:
         z1 = block(z0, 6) + force(n1, 10) + force(na + nb, 12) + force(nc, 14)
         return physical(z1, w0 + (h / 6.0) * (a1 + 2.0 * (aa + ab) + ac))
 
-    def _modal_model(self) -> object:
+    def _modal_model(self) -> Any:
         """A packed model for the modal data (the numpy backend packs nothing else)."""
         if self.backend == "numba":
             return self._kernel_model()
@@ -689,12 +690,12 @@ def simulate_ensemble(system: BladeSystem, duration: float, *, airspeeds: FloatA
     position = 0
     while position < samples and np.any(status == kernel.STATUS_DONE):
         block = min(_BLOCK_SAMPLES, samples - position)
-        exc = _stage_excitation(system, 0.0, position * substeps, block * substeps, h)
+        stage_inputs = _stage_excitation(system, 0.0, position * substeps, block * substeps, h)
         block_out = np.empty((count, block, len(channels)))
         done = np.zeros(count, dtype=np.int64)
         with _ENSEMBLE_LOCK, compilation.compiling("ensemble"):
             kernel_ensemble.integrate_ensemble_block(
-                km, speeds, states, h, substeps, block, exc, check_events,
+                km, speeds, states, h, substeps, block, stage_inputs, check_events,
                 limits.tip_deflection, limits.twist, block_out, status, done, crossings, batch)
         for m in range(count):
             if done[m]:

@@ -480,6 +480,7 @@ class Rig:
         ``speeds``: stores w_g at samples start … start + n for the integrator and returns u_g
         at the start of each period (added to its airspeed)."""
         n = speeds.size
+        assert self._gusts is not None and self._gust_signal is not None   # a turbulent rig
         normalised = np.vstack([self._gusts.last[None, :], self._gusts.extend(speeds)])
         level = self.config.turbulence.intensity * self.tunnel.speeds(start, n + 1)
         self._gust_signal.set(start, level * normalised[:, 1])

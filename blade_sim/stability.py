@@ -83,7 +83,7 @@ class LinearModes:
     eigenvalues: ComplexArray
     shapes: ComplexArray
     oscillatory: NDArray[np.bool_]
-    equilibrium: StaticEquilibrium | None
+    equilibrium: StaticEquilibrium
 
     @property
     def frequency(self) -> FloatArray:

@@ -106,6 +106,8 @@ class _BranchSpring:
 
 def _on_branch(system: BladeSystem, branch: str) -> BladeSystem:
     spring = system._spring  # noqa: SLF001
+    if spring is None:
+        raise ValueError("a branch of the freeplay statics needs a blade with a root spring")
     lo, hi = spring.band
     edge = {"lower": lo, "upper": hi, "inside": None}[branch]
     fixed = copy.copy(system)

@@ -76,7 +76,7 @@ def _statics(args: argparse.Namespace) -> None:
 
     model = _model(args)
     thetas = _speeds(args.theta0_range)
-    rows = []
+    rows: list[dict[str, Any]] = []
     nan = float("nan")
     for aero in ("linear", "nonlinear"):
         guess = None
@@ -235,7 +235,7 @@ ANALYSES: dict[str, Callable[[argparse.Namespace], None]] = {
     "sweep": _sweep, "forced": _forced}
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``analyze`` on the ``blade-tunnel`` parser."""
     p = sub.add_parser("analyze", help="theory analyses: " + ", ".join(ANALYSES),
                        description=__doc__.split("\n\n")[0])

@@ -111,7 +111,7 @@ def _rerun(args: argparse.Namespace) -> int:
     return 0 if result.identical else 1
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``bag`` on the ``blade-tunnel`` parser."""
     bag = sub.add_parser("bag", help="rosbag2 bags offline: info, recover, rerun, analyze")
     verbs = bag.add_subparsers(dest="verb", required=True)

@@ -711,6 +711,7 @@ def calibrate(spec: CalibrationSpec) -> CalibrationResult:
                       "cost": float(sol.cost)})
         if best is None or sol.cost < best.cost:
             best = sol
+    assert best is not None            # starts is not empty
     values = physical(best.x)
     jac = best.jac / span[None, :]                    # ∂r/∂p in physical units
     jtj = jac.T @ jac

@@ -555,7 +555,7 @@ def theory_reference(campaign: Campaign) -> dict[str, Any]:
                                        for u in speeds_used]
             out["critical_mode"] = r.mode_labels[col] if col < len(r.mode_labels) else str(col)
     elif campaign.theory == "statics":
-        rows = []
+        rows: list[dict[str, Any]] = []
         for i, p in enumerate(campaign.programme.points):
             angle = campaign.setting_angles[i] if i < len(campaign.setting_angles) \
                 and campaign.setting_angles[i] is not None else campaign.setting_angle

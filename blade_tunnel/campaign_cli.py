@@ -81,7 +81,7 @@ class _Signals:
 
     def __exit__(self, *exc: object) -> None:
         for s, old in self.previous.items():
-            signal.signal(s, old)  # type: ignore[arg-type]
+            signal.signal(s, old)
 
     def _handle(self, signum: int, _frame: object) -> None:
         if self.defer and self.deferred is None:

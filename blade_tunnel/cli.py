@@ -53,7 +53,7 @@ def _amplitude_trend(result: SimulationResult, channel: str = "root_pitch") -> t
 
 
 def _print_frequencies(model_name: str, model: object) -> None:
-    f = StructuralModel(model).natural_frequencies()  # type: ignore[arg-type]
+    f = StructuralModel(model).natural_frequencies()
     print(f"{model_name}: in-vacuo natural frequencies [Hz]")
     print(f"  flap    {', '.join(f'{x:8.2f}' for x in f.flap)}")
     print(f"  lag     {', '.join(f'{x:8.2f}' for x in f.lag)}")

@@ -279,11 +279,12 @@ def _plots(run_dir: Path, campaign: Mapping[str, Any], data: Any, offline: Mappi
     names = [c for c in settings.channels if c in data.channels]
     bif = []
     for r in results:
-        window = {c: windows.whole(r, c) for c in names}
+        window = {c: x for c in names if (x := windows.whole(r, c)) is not None}
         x = window.get(ref)
         if x is None or x.size < 64:
             continue
         tail = windows.tail(r, ref)
+        assert tail is not None     # the whole window is there (x above)
         sec = poincare_maxima(tail, windows.fs, min_distance=0.5 / r["dominant_frequency_hz"]
                               if r["dominant_frequency_hz"] > 0 else 0.0)[:, 1]
         bif.append((r["airspeed_m_s"], sec))
@@ -291,7 +292,8 @@ def _plots(run_dir: Path, campaign: Mapping[str, Any], data: Any, offline: Mappi
             continue
         tag = f"point{r['index']:02d}"
         figures.append((f"PSD, U = {r['airspeed_m_s']:g} m/s ({r['motion']})",
-                        plots.plot_psd_peaks({c: window[c][-tail.size:] for c in names[:3]},
+                        plots.plot_psd_peaks({c: window[c][-tail.size:] for c in names[:3]
+                                              if c in window},
                                              windows.fs, run_dir / f"{tag}_psd.png",
                                              title=f"U = {r['airspeed_m_s']:g} m/s").name))
         if r["motion"] not in ("decaying", "quiet"):
@@ -487,7 +489,7 @@ def _ours(summary: Mapping[str, Any], rule: str) -> str:
         out = []
         for r in points:
             peaks = r.get("psd_peaks_hz", {})
-            values = peaks.get(channel) if channel else next(iter(peaks.values()), [])
+            values: list[float] | None = peaks.get(channel) if channel else next(iter(peaks.values()), [])
             out.append(", ".join(f"{f:.2f}" for f in (values or [])) + " Hz")
         return "; ".join(out) or "—"
     return "—"

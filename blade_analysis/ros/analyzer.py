@@ -383,7 +383,12 @@ class AnalyzerNode(Node):
             self._idle.set()
             return
         self._running = future
-        future.add_done_callback(lambda f, pt=point, g=self.resets: self._done(pt, f, g))
+        generation = self.resets
+
+        def done(finished: Future) -> None:
+            self._done(point, finished, generation)
+
+        future.add_done_callback(done)
 
     def _done(self, point: TestPoint, future: Future, generation: int) -> None:
         try:

@@ -12,8 +12,10 @@ written at least every ``chunk_duration`` of bag time and of wall time, so after
 
 from __future__ import annotations
 
+import functools
 import importlib
 import subprocess
+from typing import Any
 from datetime import datetime, timezone
 from importlib import metadata as importlib_metadata
 from pathlib import Path
@@ -264,7 +266,7 @@ class RecorderNode(Node):
                 self._source_only.add(topic)
             self._expansion(topic)
             sub = self.create_subscription(msg_class, topic,
-                                           lambda raw, t=topic: self._on_message(t, raw), qos,
+                                           functools.partial(self._on_message, topic), qos,
                                            raw=True)
             self.get_logger().info(f"recording {sub.topic_name} ({type_name})")
 
@@ -327,7 +329,7 @@ class RecorderNode(Node):
     def _receipt_of_block(self, raw: bytes) -> None:
         """The newest sample of a block recorded as it came (not expanded), for the receipts."""
         try:
-            msg = TYPESTORE.deserialize_cdr(raw, FLOAT64_MULTI_ARRAY)
+            msg: Any = TYPESTORE.deserialize_cdr(raw, FLOAT64_MULTI_ARRAY)
             width = int(msg.layout.dim[1].size)
             if width > 0 and len(msg.data) >= width:
                 self.receipts.heard(itf.seconds_to_ns(float(msg.data[-width])))

@@ -105,7 +105,7 @@ class ReplayNode(Node):
                 qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                                  reliability=ReliabilityPolicy.RELIABLE,
                                  durability=DurabilityPolicy.VOLATILE)
-                offered = c.ext.offered_qos_profiles
+                offered = getattr(c.ext, "offered_qos_profiles", None)   # rosbag2 only
                 if offered:
                     if offered[0].reliability == QosReliability.BEST_EFFORT:
                         qos.reliability = ReliabilityPolicy.BEST_EFFORT

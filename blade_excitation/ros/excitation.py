@@ -17,6 +17,7 @@ Run: ``ros2 run blade_excitation excitation --ros-args -p type:=sine -p amplitud
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -259,14 +260,14 @@ class ExcitationNode(Node):
     def _send(self, start_ns: int, end_ns: int) -> None:
         """Every item stamped in [start_ns, end_ns), in stamp order, then the programme marks."""
         assert self.schedule is not None
-        items: list[tuple[int, int, object]] = []
+        items: list[tuple[Any, int, object]] = []   # (stamp, order, item): all stamped
         items += [(c.stamp_ns, 1, c) for c in self.schedule.commands(start_ns, end_ns)]
         items += [(s.start_ns, 0, s) for s in self.schedule.segments(start_ns, end_ns)]
         for _stamp, _order, item in sorted(items, key=lambda i: (i[0], i[1])):
             if isinstance(item, Segment):
                 self._publish_segment(item)
             else:
-                self._publish_command(item)  # type: ignore[arg-type]
+                self._publish_command(item)
         for mark in self.schedule.marks(start_ns, end_ns):
             self._publish_mark(mark)
 
@@ -335,7 +336,7 @@ def segment_message(segment: Segment) -> JointTrajectory:
 
 def command_message(command: Command) -> JointTrajectory:
     """A stamped event command (setpoint, θ₀, pluck, stop): one point at its stamp."""
-    msg = _trajectory(command.kind, int(command.stamp_ns))  # type: ignore[arg-type]
+    msg = _trajectory(command.kind, int(command.stamp_ns))
     msg.points = [_point(0, command.value)]
     return msg
 

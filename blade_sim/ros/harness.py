@@ -16,6 +16,7 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable
+from typing import Any, TypeVar
 
 import rclpy
 import rclpy.logging
@@ -24,6 +25,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
+
+NodeT = TypeVar("NodeT", bound=Node)
 
 __all__ = ["FAILSAFE", "RosHarness", "WaitTimeout"]
 
@@ -49,14 +52,14 @@ class RosHarness:
         self.nodes: list[Node] = []
         self.callback_errors = 0
 
-    def add(self, node_class: type, *, namespace: str | None = None,
-            remap: dict[str, str] | None = None, **parameters: object) -> Node:
+    def add(self, node_class: Callable[..., NodeT], *, namespace: str | None = None,
+            remap: dict[str, str] | None = None, **parameters: object) -> NodeT:
         """Create a node in this context with parameter overrides, and add it to the executor.
 
         ``namespace`` puts it in a namespace (like ``-r __ns:=/rig1``); ``remap`` adds remapping
         rules (like ``-r /clock:=/rig1/clock``)."""
         overrides = [Parameter(k, value=v) for k, v in parameters.items()]
-        extra: dict[str, object] = {}
+        extra: dict[str, Any] = {}
         if namespace:
             extra["namespace"] = namespace
         if remap:
@@ -116,7 +119,7 @@ class RosHarness:
         """Spin until ``simulator``'s rig has reached simulated time ``t`` [s] (or finished)."""
         rig = simulator.rig  # type: ignore[attr-defined]
         self.wait_for(lambda: rig.time >= t - 1e-9 or rig.finished,
-                      f"the simulator to reach t = {t:g} s", **kwargs)  # type: ignore[arg-type]
+                      f"the simulator to reach t = {t:g} s", **kwargs)
 
     def spin_for(self, seconds: float) -> None:
         """Spin for a fixed wall time: for benchmarks, which measure over one (a test waits

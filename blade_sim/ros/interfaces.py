@@ -8,6 +8,7 @@ msg_docs/ (one page per topic); change both together.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 
@@ -187,7 +188,7 @@ def _parent_death_signal() -> None:
         os.kill(os.getpid(), signal.SIGTERM)
 
 
-def usage(node_class: type, package: str, executable: str) -> str:
+def usage(node_class: Any, package: str, executable: str) -> str:
     """``--help``: what the node is, how to run it, and every parameter with its type,
     default, range and description (from the node's declarations)."""
     import sys
@@ -229,7 +230,7 @@ def usage(node_class: type, package: str, executable: str) -> str:
     return "\n".join(lines)
 
 
-def run_node(node_class: type, args: list[str] | None = None, *, sim_time: bool = False,
+def run_node(node_class: Any, args: list[str] | None = None, *, sim_time: bool = False,
              package: str = "", executable: str = "") -> int:
     """Standard ``main``: init, spin, exit 0 on SIGINT/SIGTERM, clean up.
 

@@ -293,7 +293,7 @@ class SimulatorNode(Node):
     # ------------------------------------------------------------------ inputs
     def _schedule(self, command: object) -> bool:
         try:
-            self.rig.schedule(command)  # type: ignore[arg-type]
+            self.rig.schedule(command)
         except BladeSimError as exc:
             self.rejected_messages += 1
             self.get_logger().error(f"rejected command: {exc}")
@@ -466,7 +466,7 @@ class SimulatorNode(Node):
     # ------------------------------------------------------------------ outputs
     def _publish(self, stamps_ns: np.ndarray, values: np.ndarray) -> None:
         if stamps_ns.size:
-            if self._publish_samples:
+            if self.pub_measurements is not None:      # publish_samples
                 for stamp, row in zip(stamps_ns.tolist(), values.tolist()):
                     msg = JointState()
                     itf.ns_to_stamp(stamp, msg.header.stamp)
@@ -506,6 +506,7 @@ class SimulatorNode(Node):
         self._pending_count = stamps.size - start
 
     def _publish_block(self, stamps_ns: np.ndarray, values: np.ndarray) -> None:
+        assert self.pub_blocks is not None                # publish_blocks
         block = Float64MultiArray()
         block.layout.dim = itf.block_layout(self.channels, stamps_ns.size)
         packed = array.array("d")
