@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 
 from blade_tunnel.arguments import bounded_float, new_file
 
@@ -118,15 +117,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     info = verbs.add_parser("info", help="topics, counts, duration, run metadata")
     info.add_argument("bag")
     info.add_argument("--json", action="store_true")
-    info.set_defaults(func=_guard(_info))
+    info.set_defaults(func=_info)
     rec = verbs.add_parser("recover", help="rebuild a bag whose recorder was killed")
     rec.add_argument("bag")
     rec.add_argument("--output")
-    rec.set_defaults(func=_guard(_recover))
+    rec.set_defaults(func=_recover)
     rer = verbs.add_parser("rerun", help="re-simulate the run from the bag and compare with "
                                          "the recorded samples, bit for bit")
     rer.add_argument("bag")
-    rer.set_defaults(func=_guard(_rerun))
+    rer.set_defaults(func=_rerun)
     ana = verbs.add_parser("analyze", help="the analyzer's pipeline over a bag")
     ana.add_argument("bag")
     ana.add_argument("--report", type=new_file, help="write the JSON report here")
@@ -145,14 +144,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     ana.add_argument("--modal-method", choices=("mp", "era"), default="mp",
                      help="free-decay identification: matrix pencil or ERA (a random "
                           "response always uses SSI-cov)")
-    ana.set_defaults(func=_guard(_analyze))
+    ana.set_defaults(func=_analyze)
 
 
-def _guard(function):
-    def run(args: argparse.Namespace) -> int:
-        try:
-            return function(args)
-        except BagError as exc:
-            print(f"blade-tunnel: error: {exc}", file=sys.stderr)
-            return 2
-    return run

@@ -64,6 +64,7 @@ from typing import Any
 import numpy as np
 
 from blade_sim.errors import BladeSimError
+from blade_tunnel.errors import BladeTunnelError
 
 __all__ = ["CalibrationError", "Parameter", "Target", "CalibrationSpec", "load_calibration",
            "calibration_from_dict", "evaluate", "calibrate", "record_feature", "QUANTITIES"]
@@ -93,7 +94,7 @@ Z90 = 1.6448536269514722
 IDENTIFIABLE_CONDITION = 1e8
 
 
-class CalibrationError(BladeSimError):
+class CalibrationError(BladeTunnelError):
     """A calibration file is invalid, or the model cannot be evaluated; the message says why."""
 
 

@@ -25,6 +25,7 @@ from typing import Any
 import yaml
 
 from blade_sim.errors import BladeSimError
+from blade_tunnel.errors import BladeTunnelError
 from blade_sim.params import load_blade
 from blade_sim.textfiles import InputFileError, load_yaml, read_text_file
 from blade_sim.tunnel import MAX_AIRSPEED
@@ -51,7 +52,7 @@ THEORY = ("none", "flutter", "statics")
 FAST_BLOCK_SAMPLES = 100
 
 
-class CampaignError(ValueError):
+class CampaignError(BladeTunnelError):
     """A malformed campaign file; the message names the file, line and field."""
 
 

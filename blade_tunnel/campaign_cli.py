@@ -16,6 +16,7 @@ import sys
 import time
 from pathlib import Path
 
+from blade_tunnel.errors import BladeTunnelError
 from blade_tunnel.campaign import (CampaignError, CampaignInterrupted, campaign_info, load_campaign,
                        point_settings, shipped_campaigns, theory_reference)
 
@@ -107,21 +108,16 @@ def _run(args: argparse.Namespace) -> int:
 def _run_command(args: argparse.Namespace, signals: _Signals) -> int:
     import dataclasses
 
-    try:
-        campaign = load_campaign(args.campaign)
-        if args.real_time:
-            campaign = dataclasses.replace(campaign, mode="real_time")
-        elif args.fast is not None:
-            campaign = dataclasses.replace(campaign, mode="fast", rate_factor=args.fast)
-        settings = point_settings(campaign)
-    except CampaignError as exc:
-        print(f"blade-tunnel: error: {exc}", file=sys.stderr)
-        return 2
+    # a bad file or request raises: one line and exit 2 in blade_tunnel.cli.main
+    campaign = load_campaign(args.campaign)
+    if args.real_time:
+        campaign = dataclasses.replace(campaign, mode="real_time")
+    elif args.fast is not None:
+        campaign = dataclasses.replace(campaign, mode="fast", rate_factor=args.fast)
+    settings = point_settings(campaign)
     run_dir = args.output or Path("runs") / f"{campaign.slug}-{time.strftime('%Y%m%d-%H%M%S')}"
     if (run_dir / "bag").exists():
-        print(f"blade-tunnel: error: {run_dir}/bag exists; choose another --output",
-              file=sys.stderr)
-        return 2
+        raise BladeTunnelError(f"{run_dir}/bag exists; choose another --output")
     echo = (lambda _line: None) if args.quiet else (lambda line: print(line, flush=True))
     theory = {}
     if campaign.theory != "none":
@@ -138,9 +134,7 @@ def _run_command(args: argparse.Namespace, signals: _Signals) -> int:
 
     stall = STALL_LIMIT if args.stall_limit is None else args.stall_limit
     if not (math.isfinite(stall) and stall > 0):
-        print(f"blade-tunnel: error: --stall-limit {stall!r} must be a positive number of "
-              "seconds", file=sys.stderr)
-        return 2
+        raise BladeTunnelError(f"--stall-limit {stall!r} must be a positive number of seconds")
     outcome = run_campaign(campaign, run_dir, processes=args.processes, echo=echo,
                            stall_limit=stall)
     signals.defer = True

@@ -34,7 +34,8 @@ from pathlib import Path
 import numpy as np
 
 from blade_tunnel.arguments import bounded_float, new_file
-from blade_sim.errors import BladeSimError, SimulationError
+from blade_tunnel.errors import USER_ERRORS
+from blade_sim.errors import SimulationError
 from blade_sim.excitation import Excitation
 from blade_sim.integrate import SimulationResult, simulate
 from blade_sim.params import load_blade
@@ -222,7 +223,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         return int(args.func(args))
-    except BladeSimError as exc:
+    except USER_ERRORS as exc:       # the one place a user's error becomes a line
         print(f"blade-tunnel: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:     # Ctrl-C in a command without its own handler (e.g. while

@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 
 from blade_sim.errors import BladeSimError
+from blade_tunnel.errors import BladeTunnelError
 from blade_sim.threads import ALL_THREAD_VARIABLES, one_thread_in_children
 
 __all__ = ["MapSpec", "MapBatch", "MapFileError", "load_map", "map_from_dict", "batches",
@@ -58,7 +59,7 @@ COLUMNS = ("trajectory", "status", "motion_class", "upper", "lower", "mean", "am
 MAX_TRAJECTORIES = 1_000_000
 
 
-class MapFileError(BladeSimError):
+class MapFileError(BladeTunnelError):
     """A map file is invalid; the message names the field."""
 
 
