@@ -35,6 +35,7 @@ from blade_analysis.ros.analyzer import AnalyzerNode
 from blade_analysis.ros.recorder import RecorderNode
 from blade_excitation.ros.excitation import ExcitationNode
 from blade_sim.ros import interfaces as itf
+from blade_sim import wire
 from blade_sim.ros.harness import RosHarness
 from blade_sim.ros.simulator import SimulatorNode
 
@@ -54,7 +55,7 @@ def run(rate: float, stream: str, block_samples: int = 20) -> tuple[float, int, 
             probe.create_subscription(
                 Float64MultiArray, itf.MEASUREMENT_BLOCKS,
                 lambda m: stamps.extend(int(round(r[0] * 1e9))
-                                        for r in itf.block_rows(m)[1].tolist()),
+                                        for r in wire.block_rows(m)[1].tolist()),
                 itf.BLOCK_QOS)
         else:
             probe.create_subscription(

@@ -30,11 +30,11 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from blade_sim.interface import (MEASUREMENT_BLOCKS, MEASUREMENTS, PROGRAMME_STATUS, block_rows,
-                                 check_samples, matches_topic)
+from blade_sim.interface import MEASUREMENT_BLOCKS, MEASUREMENTS, PROGRAMME_STATUS, matches_topic
+from blade_sim.wire import ProgrammeMark, block_rows, check_samples, decode_programme_keys
 
 from .points import (PointSettings, TestPoint,
-                     point_keys, prediction_keys, programme_mark)
+                     point_keys, prediction_keys)
 from .rolling import format_metrics
 from .stream import StreamAnalyzer, StreamSettings
 
@@ -582,11 +582,13 @@ def read_programme_marks(path: str | Path, topic: str = PROGRAMME_TOPIC
     """(time, point index) of every valid programme status in the bag (empty without a
     programme); malformed ones are skipped, as the live analyzer drops them."""
     marks = []
-    for _message, keys in read_statuses(path, topic):
+    for message, keys in read_statuses(path, topic):
         try:
-            marks.append(programme_mark(keys))
+            item = decode_programme_keys(keys, message)
         except ValueError:
             continue
+        if isinstance(item, ProgrammeMark):
+            marks.append((item.time, item.index))
     return marks
 
 

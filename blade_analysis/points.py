@@ -33,7 +33,6 @@ from numpy.typing import NDArray
 from . import classify, forced, lco, modal, prediction, spectra, tracking
 
 __all__ = ["PointSettings", "TestPoint", "PointResult", "PointSegmenter", "analyze_point",
-           "programme_mark",
            "FlutterMonitor", "FlutterSummary", "analyze_and_predict", "point_keys",
            "prediction_keys"]
 
@@ -167,28 +166,6 @@ class PointResult:
         if self.forced is not None:
             out["forced"] = self.forced.as_dict()
         return out
-
-
-def programme_mark(keys: Mapping[str, str]) -> tuple[float, int | None]:
-    """(time [s], point index or None) of a programme status's keys
-    (msg_docs/topics/excitation_programme.md).
-
-    Raises
-    ------
-    ValueError
-        No ``time``, or a time that is not finite within 0 … 1e6 s, or a point that is not a
-        non-negative integer.
-    """
-    try:
-        time = float(keys["time"])
-        index = int(keys["point"]) if keys.get("point") not in (None, "") else None
-    except KeyError as exc:
-        raise ValueError(f"no {exc.args[0]!r} key") from exc
-    if not (math.isfinite(time) and 0.0 <= time <= 1e6):
-        raise ValueError(f"time {keys['time']!r} is not a time within 0..1e6 s")
-    if index is not None and index < 0:
-        raise ValueError(f"point {index} is negative")
-    return time, index
 
 
 class PointSegmenter:

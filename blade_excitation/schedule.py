@@ -31,10 +31,11 @@ import numpy as np
 from blade_sim.interface import (AIRSPEED_JOINT, PLUCK_JOINT, SETTING_ANGLE_JOINT, STOP_JOINT,
                                  seconds_to_ns, stamps_to_seconds)
 from blade_sim.rig import Command, Segment
+from blade_sim.wire import ProgrammeMark
 
 from .programme import ExcitationSpec, TestProgramme
 
-__all__ = ["CommandSchedule", "ProgrammeMark", "ScheduledPoint"]
+__all__ = ["CommandSchedule", "ScheduledPoint"]
 
 
 @dataclass(frozen=True)
@@ -47,16 +48,6 @@ class ScheduledPoint:
     excitation: ExcitationSpec
     airspeed: float | None = None
     setting_angle: float | None = None
-
-
-@dataclass(frozen=True)
-class ProgrammeMark:
-    """A programme status for ``/excitation/programme``: point ``index`` starts at
-    ``stamp_ns`` (index = number of points: the programme has finished)."""
-
-    stamp_ns: int
-    index: int
-    text: str
 
 
 class CommandSchedule:

@@ -26,7 +26,7 @@ __all__ = [
     "STOP_JOINT", "HORIZON_JOINT", "TRAJECTORY_JOINTS", "EVENT_JOINTS", "COMMAND_JOINTS",
     "RIG_CHANNELS", "DEFAULT_ANALYSIS_CHANNELS", "EVENT_NAMES", "PROGRAMME_STATUS_NAME",
     "STREAM_END_NAME",
-    "BLOCK_TIME", "block_rows", "check_samples", "MAX_SAMPLE_TIME", "ns_seconds", "seconds_to_ns", "ns_to_seconds",
+    "BLOCK_TIME", "MAX_SAMPLE_TIME", "ns_seconds", "seconds_to_ns", "ns_to_seconds",
     "sample_stamp_ns", "stamps_to_seconds", "first_sample_at_or_after", "last_sample_at_or_before",
 ]
 
@@ -107,52 +107,12 @@ PROGRAMME_STATUS_NAME = "blade_excitation: programme"
 STREAM_END_NAME = "blade_analysis: stream end"
 
 # ------------------------------------------------------------ the measurement-block format
-#: First column of a block: the sample's stamp [s], rounded to the nanosecond like a header.
+#: (encoded and decoded in :mod:`blade_sim.wire`) First column of a block: the sample's stamp [s], rounded to the nanosecond like a header.
 BLOCK_TIME = "time"
-
-
-def block_rows(msg: object) -> tuple[list[str], np.ndarray]:
-    """(channel names, values[samples, 1 + channels]) of a measurement block
-    (``std_msgs/Float64MultiArray``, an rclpy message live or a rosbags one offline); column 0
-    is the stamp. Format: msg_docs/topics/blade_measurement_blocks.md.
-
-    Raises
-    ------
-    ValueError
-        A malformed block.
-    """
-    dims = msg.layout.dim  # type: ignore[attr-defined]
-    if len(dims) != 2:
-        raise ValueError(f"a measurement block needs 2 dims, got {len(dims)}")
-    names = dims[1].label.split("|")
-    if not names or names[0] != BLOCK_TIME or len(names) != dims[1].size:
-        raise ValueError(f"bad block columns {dims[1].label!r}")
-    data = np.asarray(msg.data, dtype=float)  # type: ignore[attr-defined]
-    if data.size != dims[0].size * dims[1].size:
-        raise ValueError(f"block holds {data.size} values, layout says "
-                         f"{dims[0].size} x {dims[1].size}")
-    return names[1:], data.reshape(dims[0].size, dims[1].size)
 
 
 #: Latest sample time a measurement may carry [s] (11.6 days; beyond it a stamp is refused).
 MAX_SAMPLE_TIME = 1e6
-
-
-def check_samples(names: list[str], rows: np.ndarray) -> None:
-    """Raise ValueError unless ``rows`` [K, 1 + channels] (column 0 the stamp [s]) are valid
-    measurements: unique non-empty channel names, stamps finite within 0 … 1e6 s and strictly
-    increasing, values finite. What a node receives is checked at the edge with this."""
-    if not names or len(set(names)) != len(names) or not all(names):
-        raise ValueError("channel names must be unique and non-empty")
-    if rows.ndim != 2 or rows.shape[1] != 1 + len(names):
-        raise ValueError(f"{rows.shape} values for {len(names)} channels")
-    stamps = rows[:, 0]
-    if not np.all(np.isfinite(stamps)) or np.any(stamps < 0) or np.any(stamps > MAX_SAMPLE_TIME):
-        raise ValueError(f"a stamp is not a time within 0..{MAX_SAMPLE_TIME:g} s")
-    if np.any(np.diff(stamps) <= 0):
-        raise ValueError("stamps must increase")
-    if not np.all(np.isfinite(rows[:, 1:])):
-        raise ValueError("a value is NaN or infinite")
 
 
 # ------------------------------------------------------------------------ stamp arithmetic

@@ -1,7 +1,8 @@
 """The rig: blade, root, tunnel and instruments on the sample grid, driven by stamped commands.
 
 Pure (no rclpy): the ``simulator`` node is a thin adapter around a :class:`Rig` (parameters,
-message conversion, pacing), and ``blade-tunnel bag rerun`` drives the same class from a bag.
+message conversion through :mod:`blade_sim.wire`, pacing), and ``blade-tunnel bag rerun`` drives
+the same class from a bag.
 
 * :meth:`Rig.schedule` queues a time-stamped :class:`Command` (tunnel setpoint, ramp rate, θ₀,
   pluck, sensor noise, stop) or inserts a :class:`Segment` of the cam or shake-table trajectory.
@@ -68,7 +69,7 @@ from .turbulence import GustGenerator, SampledGust, Turbulence
 __all__ = ["Command", "NoiseLevels", "Rig", "RigConfig", "RigEvent", "RigSamples", "Segment",
            "RAMP_RATE", "NOISE", "rig_config_from_parameters", "MAX_SETTING_ANGLE",
            "MAX_PLUCK", "MAX_STAMP_NS", "CAM_LIMIT", "TABLE_LIMIT", "MAX_POINTS", "MAX_PENDING",
-           "commands_from_trajectory"]
+           "validate_command"]
 
 FloatArray = NDArray[np.float64]
 
@@ -326,7 +327,7 @@ class Rig:
         if isinstance(command, Segment):
             self._add_segment(command)
             return
-        _validate(command)
+        validate_command(command)
         if self.finished:
             self._ignore(command, "the run has finished")
             return
@@ -563,7 +564,7 @@ def _value_text(value: Any) -> str:
     return repr(float(value))
 
 
-def _validate(command: Command) -> None:
+def validate_command(command: Command) -> None:
     """Raise SimulationError for a malformed command."""
     kind, value, stamp = command.kind, command.value, command.stamp_ns
     if kind not in COMMAND_KINDS:
@@ -646,67 +647,3 @@ def rig_config_from_parameters(parameters: Mapping[str, Any], *,
         turbulence=Turbulence(float(p.get("turbulence_intensity", 0.0)),
                               float(p.get("turbulence_length_scale", 0.2)),
                               int(p.get("turbulence_seed", 0))))
-
-
-# ------------------------------------------------------------------------ from the wire
-def _time_ns(t: Any) -> int:
-    """builtin_interfaces Time or Duration (any object with sec, nanosec) → ns."""
-    return int(t.sec) * 1_000_000_000 + int(t.nanosec)
-
-
-def commands_from_trajectory(msg: Any) -> tuple[list[Command | Segment], int | None]:
-    """The rig commands of one ``trajectory_msgs/JointTrajectory`` on ``/excitation/command``
-    (an rclpy message live, a rosbags message from a bag), and the schedule horizon it carries
-    [ns] (None if it carries none). Format: msg_docs/topics/excitation_command.md.
-
-    Raises
-    ------
-    SimulationError
-        An unknown joint, a point without a position for every joint, mismatched velocity or
-        acceleration lengths, a stamp out of range, a non-finite value, times not increasing,
-        or a command out of the rig's range: the message is refused whole (nothing of it is
-        to be used).
-    """
-    from .interface import COMMAND_JOINTS, EVENT_JOINTS, HORIZON_JOINT
-
-    joints = list(msg.joint_names)
-    unknown = [j for j in joints if j not in COMMAND_JOINTS]
-    if unknown:
-        raise SimulationError(f"unknown joint names {unknown}; expected a subset of "
-                              f"{list(COMMAND_JOINTS)}")
-    if len(msg.points) > MAX_POINTS:
-        raise SimulationError(f"{len(msg.points)} points in one message; at most {MAX_POINTS}")
-    base = _time_ns(msg.header.stamp)
-    times = np.array([base + _time_ns(p.time_from_start) for p in msg.points], dtype=np.int64)
-    if times.size and (times.min() < 0 or times.max() > MAX_STAMP_NS):
-        raise SimulationError(f"point times must be within 0..{MAX_STAMP_NS} ns")
-    for p in msg.points:
-        if len(p.positions) != len(joints):
-            raise SimulationError(f"a point has {len(p.positions)} positions for "
-                                  f"{len(joints)} joints")
-        for name in ("velocities", "accelerations"):
-            if len(getattr(p, name)) not in (0, len(joints)):
-                raise SimulationError(f"a point has {len(getattr(p, name))} {name} for "
-                                      f"{len(joints)} joints")
-    out: list[Command | Segment] = []
-    horizon: int | None = None
-    for j, joint in enumerate(joints):
-        if joint == HORIZON_JOINT:
-            horizon = int(times.max()) if times.size else None
-            continue
-        pos = np.array([p.positions[j] for p in msg.points], dtype=float)
-        if joint in EVENT_JOINTS:
-            for x, t in zip(pos, times):
-                command = Command(joint, float(x), int(t))
-                _validate(command)
-                out.append(command)
-            continue
-        vel = np.array([p.velocities[j] if len(p.velocities) else 0.0 for p in msg.points])
-        acc = np.array([p.accelerations[j] if len(p.accelerations) else 0.0 for p in msg.points])
-        for label, values in (("position", pos), ("velocity", vel), ("acceleration", acc)):
-            if not np.all(np.isfinite(values)):
-                raise SimulationError(f"{joint}: a {label} is NaN or infinite")
-        if np.any(np.diff(times) <= 0):
-            raise SimulationError(f"{joint}: point times must be strictly increasing")
-        out.append(Segment(joint, times, pos, vel, acc))
-    return out, horizon

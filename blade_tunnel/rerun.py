@@ -29,8 +29,8 @@ import numpy as np
 from blade_sim.errors import BladeSimError
 from blade_sim.interface import EVENT_NAMES, EVENTS, EXCITATION_COMMAND, TRAJECTORY_JOINTS
 from blade_sim.params import shipped_blade_path
-from blade_sim.rig import (NOISE, Command, NoiseLevels, Rig, Segment, commands_from_trajectory,
-                           rig_config_from_parameters)
+from blade_sim.rig import NOISE, Command, NoiseLevels, Rig, Segment, rig_config_from_parameters
+from blade_sim.wire import commands_from_trajectory
 
 from blade_analysis.bagio import BagError, iter_measurements, iter_messages, read_status_records
 

@@ -40,11 +40,12 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
+from blade_sim import wire
 from blade_sim.ros import interfaces as itf
 from blade_sim.threads import BLAS_THREAD_VARIABLES, one_thread_in_children
 
 from ..points import (FlutterSummary, PointResult, PointSettings, TestPoint,
-                      analyze_and_predict, point_keys, prediction_keys, programme_mark)
+                      analyze_and_predict, point_keys, prediction_keys)
 from ..rolling import format_metrics
 from ..stream import MetricsUpdate, StreamAnalyzer, StreamSettings
 
@@ -269,7 +270,7 @@ class AnalyzerNode(Node):
         names = list(msg.name)
         row = np.array([[itf.stamp_to_seconds(msg.header.stamp), *msg.position]], dtype=float)
         try:
-            itf.check_samples(names, row)
+            wire.check_samples(names, row)
         except ValueError as exc:
             self._reject("sample", exc)
             return
@@ -277,8 +278,8 @@ class AnalyzerNode(Node):
 
     def _on_block(self, msg: Float64MultiArray) -> None:
         try:
-            names, rows = itf.block_rows(msg)
-            itf.check_samples(names, rows)
+            names, rows = wire.block_rows(msg)
+            wire.check_samples(names, rows)
         except ValueError as exc:
             self._reject("measurement block", exc)
             return
@@ -329,23 +330,18 @@ class AnalyzerNode(Node):
     def _on_programme(self, msg: DiagnosticArray) -> None:
         """A programme point starts: its mark splits the stream (see PointSegmenter)."""
         for status in msg.status:
-            keys = {kv.key: kv.value for kv in status.values}
-            if "horizon_ns" in keys:
-                try:
-                    horizon = int(keys["horizon_ns"])
-                except ValueError as exc:
-                    self._reject("programme horizon", exc)
-                    continue
-                self._programme_horizon_ns = max(self._programme_horizon_ns, horizon)
+            try:
+                item = wire.decode_programme_status(status)
+            except ValueError as exc:
+                horizon = any(kv.key == "horizon_ns" for kv in status.values)
+                self._reject("programme horizon" if horizon else "programme status", exc)
+                continue
+            if isinstance(item, wire.ProgrammeHorizon):
+                self._programme_horizon_ns = max(self._programme_horizon_ns, item.horizon_ns)
                 self._release()
                 continue
-            try:
-                time, index = programme_mark(keys)
-            except ValueError as exc:
-                self._reject("programme status", exc)
-                continue
             with self._lock:
-                closed = self.stream.mark(time, index)
+                closed = self.stream.mark(item.time, item.index)
             for point in closed:
                 self._submit(point)
 

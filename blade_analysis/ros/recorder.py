@@ -29,6 +29,7 @@ from rclpy.parameter import parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from blade_sim import wire
 from blade_sim.ros import interfaces as itf
 
 from ..bagio import (FLOAT64_MULTI_ARRAY, JOINT_STATE_TYPE, TYPESTORE, BagError, BagWriter,
@@ -347,8 +348,8 @@ class RecorderNode(Node):
     def _write_samples(self, topic: str, raw: bytes) -> None:
         """Each row of a measurement block as a JointState at its own stamp."""
         try:
-            names, rows = itf.block_rows(TYPESTORE.deserialize_cdr(raw, FLOAT64_MULTI_ARRAY))
-            itf.check_samples(names, rows)   # what the analyzer would drop is not expanded
+            names, rows = wire.block_rows(TYPESTORE.deserialize_cdr(raw, FLOAT64_MULTI_ARRAY))
+            wire.check_samples(names, rows)   # what the analyzer would drop is not expanded
         except Exception as exc:  # noqa: BLE001  (the block itself is recorded as it came)
             self.get_logger().warning(f"a measurement block not expanded: {exc}",
                                       throttle_duration_sec=5.0)

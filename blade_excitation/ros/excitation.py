@@ -19,22 +19,24 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from builtin_interfaces.msg import Duration
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
 from blade_sim.rig import MAX_STAMP_NS, Command, Segment
 from blade_sim.ros import interfaces as itf
 
 from ..programme import (ExcitationSpec, ProgrammeError, TestProgramme, load_programme,
                          parse_excitation)
-from ..schedule import CommandSchedule, ProgrammeMark, ScheduledPoint
+from blade_sim.wire import (ProgrammeMark, command_message, horizon_message,
+                            programme_horizon_message, programme_mark_message, segment_message)
 
-__all__ = ["ExcitationNode", "command_message", "horizon_message", "main", "segment_message"]
+from ..schedule import CommandSchedule, ScheduledPoint
+
+__all__ = ["ExcitationNode", "main"]
 
 _SPEC_FLOATS = ("amplitude", "frequency", "f_start", "f_stop", "duration", "cycles",
                 "step_duration", "start", "stop", "ramp")   # the order of _SPEC_FIELDS
@@ -282,70 +284,11 @@ class ExcitationNode(Node):
         self.pub_command.publish(horizon_message(horizon_ns))
 
     def _publish_programme_horizon(self, horizon_ns: int) -> None:
-        """After the marks up to ``horizon_ns``, on the same topic (so after them in order): an
-        analyzer that follows the programme holds samples until they are below it."""
-        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=itf.PROGRAMME_STATUS_NAME,
-                                  hardware_id="excitation", message="horizon")
-        status.values = [KeyValue(key="horizon_ns", value=str(horizon_ns))]
-        array = DiagnosticArray(status=[status])
-        itf.ns_to_stamp(min(horizon_ns, itf.seconds_to_ns(itf.MAX_SAMPLE_TIME)),
-                        array.header.stamp)
-        self.pub_status.publish(array)
+        """After the marks up to ``horizon_ns``, on the same topic (so after them in order)."""
+        self.pub_status.publish(programme_horizon_message(horizon_ns))
 
     def _publish_mark(self, mark: ProgrammeMark) -> None:
-        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=itf.PROGRAMME_STATUS_NAME,
-                                  hardware_id="excitation", message=mark.text)
-        status.values = [KeyValue(key="point", value=str(mark.index)),
-                         KeyValue(key="time", value=repr(itf.ns_to_seconds(mark.stamp_ns))),
-                         KeyValue(key="stamp_ns", value=str(mark.stamp_ns))]
-        array = DiagnosticArray(status=[status])
-        itf.ns_to_stamp(mark.stamp_ns, array.header.stamp)
-        self.pub_status.publish(array)
-
-
-# ------------------------------------------------------- /excitation/command messages
-def _trajectory(joint: str, stamp_ns: int) -> JointTrajectory:
-    msg = JointTrajectory()
-    itf.ns_to_stamp(stamp_ns, msg.header.stamp)
-    msg.header.frame_id = itf.FRAME_ID
-    msg.joint_names = [joint]
-    return msg
-
-
-def _point(offset_ns: int, position: float, velocity: float | None = None,
-           acceleration: float | None = None) -> JointTrajectoryPoint:
-    point = JointTrajectoryPoint(positions=[float(position)])
-    if velocity is not None:
-        point.velocities = [float(velocity)]
-        point.accelerations = [float(acceleration or 0.0)]
-    point.time_from_start = Duration(sec=offset_ns // 1_000_000_000,
-                                     nanosec=offset_ns % 1_000_000_000)
-    return point
-
-
-def segment_message(segment: Segment) -> JointTrajectory:
-    """A cam or table trajectory segment as a ``JointTrajectory`` (header stamp = its first
-    point; each point's time from it)."""
-    msg = _trajectory(segment.joint, segment.start_ns)
-    start = segment.start_ns
-    msg.points = [_point(int(t) - start, x, v, a) for t, x, v, a in zip(
-        segment.times_ns.tolist(), segment.position.tolist(), segment.velocity.tolist(),
-        segment.acceleration.tolist())]
-    return msg
-
-
-def command_message(command: Command) -> JointTrajectory:
-    """A stamped event command (setpoint, θ₀, pluck, stop): one point at its stamp."""
-    msg = _trajectory(command.kind, int(command.stamp_ns))
-    msg.points = [_point(0, command.value)]
-    return msg
-
-
-def horizon_message(horizon_ns: int) -> JointTrajectory:
-    """The schedule horizon: every command stamped before ``horizon_ns`` has been sent."""
-    msg = _trajectory(itf.HORIZON_JOINT, horizon_ns)
-    msg.points = [_point(0, 0.0)]
-    return msg
+        self.pub_status.publish(programme_mark_message(mark))
 
 
 def main(args: list[str] | None = None) -> int:

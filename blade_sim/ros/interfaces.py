@@ -13,7 +13,7 @@ from typing import Any
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 
 from ..interface import *  # noqa: F403  (the shared names, pure: blade_sim/interface.py)
-from ..interface import BLOCK_TIME, RECEIPTS, seconds_to_ns
+from ..interface import RECEIPTS, seconds_to_ns
 
 #: Measurement streams: reliable so that recorders and tools receive them, and deep: a reliable
 #: KEEP_LAST *writer* drops its oldest samples once `depth` are unacknowledged, and then no reader
@@ -116,16 +116,6 @@ class Receipts:
 BLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
-
-
-def block_layout(channels: list[str], samples: int) -> list:
-    """The MultiArrayLayout dims of a measurement block: [samples, 1 + channels], row-major."""
-    from std_msgs.msg import MultiArrayDimension
-
-    width = 1 + len(channels)
-    return [MultiArrayDimension(label="samples", size=samples, stride=samples * width),
-            MultiArrayDimension(label="|".join([BLOCK_TIME, *channels]), size=width,
-                                stride=width)]
 
 
 def stamp_to_seconds(stamp: object) -> float:

@@ -19,7 +19,6 @@ console script).
 
 from __future__ import annotations
 
-import array
 import json
 import math
 import time
@@ -38,7 +37,8 @@ from trajectory_msgs.msg import JointTrajectory
 from ..errors import BladeSimError
 from ..params import shipped_blade_path
 from ..rig import (NOISE, RAMP_RATE, Command, NoiseLevels, Rig, RigEvent,
-                   commands_from_trajectory, rig_config_from_parameters)
+                   rig_config_from_parameters)
+from .. import wire
 from ..tunnel import MAX_AIRSPEED, check_airspeed
 from . import interfaces as itf
 
@@ -323,7 +323,7 @@ class SimulatorNode(Node):
 
     def _on_command(self, msg: JointTrajectory) -> None:
         try:
-            commands, horizon = commands_from_trajectory(msg)
+            commands, horizon = wire.commands_from_trajectory(msg)
         except BladeSimError as exc:
             self.rejected_messages += 1
             self.get_logger().error(f"rejected command message: {exc}")
@@ -507,14 +507,7 @@ class SimulatorNode(Node):
 
     def _publish_block(self, stamps_ns: np.ndarray, values: np.ndarray) -> None:
         assert self.pub_blocks is not None                # publish_blocks
-        block = Float64MultiArray()
-        block.layout.dim = itf.block_layout(self.channels, stamps_ns.size)
-        packed = array.array("d")
-        packed.frombytes(np.ascontiguousarray(
-            np.column_stack([itf.stamps_to_seconds(stamps_ns), values]),
-            dtype=np.float64).tobytes())
-        block.data = packed
-        self.pub_blocks.publish(block)
+        self.pub_blocks.publish(wire.block_message(self.channels, stamps_ns, values))
         self.blocks_published += 1
         self.block_samples_published += stamps_ns.size
         if not self._publish_samples:

@@ -35,6 +35,7 @@ from std_msgs.msg import Float64MultiArray
 
 from blade_analysis.bagio import BagError, bag_info, read_measurements, recover
 from blade_sim.ros import interfaces as itf
+from blade_sim import wire
 from waiting import FAILSAFE, deliberate_delay, wait_until
 
 # A real-time measurement: on the worker of the ros2 CLI tests and the CPU-bound statistical
@@ -82,7 +83,7 @@ class _Newest:
         self.thread.start()
 
     def _on_block(self, msg: Float64MultiArray) -> None:
-        _names, rows = itf.block_rows(msg)
+        _names, rows = wire.block_rows(msg)
         self.stamp = float(rows[-1, 0])
 
     def _on_receipt(self, msg) -> None:

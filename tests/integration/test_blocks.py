@@ -14,6 +14,7 @@ from blade_analysis.bagio import analyze_bag, read_measurements
 from blade_analysis.ros.analyzer import AnalyzerNode
 from blade_analysis.ros.recorder import RecorderNode
 from blade_sim.ros import interfaces as itf
+from blade_sim import wire
 from blade_sim.ros.simulator import SimulatorNode
 
 
@@ -31,13 +32,13 @@ def test_blocks_carry_the_same_samples_as_the_per_sample_topic(ros):
     ros.pause(sim, lambda: len(samples) >= sim.samples_published,
               lambda: len(blocks) >= sim.blocks_published)
     per_sample = {itf.stamp_to_seconds(m.header.stamp): list(m.position) for m in samples}
-    rows = np.vstack([itf.block_rows(b)[1] for b in blocks])
-    assert itf.block_rows(blocks[0])[0] == list(samples[0].name)
+    rows = np.vstack([wire.block_rows(b)[1] for b in blocks])
+    assert wire.block_rows(blocks[0])[0] == list(samples[0].name)
     assert len(per_sample) == sim.samples_published
     # blocks hold the samples 20k+1 … 20(k+1): all but the partial block in progress
     assert rows.shape[0] == sim.block_samples_published == 20 * len(blocks)
     assert 0 <= len(per_sample) - rows.shape[0] < 20
-    assert [itf.block_rows(b)[1].shape[0] for b in blocks] == [20] * len(blocks)
+    assert [wire.block_rows(b)[1].shape[0] for b in blocks] == [20] * len(blocks)
     for row in rows:
         assert per_sample[row[0]] == row[1:].tolist()     # same stamp, same values, exactly
 

@@ -11,10 +11,11 @@ from trajectory_msgs.msg import JointTrajectory
 
 from blade_analysis.ros.analyzer import AnalyzerNode
 from blade_excitation.programme import parse_programme
-from blade_excitation.ros.excitation import command_message, horizon_message, segment_message
+from blade_sim.wire import command_message, horizon_message, segment_message
 from blade_excitation.schedule import CommandSchedule
 from blade_sim.rig import MAX_STAMP_NS, Rig, Segment, rig_config_from_parameters
 from blade_sim.ros import interfaces as itf
+from blade_sim import wire
 from blade_sim.ros.simulator import SimulatorNode
 
 PROGRAMME = parse_programme([
@@ -66,14 +67,14 @@ def test_random_delivery_over_dds_gives_the_cores_samples_bit_for_bit(ros, rng):
         ros.jitter(float(rng.uniform(0.0, 0.2)))
         horizon = new
     ros.wait_for(lambda: sim.rig.finished, "the end of the run")
-    ros.wait_for(lambda: sum(itf.block_rows(b)[1].shape[0] for b in blocks)
+    ros.wait_for(lambda: sum(wire.block_rows(b)[1].shape[0] for b in blocks)
                  >= sim.block_samples_published, "every published block")
-    got = np.vstack([itf.block_rows(b)[1] for b in blocks])
+    got = np.vstack([wire.block_rows(b)[1] for b in blocks])
     reference = _reference()
     assert sim.rig.late_commands == 0 and sim.horizon_waits > 0   # it did wait, never ran ahead
     assert got.shape == reference.shape
     assert np.array_equal(got.view(np.uint64), reference.view(np.uint64))
-    assert [itf.block_rows(b)[1].shape[0] for b in blocks[:-1]] == [50] * (len(blocks) - 1)
+    assert [wire.block_rows(b)[1].shape[0] for b in blocks[:-1]] == [50] * (len(blocks) - 1)
 
 
 def test_the_analyzer_starts_afresh_when_time_jumps_back(ros, tmp_path):

@@ -17,6 +17,7 @@ from blade_excitation.ros.excitation import ExcitationNode
 from blade_sim import BladeSystem, OperatingPoint, load_blade
 from blade_sim.rig import Command
 from blade_sim.ros import interfaces as itf
+from blade_sim import wire
 from blade_sim.ros.simulator import SimulatorNode
 from blade_sim.stability import linear_modes
 
@@ -169,9 +170,9 @@ def test_real_time_pacing_catches_up_after_a_stall_and_reports_its_lag(ros):
     ros.wait_for(lambda: finished(), "the finished event")
     assert float(finished()["pace_worst_lag_s"]) >= 1.0
     assert float(finished()["pace_requested"]) == 1.0
-    ros.wait_for(lambda: sum(itf.block_rows(b)[1].shape[0] for b in samples)
+    ros.wait_for(lambda: sum(wire.block_rows(b)[1].shape[0] for b in samples)
                  >= sim.samples_published, "every block")
-    stamps = np.concatenate([itf.block_rows(b)[1][:, 0] for b in samples])
+    stamps = np.concatenate([wire.block_rows(b)[1][:, 0] for b in samples])
     assert np.all(np.diff(np.round(stamps * 1000).astype(int)) == 1)
 
 
