@@ -139,7 +139,11 @@ class BagWriter:
     Durability beyond rosbags' writer: each mcap chunk carries its CRC-32 (rosbags writes 0,
     so a flipped bit would go unnoticed), schemas and channels are flushed as soon as they are
     added (a file killed inside its first data chunk still names its topics), and the sqlite3
-    writer commits per chunk instead of once at close.
+    writer commits per chunk instead of once at close, handing each transaction to the operating
+    system without waiting for the disk (``PRAGMA synchronous=OFF``, as mcap's flush): a killed
+    process loses nothing the kernel has, and a commit no longer waits for an ``fsync`` that took
+    seconds on a busy CI disk (3.3 s of data lost to a SIGKILL in the middle of one). Power loss
+    is not covered, for either storage.
     """
 
     def __init__(self, path: str | Path, *, storage: str = "mcap", compress: bool = False,
@@ -160,6 +164,8 @@ class BagWriter:
         self._chunk_ns = int(chunk_duration * 1e9)
         self._pending_start: int | None = None   # first stamp of the unflushed data
         self.storage_name = storage
+        if storage == "sqlite3":
+            _hand_commits_to_the_kernel(self._writer.storage)
         if storage == "mcap":
             _write_type_hashes(self._writer.storage)
             _write_chunk_crcs(self._writer.storage)
@@ -942,6 +948,14 @@ def _copy_sqlite(src: Path, databases: list[Path], out: Path, counts: dict[str, 
         writer.set_metadata("blade_tunnel.recovered_from", str(src))
     return {"output": str(out), "messages": counts, "total": sum(counts.values()),
             "damaged_chunks": []}
+
+
+def _hand_commits_to_the_kernel(storage: Any) -> None:
+    """``PRAGMA synchronous=OFF`` on rosbags' sqlite3 connection (the rollback journal stays:
+    a kill in the middle of a commit rolls back to the previous one)."""
+    conn = getattr(storage, "conn", None)
+    if conn is not None:
+        conn.execute("PRAGMA synchronous=OFF")
 
 
 def _copy_with_journal(database: Path, scratch: str) -> str:

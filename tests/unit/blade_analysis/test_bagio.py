@@ -68,6 +68,35 @@ def test_recover_a_killed_mcap_bag(tmp_path, compress):
     assert "blade_tunnel.recovered_from" in bag_info(summary["output"])["custom_data"]
 
 
+def test_recover_a_killed_sqlite3_bag(tmp_path):
+    """A sqlite3 recording killed in the middle of a transaction: the rows of the committed
+    chunks are recovered, the open transaction rolls back; the commits hand the data to the
+    kernel without waiting for the disk (an fsync that takes seconds on a busy disk would hold
+    a whole chunk of taken data hostage to a SIGKILL)."""
+    bag = tmp_path / "live"
+    writer = BagWriter(bag, storage="sqlite3")
+    conn = writer._writer.storage.conn  # noqa: SLF001  (the durability setting under test)
+    assert conn.execute("PRAGMA synchronous").fetchone()[0] == 0     # OFF
+    writer.add_topic(TOPIC, "sensor_msgs/msg/JointState", [qos_record()])
+    for k in range(1, 1201):      # 1.2 s at 1 ms: committed at 0.5 s and 1.0 s of bag time
+        writer.write(TOPIC, k * 1_000_000, _joint_state(k))
+    killed = tmp_path / "killed"
+    killed.mkdir()
+    database = next(bag.glob("*.db3"))
+    for suffix in ("", "-journal"):      # what the kernel had when the process died
+        part = database.with_name(database.name + suffix)
+        if part.exists():
+            shutil.copy(part, killed / ("killed.db3" + suffix))
+    writer.close()
+    with pytest.raises(BagError):
+        bag_info(killed)
+    recovered = recover(killed)["messages"][TOPIC]
+    assert 0 < 1200 - recovered <= 500
+    # a commit boundary, not a torn transaction: each chunk ends with the message 0.5 s after
+    # its first (1 → 501 ms, 502 → 1002 ms)
+    assert recovered in (501, 1002)
+
+
 def test_bad_bags_give_clear_errors(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(BagError, match="cannot read bag"):
