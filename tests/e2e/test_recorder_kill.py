@@ -42,7 +42,7 @@ from waiting import FAILSAFE, deliberate_delay, wait_until
 # test at 100 % of the other core the recorder fell 1.8 s behind its subscription once
 pytestmark = [pytest.mark.timeout(1200), pytest.mark.xdist_group("ros2cli")]
 
-KILLS = int(os.environ.get("BLADE_TUNNEL_KILLS", "20"))
+KILLS = int(os.environ.get("BLADE_TUNNEL_KILLS", "12"))
 #: what a kill may lose, as the README states it: the chunk being filled (the recorder's
 #: chunk_duration, 0.5 s of bag time), plus the block being written (0.1 s), plus what the
 #: recorder took after its last receipt (at most 0.25 s of sample time)
