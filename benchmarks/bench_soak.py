@@ -25,7 +25,7 @@ import numpy as np
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from blade_analysis.bagio import read_measurements
+from blade_analysis.bag import read_measurements
 from blade_analysis.ros.analyzer import AnalyzerNode
 from blade_analysis.ros.recorder import RecorderNode
 from blade_sim.ros import interfaces as itf

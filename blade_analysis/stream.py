@@ -1,6 +1,6 @@
 """The analyzer's stream pipeline as one pure object (no rclpy): :class:`StreamAnalyzer`.
 
-The live ``analyzer`` node, ``blade-tunnel bag analyze`` (:func:`blade_analysis.bagio.
+The live ``analyzer`` node, ``blade-tunnel bag analyze`` (:func:`blade_analysis.bag.
 analyze_bag`) and the campaign report all run this object, so that the same samples give the
 same numbers live and offline by construction, not by keeping copies in step:
 

@@ -17,7 +17,8 @@ import json
 
 from blade_tunnel.arguments import bounded_float, new_file
 
-from blade_analysis.bagio import BagError, analyze_bag, bag_info, read_measurements, recover, write_report
+from blade_analysis.offline import analyze_bag, write_report
+from blade_analysis.bag import BagError, bag_info, read_measurements, recover
 
 __all__ = ["add_parser"]
 
@@ -53,7 +54,7 @@ def _sample_rate_of(bag: str) -> float | None:
 
     import numpy as np
 
-    from blade_analysis.bagio import iter_measurements
+    from blade_analysis.bag import iter_measurements
 
     stamps = [stamp for stamp, _names, _values in itertools.islice(iter_measurements(bag), 200)]
     if len(stamps) < 2:

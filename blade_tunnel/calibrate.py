@@ -365,7 +365,7 @@ def record_feature(quantity: str, x: np.ndarray, sample_rate: float, target: Any
 
 def _bag_window(bag: _BagSource, channel: str, where: str) -> tuple[np.ndarray, float]:
     """(the samples, the sample rate [Hz]) of the bag's channel, within its window."""
-    from blade_analysis.bagio import BagError, read_measurements
+    from blade_analysis.bag import BagError, read_measurements
 
     path, window = bag.path, bag.window
     try:

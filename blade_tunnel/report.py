@@ -3,7 +3,7 @@
 Pure (no rclpy): everything comes from the bag and plain dictionaries, so a report can be
 rebuilt from a run folder at any time (``blade-tunnel report RUN_DIR``).
 
-* The bag's ``/blade/measurements`` are re-analysed offline (:func:`blade_analysis.bagio.
+* The bag's ``/blade/measurements`` are re-analysed offline (:func:`blade_analysis.bag.
   analyze_bag`, the analyzer node's code path) and the result is compared key by key with the
   live ``/analysis/points`` and ``/analysis/flutter`` messages recorded in the same bag.
 * ``summary.json``: per programme point the airspeed, status (completed or "aborted: …"), motion,
@@ -25,7 +25,8 @@ import numpy as np
 
 from blade_sim.interface import FLUTTER, POINTS
 
-from blade_analysis.bagio import analyze_bag, bag_info, read_measurements, read_statuses
+from blade_analysis.offline import analyze_bag
+from blade_analysis.bag import bag_info, read_measurements, read_statuses
 from blade_analysis.classify import poincare_maxima
 from blade_analysis.points import PointSettings
 from blade_analysis.spectra import find_peaks_spectrum, power_spectrum

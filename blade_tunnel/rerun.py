@@ -32,7 +32,7 @@ from blade_sim.params import shipped_blade_path
 from blade_sim.rig import NOISE, Command, NoiseLevels, Rig, Segment, rig_config_from_parameters
 from blade_sim.wire import commands_from_trajectory
 
-from blade_analysis.bagio import BagError, iter_measurements, iter_messages, read_status_records
+from blade_analysis.bag import BagError, iter_measurements, iter_messages, read_status_records
 
 __all__ = ["RerunResult", "rerun_bag"]
 

@@ -1,7 +1,7 @@
 """The ``analyzer`` node: the signal analyzer of the rig, live on the measurement stream.
 
 A thin adapter around :class:`blade_analysis.stream.StreamAnalyzer`, the pipeline that
-``blade-tunnel bag analyze`` (:func:`blade_analysis.bagio.analyze_bag`) runs too. Two tiers, both
+``blade-tunnel bag analyze`` (:func:`blade_analysis.offline.analyze_bag`) runs too. Two tiers, both
 driven by the message stamps (not by timers), so that the same samples give the same numbers live
 and offline:
 

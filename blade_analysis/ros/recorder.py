@@ -32,8 +32,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from blade_sim import wire
 from blade_sim.ros import interfaces as itf
 
-from ..bagio import (FLOAT64_MULTI_ARRAY, JOINT_STATE_TYPE, TYPESTORE, BagError, BagWriter,
-                     JointStateEncoder, qos_from_profile)
+from ..bag import FLOAT64_MULTI_ARRAY, JOINT_STATE_TYPE, TYPESTORE, BagError, BagWriter, JointStateEncoder, qos_from_profile
 from ..completion import SampleCompletion, header_stamp_ns
 
 __all__ = ["RecorderNode", "main"]

@@ -21,7 +21,7 @@ from rosgraph_msgs.msg import Clock
 
 from blade_sim.ros import interfaces as itf
 
-from ..bagio import BagError, read_error
+from ..bag import BagError, read_error
 
 __all__ = ["ReplayNode", "main"]
 

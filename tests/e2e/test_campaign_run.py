@@ -11,7 +11,7 @@ import json
 
 import pytest
 
-from blade_analysis.bagio import bag_info
+from blade_analysis.bag import bag_info
 from blade_tunnel.cli import main
 
 pytestmark = pytest.mark.timeout(300)
@@ -46,7 +46,7 @@ def test_short_campaign_end_to_end(tmp_path, capsys):
     assert "Short end-to-end check" in printed and "live = offline: yes" in printed
     info = bag_info(out / "bag")
     run = summary["run"]
-    from blade_analysis.bagio import read_measurements
+    from blade_analysis.bag import read_measurements
 
     blocks = info["topics"]["/blade/measurement_blocks"]["count"]
     assert 0 < blocks < run["samples_recorded"]                       # one block per tick

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from rosbags.rosbag2 import Reader, Writer
 
-from blade_analysis.bagio import TYPESTORE
+from blade_analysis.bag import TYPESTORE
 from blade_tunnel.cli import main
 from blade_sim.interface import MEASUREMENT_BLOCKS, matches_topic
 

@@ -121,7 +121,7 @@ def test_an_unpaced_campaign_waits_for_a_stopped_analyzer_and_loses_nothing(tmp_
     begins: the rig runs at most 50 s of samples ahead of it (half its block subscription) and
     waits (flow control on /blade/receipts) instead of overflowing it, and the 180 s run is
     whole: every sample recorded, live = offline, exit 0."""
-    from blade_analysis.bagio import read_statuses
+    from blade_analysis.bag import read_statuses
     from blade_sim.interface import EVENTS
 
     path = tmp_path / "long.yaml"
@@ -172,7 +172,7 @@ def test_a_real_time_run_whose_readers_stall_is_recorded_whole_and_reported_inco
     from rclpy.node import Node
     from rclpy.signals import SignalHandlerOptions
 
-    from blade_analysis.bagio import read_measurements
+    from blade_analysis.bag import read_measurements
     from blade_sim.ros import interfaces as itf
 
     programme = tmp_path / "programme.yaml"

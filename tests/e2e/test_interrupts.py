@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from blade_analysis.bagio import bag_info, read_measurements
+from blade_analysis.bag import bag_info, read_measurements
 from procs import alive, descendants as _descendants
 from waiting import FAILSAFE, deliberate_delay, wait_until
 

@@ -158,7 +158,7 @@ def test_recorder_process_keeps_the_data(tmp_path, sig):
     the disk, on an unbroken sample grid."""
     import numpy as np
 
-    from blade_analysis.bagio import BagError, bag_info, read_measurements
+    from blade_analysis.bag import BagError, bag_info, read_measurements
     from blade_tunnel.cli import main as cli
 
     bag = tmp_path / "bag"
@@ -238,7 +238,7 @@ def test_independent_readers_read_the_recorder_bag(tmp_path, rosless_venv, stora
     sys.path.insert(0, str(REPO / "tests" / "integration"))
     from ros_harness import RosHarness
 
-    from blade_analysis.bagio import read_measurements
+    from blade_analysis.bag import read_measurements
     from blade_analysis.ros.recorder import RecorderNode
     from blade_sim.ros.simulator import SimulatorNode
 

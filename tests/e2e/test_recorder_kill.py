@@ -33,7 +33,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray
 
-from blade_analysis.bagio import BagError, bag_info, read_measurements, recover
+from blade_analysis.bag import BagError, bag_info, read_measurements, recover
 from blade_sim.ros import interfaces as itf
 from blade_sim import wire
 from waiting import FAILSAFE, deliberate_delay, wait_until

@@ -220,7 +220,7 @@ def test_replay_exits_when_the_bag_is_played(ros2, tmp_path):
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
-    from blade_analysis.bagio import BagWriter, qos_record
+    from blade_analysis.bag import BagWriter, qos_record
 
     bag = tmp_path / "small"
     with BagWriter(bag) as writer:

@@ -10,7 +10,8 @@ import pytest
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from blade_analysis.bagio import analyze_bag, read_measurements
+from blade_analysis.offline import analyze_bag
+from blade_analysis.bag import read_measurements
 from blade_analysis.ros.analyzer import AnalyzerNode
 from blade_analysis.ros.recorder import RecorderNode
 from blade_sim.ros import interfaces as itf

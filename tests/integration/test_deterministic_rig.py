@@ -80,7 +80,7 @@ def test_random_delivery_over_dds_gives_the_cores_samples_bit_for_bit(ros, rng):
 def test_the_analyzer_starts_afresh_when_time_jumps_back(ros, tmp_path):
     """A bag replayed twice into one analyzer: the second pass gives the first pass's metrics
     (the windows of the two passes are not mixed)."""
-    from blade_analysis.bagio import read_measurements
+    from blade_analysis.bag import read_measurements
     from blade_analysis.ros.recorder import RecorderNode
     from blade_analysis.ros.replay import ReplayNode
     from diagnostic_msgs.msg import DiagnosticArray

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from blade_analysis.bagio import bag_info, read_measurements, read_statuses
+from blade_analysis.bag import bag_info, read_measurements, read_statuses
 from blade_analysis.ros.analyzer import AnalyzerNode
 from blade_analysis.ros.recorder import RecorderNode
 from blade_excitation.ros.excitation import ExcitationNode

@@ -9,7 +9,8 @@ key of every point and prediction exactly.
 from __future__ import annotations
 
 
-from blade_analysis.bagio import TYPESTORE, analyze_bag
+from blade_analysis.offline import analyze_bag
+from blade_analysis.bag import TYPESTORE
 from blade_analysis.ros.analyzer import AnalyzerNode
 from blade_analysis.ros.recorder import RecorderNode
 from blade_excitation.ros.excitation import ExcitationNode

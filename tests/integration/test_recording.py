@@ -10,7 +10,8 @@ from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from blade_analysis.bagio import BagWriter, analyze_bag, bag_info, qos_record, read_measurements
+from blade_analysis.offline import analyze_bag
+from blade_analysis.bag import BagWriter, bag_info, qos_record, read_measurements
 from blade_analysis.ros.analyzer import AnalyzerNode
 from blade_analysis.ros.recorder import RecorderNode
 from blade_analysis.ros.replay import ReplayNode
@@ -64,7 +65,7 @@ def test_recording_is_complete_and_offline_analysis_equals_live(ros, tmp_path, s
                                                               update_period=0.5)["updates"]}
     from rosbags.rosbag2 import Reader
 
-    from blade_analysis.bagio import TYPESTORE
+    from blade_analysis.bag import TYPESTORE
 
     compared = 0
     with Reader(bag) as reader:

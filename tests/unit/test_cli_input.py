@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from blade_analysis.bagio import BagWriter, JointStateEncoder, bag_info
+from blade_analysis.bag import BagWriter, JointStateEncoder, bag_info
 from blade_tunnel.cli import main
 
 

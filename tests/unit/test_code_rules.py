@@ -46,3 +46,15 @@ def test_import_layers_and_no_cycles():
 def test_mypy():
     result = _run(_tool("mypy"), "--cache-dir", str(ROOT / ".mypy_cache"))
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_every_package_of_the_source_tree_is_installed():
+    """pyproject.toml lists the packages by hand: a new subpackage left out would be missing
+    from every install (and only the tests against the installed copy would notice)."""
+    import tomllib
+
+    from setuptools import find_packages
+
+    listed = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
+    found = find_packages(str(ROOT), include=["blade_*"])
+    assert sorted(listed) == sorted(found)

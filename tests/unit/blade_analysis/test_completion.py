@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from blade_analysis.bagio import JointStateEncoder
+from blade_analysis.bag import JointStateEncoder
 from blade_analysis.completion import SampleCompletion, header_stamp_ns
 
 MS = 1_000_000

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from blade_analysis.bagio import BagError, BagWriter, qos_record
+from blade_analysis.bag import BagError, BagWriter, qos_record
 from blade_tunnel.rerun import rerun_bag
 from blade_tunnel.cli import main
 

@@ -12,8 +12,8 @@ import sys
 import numpy as np
 import pytest
 
-from blade_analysis.bagio import (BagWriter, JointStateEncoder, analyze_bag, iter_measurements,
-                                  qos_record)
+from blade_analysis.offline import analyze_bag
+from blade_analysis.bag import BagWriter, JointStateEncoder, iter_measurements, qos_record
 from blade_analysis.points import FlutterSummary, PointSettings
 from blade_analysis.stream import StreamAnalyzer, StreamSettings
 from blade_sim.integrate import simulate

@@ -107,7 +107,7 @@ def _pluck_bag(path, stiffness: float, airspeed: float):
 
     import numpy as np
 
-    from blade_analysis.bagio import BagWriter, JointStateEncoder, qos_record
+    from blade_analysis.bag import BagWriter, JointStateEncoder, qos_record
     from blade_sim import BladeSystem, OperatingPoint, load_blade, simulate
 
     model = load_blade("model_II", {"root.pitch_stiffness": stiffness})

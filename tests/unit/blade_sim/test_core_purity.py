@@ -18,9 +18,10 @@ import blade_tunnel
 
 PACKAGES = (blade_sim, blade_excitation, blade_analysis, blade_tunnel)
 #: Modules that may read bags (rosbags) or draw (matplotlib), but still no rclpy: the bag I/O
-#: and the plots of the analysis, and the whole orchestration layer.
-BAG_AND_PLOT_PACKAGES = ("blade_tunnel",)
-BAG_AND_PLOT_MODULES = {"blade_analysis.bagio", "blade_analysis.plots"}
+#: (blade_analysis.bag), the offline analysis and the plots of the analysis, and the whole
+#: orchestration layer.
+BAG_AND_PLOT_PACKAGES = ("blade_tunnel", "blade_analysis.bag")
+BAG_AND_PLOT_MODULES = {"blade_analysis.offline", "blade_analysis.plots"}
 
 
 def _modules() -> list[str]:

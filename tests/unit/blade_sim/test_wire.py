@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from rclpy.serialization import serialize_message
 
-from blade_analysis.bagio import TYPESTORE
+from blade_analysis.bag import TYPESTORE
 from blade_sim import wire
 from blade_sim.errors import SimulationError
 from blade_sim.interface import (AIRSPEED_JOINT, CAM_JOINT, PLUCK_JOINT, SETTING_ANGLE_JOINT,

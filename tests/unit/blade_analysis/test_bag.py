@@ -7,8 +7,8 @@ import shutil
 import numpy as np
 import pytest
 
-from blade_analysis.bagio import (TYPESTORE, BagError, BagWriter, analyze_bag, bag_info,
-                                  check_chunks, qos_record, read_measurements, recover)
+from blade_analysis.offline import analyze_bag
+from blade_analysis.bag import TYPESTORE, BagError, BagWriter, bag_info, check_chunks, qos_record, read_measurements, recover
 
 TOPIC = "/blade/measurements"
 
@@ -75,7 +75,7 @@ def test_recover_a_killed_sqlite3_bag(tmp_path):
     a whole chunk of taken data hostage to a SIGKILL)."""
     bag = tmp_path / "live"
     writer = BagWriter(bag, storage="sqlite3")
-    conn = writer._writer.storage.conn  # noqa: SLF001  (the durability setting under test)
+    conn = writer._writer.storage.conn
     assert conn.execute("PRAGMA synchronous").fetchone()[0] == 0     # OFF
     writer.add_topic(TOPIC, "sensor_msgs/msg/JointState", [qos_record()])
     for k in range(1, 1201):      # 1.2 s at 1 ms: committed at 0.5 s and 1.0 s of bag time
@@ -122,7 +122,7 @@ def _channels_message(k: int, names: list[str], values: list[float]) -> bytes:
 
 
 def test_wrong_types_corrupt_and_truncated_bags_give_clear_errors(tmp_path):
-    from blade_analysis.bagio import analyze_bag
+    from blade_analysis.offline import analyze_bag
 
     bag = tmp_path / "wrong"
     with BagWriter(bag) as w:
@@ -156,7 +156,7 @@ def test_offline_analysis_streams_the_bag(tmp_path):
     """Peak memory of analyze_bag does not grow with the bag (the point buffer is capped)."""
     import tracemalloc
 
-    from blade_analysis.bagio import analyze_bag
+    from blade_analysis.offline import analyze_bag
     from blade_analysis.points import PointSettings
 
     names = ["tip_twist", "tip_flap", "tip_lag", "root_pitch", "airspeed"]
@@ -180,7 +180,7 @@ def test_offline_analysis_streams_the_bag(tmp_path):
 def test_expanded_samples_are_the_serializer_bytes_and_bulk_writes_the_same_bag(tmp_path, rng):
     """JointStateEncoder gives the rosbags serializer's bytes; BagWriter.write_many gives the
     bag that one write per message gives (the same file, byte for byte, chunks included)."""
-    from blade_analysis.bagio import TYPESTORE, JointStateEncoder
+    from blade_analysis.bag import TYPESTORE, JointStateEncoder
 
     names = ["tip_lag", "tip_flap", "root_pitch", "strain_flap_r0.04"]
     encoder = JointStateEncoder(names)
@@ -267,7 +267,7 @@ def test_a_flipped_bit_is_caught_by_the_chunk_crc(tmp_path):
 KILLED_WRITER = """
 import os, sys
 import numpy as np
-from blade_analysis.bagio import BagWriter, JointStateEncoder
+from blade_analysis.bag import BagWriter, JointStateEncoder
 writer = BagWriter(sys.argv[1], storage=sys.argv[2])
 writer.add_topic("/blade/measurements", "sensor_msgs/msg/JointState")
 stamps = np.arange(1, int(sys.argv[3]) + 1, dtype=np.int64) * 1_000_000
