@@ -3,7 +3,7 @@
 Subcommands
 -----------
 ``demo``
-    The main job until the campaign runner lands: a short emulated test of model II. It prints
+    A short emulated test of model II without ROS (``./run.sh`` runs a campaign). It prints
     the in-vacuo frequencies, plucks the blade at a ladder of airspeeds (Case A, attached flow)
     and reports the decay or growth at each, then runs the paper's stalled case with freeplay.
 ``frequencies BLADE``
@@ -13,10 +13,16 @@ Subcommands
 ``analyze BLADE ANALYSIS``
     The paper's theory analyses (frequencies, statics, flutter, lco, sweep, forced); see
     :mod:`blade_tunnel.analyze_cli`.
-``bag info|recover|analyze BAG``
+``bag info|recover|rerun|analyze BAG``
     rosbag2 bags offline; see :mod:`blade_tunnel.bag_cli`.
 ``run CAMPAIGN`` / ``campaigns``
     A tunnel campaign end to end (nodes, bag, report); see :mod:`blade_tunnel.campaign_cli`.
+``map MAP`` / ``calibrate CALIBRATION``
+    Bifurcation and basin maps on Dask (:mod:`blade_tunnel.map_cli`), and the calibration of a
+    blade against test data (:mod:`blade_tunnel.calibrate_cli`).
+
+A user's error (a bad file, a bad request) is one line on stderr and exit status 2
+(:data:`blade_tunnel.errors.USER_ERRORS`, caught in :func:`main` only).
 
 Every physical option is SI with angles in degrees on the command line only (converted at once).
 """
@@ -155,7 +161,7 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="blade-tunnel", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
-    demo = sub.add_parser("demo", help="a short emulated test of model II (the main job for now)")
+    demo = sub.add_parser("demo", help="a short emulated test of model II, without ROS")
     demo.add_argument("--blade", default="model_II", help="blade file or shipped model name")
     demo.add_argument("--duration", type=bounded_float(0.1, 600.0), default=2.0,
                       help="seconds per test point")

@@ -1,9 +1,9 @@
 """The run report of a campaign: offline re-analysis of the bag, summary.json, report.md, PNGs.
 
-Pure (no rclpy): everything comes from the bag and plain dictionaries, so a report can be
-rebuilt from a run folder at any time (``blade-tunnel report RUN_DIR``).
+Pure (no rclpy): everything comes from the bag and plain dictionaries (:func:`build_report`,
+called by ``blade-tunnel run`` at the end of a run).
 
-* The bag's ``/blade/measurements`` are re-analysed offline (:func:`blade_analysis.bag.
+* The bag's ``/blade/measurements`` are re-analysed offline (:func:`blade_analysis.offline.
   analyze_bag`, the analyzer node's code path) and the result is compared key by key with the
   live ``/analysis/points`` and ``/analysis/flutter`` messages recorded in the same bag.
 * ``summary.json``: per programme point the airspeed, status (completed or "aborted: …"), motion,
