@@ -47,6 +47,62 @@ points:
 """
 
 
+class _RigWatch:
+    """The rig's simulated time (/clock) and each consumer's newest receipt
+    (/blade/receipts), from a spinning thread: what a test waits on while it holds a reader
+    stopped (events, not wall seconds)."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from rclpy.signals import SignalHandlerOptions
+        from rosgraph_msgs.msg import Clock
+        from std_msgs.msg import Header
+
+        from blade_sim.ros import interfaces as itf
+
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=int(os.environ["ROS_DOMAIN_ID"]),
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.node = Node("rig_watch", context=self.context)
+        self.sim_time = 0.0
+        self.receipts: dict[str, float] = {}
+        self.node.create_subscription(Clock, itf.CLOCK, self._on_clock, itf.CLOCK_QOS)
+        self.node.create_subscription(Header, itf.RECEIPTS, self._on_receipt, itf.RECEIPT_QOS)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._stamp_to_ns = itf.stamp_to_ns
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _on_clock(self, msg) -> None:
+        self.sim_time = max(self.sim_time, self._stamp_to_ns(msg.clock) * 1e-9)
+
+    def _on_receipt(self, msg) -> None:
+        stamp = self._stamp_to_ns(msg.stamp) * 1e-9
+        self.receipts[msg.frame_id] = max(stamp, self.receipts.get(msg.frame_id, 0.0))
+
+    def receipt(self, node: str) -> float:
+        """The newest sample [s] the consumer whose name contains ``node`` has receipted."""
+        return max((t for name, t in self.receipts.items() if node in name), default=0.0)
+
+    def _spin(self) -> None:
+        while self.context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:  # noqa: BLE001  (the context was shut down under it)
+                return
+
+    def close(self) -> None:
+        import rclpy
+
+        rclpy.try_shutdown(context=self.context)
+        self.thread.join(timeout=FAILSAFE)
+        self.node.destroy_node()
+
+
 def _cmdline(pid: int) -> str:
     try:
         return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
@@ -117,10 +173,11 @@ points:
 
 
 def test_an_unpaced_campaign_waits_for_a_stopped_analyzer_and_loses_nothing(tmp_path):
-    """Unpaced, the rig outruns any consumer; its analyzer process stopped for 10 s as the run
-    begins: the rig runs at most 50 s of samples ahead of it (half its block subscription) and
-    waits (flow control on /blade/receipts) instead of overflowing it, and the 180 s run is
-    whole: every sample recorded, live = offline, exit 0."""
+    """Unpaced, the rig outruns any consumer; its analyzer process stopped as the run begins,
+    until the rig is within a second of its lead (50 s of samples ahead of the analyzer, half
+    its block subscription) and then 3 s more: the rig waits (flow control on
+    /blade/receipts) instead of overflowing it, and the 180 s run is whole: every sample
+    recorded, live = offline, exit 0."""
     from blade_analysis.bag import read_statuses
     from blade_sim.interface import EVENTS
 
@@ -133,6 +190,7 @@ def test_an_unpaced_campaign_waits_for_a_stopped_analyzer_and_loses_nothing(tmp_
                             stderr=subprocess.STDOUT, text=True)
     lines: list[str] = []
     reader = _reader(proc, lines)
+    watch = _RigWatch()
     try:
         wait_until(lambda: any("point 1/3: U" in line for line in lines) or proc.poll() is not None,
                    "the first point to start", progress=lambda: "".join(lines[-5:]))
@@ -140,10 +198,19 @@ def test_an_unpaced_campaign_waits_for_a_stopped_analyzer_and_loses_nothing(tmp_
                          if "blade_analysis.ros.analyzer" in _cmdline(p)), None)
         assert analyzer is not None, "".join(lines)
         os.kill(analyzer, signal.SIGSTOP)
-        deliberate_delay(10.0)
-        os.kill(analyzer, signal.SIGCONT)
+        try:
+            # a receipt can be in flight as it stops: read its newest once the lead has grown
+            wait_until(lambda: watch.sim_time - watch.receipt("analyzer") >= 49.0
+                       or proc.poll() is not None,
+                       "the rig to run 49 s of samples ahead of the stopped analyzer",
+                       progress=lambda: f"t = {watch.sim_time:.1f} s, analyzer at "
+                                        f"{watch.receipt('analyzer'):.1f} s")
+            deliberate_delay(3.0)    # the last second of lead, at any pace above 1/3 real time
+        finally:
+            os.kill(analyzer, signal.SIGCONT)
         code = proc.wait(timeout=FAILSAFE)
     finally:
+        watch.close()
         if proc.poll() is None:
             proc.kill()
     reader.join(timeout=10)
@@ -161,9 +228,9 @@ def test_an_unpaced_campaign_waits_for_a_stopped_analyzer_and_loses_nothing(tmp_
 
 def test_a_real_time_run_whose_readers_stall_is_recorded_whole_and_reported_incomplete(
         tmp_path):
-    """Analyzer (per-sample input) and recorder (the per-sample topic) stopped for 8 s of a
-    real-time run: more than their subscriptions hold (5000 samples), so per-sample messages
-    are lost. The bag still holds every sample (from the blocks); the analyzer's point says how
+    """Analyzer (per-sample input) and recorder (the per-sample topic) stopped while the rig
+    runs 7 s of a real-time run: more than their subscriptions hold (5000 samples), so
+    per-sample messages are lost. The bag still holds every sample (from the blocks); the analyzer's point says how
     many it misses and is not identified."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -171,6 +238,7 @@ def test_a_real_time_run_whose_readers_stall_is_recorded_whole_and_reported_inco
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.signals import SignalHandlerOptions
+    from rosgraph_msgs.msg import Clock
 
     from blade_analysis.bag import read_measurements
     from blade_sim.ros import interfaces as itf
@@ -194,6 +262,9 @@ def test_a_real_time_run_whose_readers_stall_is_recorded_whole_and_reported_inco
     events: list = []
     probe.create_subscription(DiagnosticArray, itf.POINTS, points.append, itf.RESULT_QOS)
     probe.create_subscription(DiagnosticArray, itf.EVENTS, events.append, itf.EVENT_QOS)
+    sim_time = [0.0]
+    probe.create_subscription(Clock, itf.CLOCK, lambda m: sim_time.__setitem__(
+        0, max(sim_time[0], itf.stamp_to_ns(m.clock) * 1e-9)), itf.CLOCK_QOS)
     executor.add_node(probe)
 
     def spin_until(predicate, what: str) -> None:
@@ -220,9 +291,13 @@ def test_a_real_time_run_whose_readers_stall_is_recorded_whole_and_reported_inco
         spin_until(lambda: heard("configuration"), "the rig's first sample")
         for p in (analyzer, recorder):
             os.kill(p.pid, signal.SIGSTOP)
-        deliberate_delay(8.0)                     # longer than a 5000-sample queue at 1 kHz
-        for p in (analyzer, recorder):
-            os.kill(p.pid, signal.SIGCONT)
+        stopped_at = sim_time[0]
+        try:     # longer than a 5000-sample queue at 1 kHz, in simulated time
+            spin_until(lambda: sim_time[0] >= stopped_at + 7.0,
+                       "the rig to run 7 s past the stopped readers")
+        finally:
+            for p in (analyzer, recorder):
+                os.kill(p.pid, signal.SIGCONT)
         spin_until(lambda: heard("finished"), "the rig to finish")
         spin_until(lambda: points, "the analyzer's point")
     finally:
