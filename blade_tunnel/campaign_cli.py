@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 from blade_tunnel.errors import BladeTunnelError
+from blade_tunnel.summary import RunStats, RunSummary
 from blade_tunnel.campaign import (CampaignError, CampaignInterrupted, campaign_info, load_campaign,
                        point_settings, shipped_campaigns, theory_reference)
 
@@ -146,31 +147,27 @@ def _run_command(args: argparse.Namespace, signals: _Signals) -> int:
     # watchdog stop, a node that died or a signal never is
     expected_stop = (outcome.stopped_by == "interlock" and campaign.safety.abort_expected)
     echo("writing the report (offline re-analysis of the bag) …")
-    run = {"mode": outcome.mode, "wall_time": outcome.wall_time,
-           "simulated_time": outcome.simulated_time,
-           "real_time_factor": outcome.simulated_time / outcome.wall_time
-           if outcome.wall_time else None,
-           "sample_rate": campaign.sample_rate, "samples_published": outcome.samples_published,
-           "late_commands": outcome.late_commands,
-           "stopped_early": outcome.stopped_early or outcome.interrupted is not None,
-           "stopped_by": outcome.stopped_by, "stop_reason": outcome.stop_reason,
-           "stop_expected": expected_stop,
-           "interrupted": outcome.interrupted,
-           "pace": {"requested": campaign.pace, **outcome.pace,
-                    "held": _pace_held(campaign.pace, outcome.pace)}}
+    run = RunStats(
+        mode=outcome.mode, wall_time=outcome.wall_time, simulated_time=outcome.simulated_time,
+        real_time_factor=outcome.simulated_time / outcome.wall_time if outcome.wall_time else None,
+        sample_rate=campaign.sample_rate, samples_published=outcome.samples_published,
+        late_commands=outcome.late_commands,
+        stopped_early=outcome.stopped_early or outcome.interrupted is not None,
+        stopped_by=outcome.stopped_by, stop_reason=outcome.stop_reason,
+        stop_expected=expected_stop, interrupted=outcome.interrupted,
+        pace={"requested": campaign.pace, **outcome.pace,
+              "held": _pace_held(campaign.pace, outcome.pace)})
     summary = build_report(run_dir, campaign=campaign_info(campaign), bag=outcome.bag,
                            settings=settings, aborts=aborts, events=outcome.events,
                            run=run, theory=theory, plots=not args.no_plots)
     _print_summary(summary, settings.reference)
     print(f"\nreport: {run_dir / 'report.md'}   summary: {run_dir / 'summary.json'}   "
           f"bag: {outcome.bag}")
-    parity = summary["live_vs_offline"]
-    lost = summary["run"]["grid_gaps"]
-    ok = parity["points_identical"] and parity["flutter_identical"] and lost == 0
+    ok = summary.clean
     if not ok:
         print("blade-tunnel: the run is not clean: "
-              f"live = offline: {parity['points_identical'] and parity['flutter_identical']}, "
-              f"samples missing: {lost}", file=sys.stderr)
+              f"live = offline: {summary.live_vs_offline.identical}, "
+              f"samples missing: {summary.run.grid_gaps}", file=sys.stderr)
     if outcome.interrupted is not None:
         print(f"blade-tunnel: interrupted by {outcome.interrupted['signal']}; the report covers "
               "the run up to there", file=sys.stderr)
@@ -198,25 +195,22 @@ def _pace_held(requested: float, pace: dict) -> bool | None:
     return bool(pace["achieved"] >= 0.95 * requested and pace.get("worst_lag_s", 0.0) <= 1.0)
 
 
-def _print_summary(summary: dict, reference: str) -> None:
+def _print_summary(summary: RunSummary, reference: str) -> None:
     scale = 180 / math.pi if reference in ("tip_twist", "root_pitch") else 1000.0
     unit = "deg" if reference in ("tip_twist", "root_pitch") else "mm"
-    print(f"\n{summary['campaign']}")
+    print(f"\n{summary.campaign}")
     print(f"{'#':>3} {'U m/s':>6} {'status':<24} {'motion':<18} {'f Hz':>7} {'zeta':>8} "
           f"{'LC_u ' + unit:>9} {'LC_l ' + unit:>9} {'Z-W V_F':>8}")
-    for r in summary["points"]:
-        crit = r.get("critical_mode") or {}
-        status = str(r["status"])[:24]
 
-        def num(x, digits=2, s=1.0):
-            return "—" if x is None else f"{x * s:.{digits}f}"
+    def num(x: float | None, digits: int = 2, s: float = 1.0) -> str:
+        return "—" if x is None else f"{x * s:.{digits}f}"
 
-        print(f"{r['point'] + 1:>3} {r['airspeed_m_s']:>6g} {status:<24} "
-              f"{str(r.get('motion') or '—')[:18]:<18} "
-              f"{num(crit.get('frequency_hz') or r.get('dominant_frequency_hz')):>7} "
-              f"{num(crit.get('damping_ratio'), 4):>8} {num(r.get('lco_upper'), 3, scale):>9} "
-              f"{num(r.get('lco_lower'), 3, scale):>9} {num(r.get('zw_speed_m_s')):>8}")
-    run = summary["run"]
-    par = summary["live_vs_offline"]
-    print(f"recorded {run['samples_recorded']} samples, {run['grid_gaps']} missing; "
-          f"live = offline: {'yes' if par['points_identical'] and par['flutter_identical'] else 'NO'}")
+    for r in summary.points:
+        crit = r.critical_mode or {}
+        print(f"{r.point + 1:>3} {r.airspeed_m_s:>6g} {r.status[:24]:<24} "
+              f"{(r.motion or '—')[:18]:<18} "
+              f"{num(crit.get('frequency_hz') or r.dominant_frequency_hz):>7} "
+              f"{num(crit.get('damping_ratio'), 4):>8} {num(r.lco_upper, 3, scale):>9} "
+              f"{num(r.lco_lower, 3, scale):>9} {num(r.zw_speed_m_s):>8}")
+    print(f"recorded {summary.run.samples_recorded} samples, {summary.run.grid_gaps} missing; "
+          f"live = offline: {'yes' if summary.live_vs_offline.identical else 'NO'}")

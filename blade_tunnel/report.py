@@ -3,9 +3,10 @@
 Pure (no rclpy): everything comes from the bag and plain dictionaries (:func:`build_report`,
 called by ``blade-tunnel run`` at the end of a run).
 
-* The bag's ``/blade/measurements`` are re-analysed offline (:func:`blade_analysis.offline.
-  analyze_bag`, the analyzer node's code path) and the result is compared key by key with the
-  live ``/analysis/points`` and ``/analysis/flutter`` messages recorded in the same bag.
+* The bag is read once (:func:`blade_analysis.bag.read_recording`: the samples and the status
+  topics), its samples re-analysed offline (:func:`blade_analysis.offline.analyze_offline`, the
+  analyzer node's code path) and the result compared key by key with the live
+  ``/analysis/points`` and ``/analysis/flutter`` messages recorded in the same bag.
 * ``summary.json``: per programme point the airspeed, status (completed or "aborted: …"), motion,
   the least-damped identified mode, the LCO bounds, the motion class, the flutter prediction so
   far; the run statistics (samples, gaps, real-time factor); the theory and paper references.
@@ -14,6 +15,7 @@ called by ``blade-tunnel run`` at the end of a run).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import platform
@@ -23,27 +25,23 @@ from typing import Any
 
 import numpy as np
 
-from blade_sim.interface import FLUTTER, POINTS
-
-from blade_analysis.offline import analyze_bag
-from blade_analysis.bag import bag_info, read_measurements, read_statuses
+from blade_analysis.bag import (Measurements, StatusRecord, bag_info, programme_marks,
+                                read_recording)
 from blade_analysis.classify import poincare_maxima
-from blade_analysis.points import PointSettings
+from blade_analysis.offline import OfflineAnalysis, analyze_offline
+from blade_analysis.points import PointResult, PointSettings
 from blade_analysis.spectra import find_peaks_spectrum, power_spectrum
+from blade_sim.interface import EVENTS, FLUTTER, POINTS, PROGRAMME_STATUS, STOP_JOINT
+from blade_tunnel.summary import LiveVsOffline, PointRow, RunStats, RunSummary
 
-__all__ = ["live_statuses", "build_report"]
+__all__ = ["build_report"]
 
 DEG = 180.0 / math.pi
 
 
-def live_statuses(bag: str | Path, topic: str) -> list[dict[str, str]]:
-    """The key/value dictionaries of every status recorded on ``topic`` (a DiagnosticArray)."""
-    return [keys for _message, keys in read_statuses(bag, topic)]
-
-
-def _critical_mode(result: Mapping[str, Any], f_ref: float | None) -> dict[str, float] | None:
+def _critical_mode(result: PointResult, f_ref: float | None) -> dict[str, Any] | None:
     """The identified mode nearest the theory's critical frequency, else the least damped."""
-    modes = result.get("modes") or []
+    modes: list[dict[str, Any]] = [m.as_dict() for m in result.modes]
     if not modes:
         return None
     if f_ref:
@@ -69,47 +67,47 @@ def _fmt(x: float | None, digits: int = 3, scale: float = 1.0) -> str:
 
 
 def build_report(run_dir: str | Path, *, campaign: Mapping[str, Any], bag: str | Path,
-                 settings: PointSettings, aborts: Mapping[int, str] | None = None,
-                 events: Sequence[Mapping[str, str]] = (), run: Mapping[str, Any] | None = None,
-                 theory: Mapping[str, Any] | None = None, plots: bool = True) -> dict[str, Any]:
+                 settings: PointSettings, run: RunStats, aborts: Mapping[int, str] | None = None,
+                 events: Sequence[Mapping[str, str]] = (),
+                 theory: Mapping[str, Any] | None = None, plots: bool = True) -> RunSummary:
     """Write summary.json, report.md and the PNGs into ``run_dir``; return the summary.
 
     campaign : name, description, blade, points [{airspeed, dwell, excitation, setting_angle,
-        label}], paper {…}, reference_channel.
+        label}], paper {…}.
+    run : how the run went (the campaign runner's side; the bag's side is added here).
     aborts : programme point index → the safety event's message.
     theory : optional {"flutter_speed", "flutter_frequency", "speeds", "frequency", "damping",
         "critical": [f per point], "statics": [{channel: value} per point]}.
     """
     run_dir = Path(run_dir)
     aborts = dict(aborts or {})
-    run = dict(run or {})
     theory = dict(theory or {})
     info = bag_info(bag)
-    offline = analyze_bag(bag, channels=settings.channels, sample_rate=run.get(
-        "sample_rate", 1000.0), point_settings=settings, keep_monitor=True)
-    live_points = live_statuses(bag, POINTS)
-    live_flutter = live_statuses(bag, FLUTTER)
-    same_points = offline["points"] == live_points
-    same_flutter = offline["flutter"] == live_flutter
-    differing = [i for i, (a, b) in enumerate(zip(offline["points"], live_points)) if a != b]
+    recording = read_recording(bag, (PROGRAMME_STATUS, POINTS, FLUTTER, EVENTS))   # one pass
+    data = recording.measurements
+    fs = float(run.sample_rate)
+    offline = analyze_offline(bag, channels=settings.channels, sample_rate=fs,
+                              point_settings=settings, samples=data,
+                              marks=programme_marks(recording.statuses[PROGRAMME_STATUS]))
+    live_points = [r.keys for r in recording.statuses[POINTS]]
+    live_flutter = [r.keys for r in recording.statuses[FLUTTER]]
+    differing = [i for i, (a, b) in enumerate(zip(offline.points, live_points)) if a != b]
+    parity = LiveVsOffline(offline.points == live_points, offline.flutter == live_flutter,
+                           len(live_points), len(offline.points), differing)
 
-    data = read_measurements(bag)
-    fs = float(run.get("sample_rate", 1000.0))
     grid = np.round(data.stamps * fs).astype(np.int64)
     gaps = int(np.sum(np.diff(grid) - 1)) if grid.size > 1 else 0
     duplicates = int(np.sum(np.diff(grid) == 0)) if grid.size > 1 else 0
-    published = run.get("samples_published")
-    recorded = int(data.stamps.size)
 
-    results = offline["point_results"]
+    results = offline.results
     by_programme: dict[int, list[int]] = {}
     for k, r in enumerate(results):
-        if r.get("programme_point") is not None:
-            by_programme.setdefault(int(r["programme_point"]), []).append(k)
+        if r.programme_point is not None:
+            by_programme.setdefault(int(r.programme_point), []).append(k)
     critical_f = theory.get("critical") or []
     windows = _PointWindows(data, fs, settings.lco_window)
 
-    def peaks(r: Mapping[str, Any], channel: str) -> list[float]:
+    def peaks(r: PointResult, channel: str) -> list[float]:
         x = windows.tail(r, channel)
         if x is None or x.size < 64 or np.std(x) == 0:
             return []
@@ -118,9 +116,8 @@ def build_report(run_dir: str | Path, *, campaign: Mapping[str, Any], bag: str |
                 sorted(find_peaks_spectrum(f, p, count=4, min_ratio=1e-3, fmin=0.5),
                        key=lambda pk: -pk.density)]
 
-    stopped = _stop_time(bag, campaign["points"], fs)
-    if stopped is None and run.get("stopped_by") in ("watchdog", "node exit") \
-            and data.stamps.size:
+    stopped = _stop_time(recording.statuses[EVENTS], campaign["points"], fs)
+    if stopped is None and run.stopped_by in ("watchdog", "node exit") and data.stamps.size:
         stopped = float(data.stamps[-1])      # the rig stood still or died: its last sample
     rows = []
     for i, point in enumerate(campaign["points"]):
@@ -135,80 +132,66 @@ def build_report(run_dir: str | Path, *, campaign: Mapping[str, Any], bag: str |
                 status = f"cut at {stopped - start:.2f} s of its {point['dwell']:g} s dwell"
             elif status == "no data" and start > stopped:
                 status = "not reached"
-        if status == "completed" and results[ks[-1]].get("missing_samples"):
-            status = f"incomplete: {results[ks[-1]]['missing_samples']} samples missing"
+        if status == "completed" and results[ks[-1]].missing_samples:
+            status = f"incomplete: {results[ks[-1]].missing_samples} samples missing"
+        row = PointRow(i, point.get("label", ""), point["airspeed"],
+                       point.get("setting_angle_deg"), point["excitation"], status, None)
         if ks:
             k = ks[-1]
             r = results[k]
-            keys = offline["points"][k]
-            pred = offline["summaries"][k]
+            pred = offline.summaries[k]
             zw = pred.prediction("Zimmerman-Weissenburger")
             ref = settings.reference
-            bounds = (r.get("lco") or {}).get("bounds", {}).get(ref, {})
-            crit = _critical_mode(r, critical_f[i] if i < len(critical_f) else None)
-            rows.append({
-                "point": i, "label": point.get("label", ""), "airspeed_m_s": point["airspeed"],
-                "setting_angle_deg": point.get("setting_angle_deg"),
-                "excitation": point["excitation"], "status": status, "motion": r["motion"],
-                "dominant_frequency_hz": r["dominant_frequency_hz"],
-                "critical_mode": crit, "lco_upper": bounds.get("upper"),
-                "lco_lower": bounds.get("lower"),
-                "classification": (r.get("classification") or {}).get("label"),
-                "period": (r.get("classification") or {}).get("period"),
-                "means": r.get("means", {}), "forced": r.get("forced"),
-                "theory_frequency_hz": critical_f[i] if i < len(critical_f) else None,
-                "theory_damping": (theory.get("critical_damping") or [None] * (i + 1))[i]
-                if i < len(theory.get("critical_damping") or []) else None,
-                "abort_message": aborts.get(i),
-                "zw_speed_m_s": zw.speed,
-                "zw_confidence": zw.confidence,
-                "damping_speed_m_s": pred.prediction("damping extrapolation").speed,
-                "envelope_speed_m_s": pred.prediction("envelope function").speed,
-                "alarm": "; ".join(pred.alarm),
-                "psd_peaks_hz": {c: peaks(r, c) for c in dict.fromkeys([ref, "tip_flap"])},
-                "analysis_keys": keys})
-        else:
-            rows.append({"point": i, "label": point.get("label", ""),
-                         "airspeed_m_s": point["airspeed"],
-                         "setting_angle_deg": point.get("setting_angle_deg"),
-                         "excitation": point["excitation"], "status": status, "motion": None})
-    final = offline["flutter"][-1] if offline["flutter"] else {}
-    summary = {
-        "campaign": campaign.get("name"), "description": campaign.get("description", ""),
-        "blade": campaign.get("blade"), "machine": platform.machine(),
-        "run": {**run, "samples_recorded": recorded, "samples_published": published,
-                "grid_gaps": gaps, "duplicates": duplicates,
-                "bag_messages": info["messages"],
-                "bag_topics": {t: v["count"] for t, v in info["topics"].items()}},
-        "points": rows,
-        "flutter_prediction": {k: v for k, v in final.items()},
-        "live_vs_offline": {"points_identical": same_points, "flutter_identical": same_flutter,
-                            "points_live": len(live_points), "points_offline": len(offline["points"]),
-                            "differing_points": differing},
-        "theory": {k: v for k, v in theory.items() if k not in ("frequency", "damping", "speeds")},
-        "paper": dict(campaign.get("paper") or {}),
-        "events": list(events)}
+            bounds = r.lco.bounds.get(ref) if r.lco is not None else None
+            classification = r.classification.as_dict() if r.classification is not None else {}
+            damping = theory.get("critical_damping") or []
+            row = PointRow(
+                i, point.get("label", ""), point["airspeed"], point.get("setting_angle_deg"),
+                point["excitation"], status, r.motion, analysed=True,
+                dominant_frequency_hz=r.dominant_frequency,
+                critical_mode=_critical_mode(r, critical_f[i] if i < len(critical_f) else None),
+                lco_upper=None if bounds is None else bounds.upper,
+                lco_lower=None if bounds is None else bounds.lower,
+                classification=classification.get("label"), period=classification.get("period"),
+                means=r.means, forced=r.forced.as_dict() if r.forced is not None else None,
+                theory_frequency_hz=critical_f[i] if i < len(critical_f) else None,
+                theory_damping=damping[i] if i < len(damping) else None,
+                abort_message=aborts.get(i), zw_speed_m_s=zw.speed, zw_confidence=zw.confidence,
+                damping_speed_m_s=pred.prediction("damping extrapolation").speed,
+                envelope_speed_m_s=pred.prediction("envelope function").speed,
+                alarm="; ".join(pred.alarm),
+                psd_peaks_hz={c: peaks(r, c) for c in dict.fromkeys([ref, "tip_flap"])},
+                analysis_keys=offline.points[k])
+        rows.append(row)
+    run = dataclasses.replace(run, samples_recorded=int(data.stamps.size), grid_gaps=gaps,
+                              duplicates=duplicates, bag_messages=info["messages"],
+                              bag_topics={t: v["count"] for t, v in info["topics"].items()})
+    summary = RunSummary(
+        campaign.get("name"), campaign.get("description", ""), campaign.get("blade"),
+        platform.machine(), run, rows,
+        flutter_prediction=dict(offline.flutter[-1]) if offline.flutter else {},
+        live_vs_offline=parity,
+        theory={k: v for k, v in theory.items() if k not in ("frequency", "damping", "speeds")},
+        paper=dict(campaign.get("paper") or {}), events=[dict(e) for e in events])
     figures: list[tuple[str, str]] = []
     if plots:
-        figures = _plots(run_dir, campaign, data, offline, results, settings, theory, windows)
-    (run_dir / "summary.json").write_text(json.dumps(summary, indent=1, default=_jsonable) + "\n",
-                                          encoding="utf-8")
+        figures = _plots(run_dir, campaign, data, offline, settings, theory, windows)
+    (run_dir / "summary.json").write_text(
+        json.dumps(summary.as_json(), indent=1, default=_jsonable) + "\n", encoding="utf-8")
     (run_dir / "report.md").write_text(_markdown(summary, figures, settings), encoding="utf-8")
     return summary
 
 
-def _stop_time(bag: str | Path, points: Sequence[Mapping[str, Any]], fs: float
+def _stop_time(events: Sequence[StatusRecord], points: Sequence[Mapping[str, Any]], fs: float
                ) -> float | None:
     """When a ``rig_stop`` took effect [s] if that was before the programme's end (the
     programme's own stop comes at its end): the run was stopped early, by a signal or the
     runner's watchdog; from the rig's command log in the bag (``/blade/events``)."""
-    from blade_sim.interface import EVENTS, STOP_JOINT
-
     if not points or points[-1].get("start") is None:
         return None
     end = points[-1]["start"] + points[-1]["dwell"]
     applied = []
-    for _message, keys in read_statuses(bag, EVENTS):
+    for keys in (e.keys for e in events):
         if keys.get("command") == STOP_JOINT:
             try:
                 applied.append(int(keys["applied_ns"]) * 1e-9)
@@ -232,25 +215,25 @@ class _PointWindows:
     """The samples of an analysed point (from its start stamp and duration) in the run's data,
     whole or its last ``lco_window`` seconds (the part the point analysis used)."""
 
-    def __init__(self, data: Any, sample_rate: float, lco_window: float) -> None:
+    def __init__(self, data: Measurements, sample_rate: float, lco_window: float) -> None:
         self.data, self.fs = data, sample_rate
         self.last = int(lco_window * sample_rate)
         self.index = {round(float(s), 9): i for i, s in enumerate(data.stamps)}
 
-    def whole(self, r: Mapping[str, Any], channel: str) -> np.ndarray | None:
-        i0 = self.index.get(round(r["start_s"], 9))
+    def whole(self, r: PointResult, channel: str) -> np.ndarray | None:
+        i0 = self.index.get(round(r.start, 9))
         if i0 is None or channel not in self.data.channels:
             return None
-        return self.data.channel(channel)[i0:i0 + int(round(r["duration_s"] * self.fs)) + 1]
+        return self.data.channel(channel)[i0:i0 + int(round(r.duration * self.fs)) + 1]
 
-    def tail(self, r: Mapping[str, Any], channel: str) -> np.ndarray | None:
+    def tail(self, r: PointResult, channel: str) -> np.ndarray | None:
         x = self.whole(r, channel)
         return None if x is None else x[-min(x.size, self.last):]
 
 
-def _plots(run_dir: Path, campaign: Mapping[str, Any], data: Any, offline: Mapping[str, Any],
-           results: Sequence[Mapping[str, Any]], settings: PointSettings,
-           theory: Mapping[str, Any], windows: _PointWindows) -> list[tuple[str, str]]:
+def _plots(run_dir: Path, campaign: Mapping[str, Any], data: Measurements,
+           offline: OfflineAnalysis, settings: PointSettings, theory: Mapping[str, Any],
+           windows: _PointWindows) -> list[tuple[str, str]]:
     from blade_analysis import plots
 
     figures = []
@@ -259,17 +242,18 @@ def _plots(run_dir: Path, campaign: Mapping[str, Any], data: Any, offline: Mappi
     step = max(1, t.size // 20000)
     channels = {c: data.channel(c)[::step] for c in (ref, "tip_flap", "airspeed")
                 if c in data.channels}
-    marks = [r["start_s"] for r in results]
+    results = offline.results
+    marks = [r.start for r in results]
     figures.append(("time history", plots.plot_time_history(
         t[::step], channels, run_dir / "time_history.png", markers=marks,
         title=f"{campaign.get('name')}: the whole run").name))
-    monitor = offline.get("monitor")
-    if monitor is not None and monitor.modal_points:
+    monitor = offline.monitor
+    if monitor.modal_points:
         th = None
         if theory.get("speeds") is not None:
             th = (np.asarray(theory["speeds"]), np.asarray(theory["frequency"]),
                   np.asarray(theory["damping"]))
-        final = offline["summaries"][-1]
+        final = offline.summaries[-1]
         preds = {"Z-W": final.prediction("Zimmerman-Weissenburger").speed,
                  "damping": final.prediction("damping extrapolation").speed,
                  "envelope": final.prediction("envelope function").speed}
@@ -286,24 +270,24 @@ def _plots(run_dir: Path, campaign: Mapping[str, Any], data: Any, offline: Mappi
             continue
         tail = windows.tail(r, ref)
         assert tail is not None     # the whole window is there (x above)
-        sec = poincare_maxima(tail, windows.fs, min_distance=0.5 / r["dominant_frequency_hz"]
-                              if r["dominant_frequency_hz"] > 0 else 0.0)[:, 1]
-        bif.append((r["airspeed_m_s"], sec))
-        if r["motion"] in ("decaying", "quiet") and len(results) > 3:
+        sec = poincare_maxima(tail, windows.fs, min_distance=0.5 / r.dominant_frequency
+                              if r.dominant_frequency > 0 else 0.0)[:, 1]
+        bif.append((r.airspeed, sec))
+        if r.motion in ("decaying", "quiet") and len(results) > 3:
             continue
-        tag = f"point{r['index']:02d}"
-        figures.append((f"PSD, U = {r['airspeed_m_s']:g} m/s ({r['motion']})",
+        tag = f"point{r.index:02d}"
+        figures.append((f"PSD, U = {r.airspeed:g} m/s ({r.motion})",
                         plots.plot_psd_peaks({c: window[c][-tail.size:] for c in names[:3]
                                               if c in window},
                                              windows.fs, run_dir / f"{tag}_psd.png",
-                                             title=f"U = {r['airspeed_m_s']:g} m/s").name))
-        if r["motion"] not in ("decaying", "quiet"):
+                                             title=f"U = {r.airspeed:g} m/s").name))
+        if r.motion not in ("decaying", "quiet"):
             other = "tip_flap" if ref != "tip_flap" and "tip_flap" in window else None
-            figures.append((f"phase plane, U = {r['airspeed_m_s']:g} m/s", plots.plot_phase_plane(
+            figures.append((f"phase plane, U = {r.airspeed:g} m/s", plots.plot_phase_plane(
                 tail, windows.fs, run_dir / f"{tag}_phase.png", channel=ref,
                 other=None if other is None else window[other][-tail.size:],
-                other_channel=other or "", title=f"U = {r['airspeed_m_s']:g} m/s").name))
-            figures.append((f"Poincaré section, U = {r['airspeed_m_s']:g} m/s",
+                other_channel=other or "", title=f"U = {r.airspeed:g} m/s").name))
+            figures.append((f"Poincaré section, U = {r.airspeed:g} m/s",
                             plots.plot_poincare(sec, run_dir / f"{tag}_poincare.png",
                                                 channel=ref).name))
     if len(bif) > 1:
@@ -316,36 +300,36 @@ def _plots(run_dir: Path, campaign: Mapping[str, Any], data: Any, offline: Mappi
     return figures
 
 
-def _markdown(summary: Mapping[str, Any], figures: Sequence[tuple[str, str]],
+def _markdown(summary: RunSummary, figures: Sequence[tuple[str, str]],
               settings: PointSettings) -> str:
-    run = summary["run"]
+    run = summary.run
     ref = settings.reference
     scale = DEG if ref in ("tip_twist", "root_pitch", "tip_elastic_twist") else 1000.0
     unit = "deg" if scale == DEG else "mm"
-    lines = [f"# {summary['campaign']}", ""]
-    if summary.get("description"):
-        lines += [summary["description"], ""]
+    lines = [f"# {summary.campaign}", ""]
+    if summary.description:
+        lines += [summary.description, ""]
     lines += [
-        f"Blade: `{summary['blade']}`. Run: {run.get('mode', 'one process')}, "
-        f"{_fmt(run.get('simulated_time'), 1)} s simulated in {_fmt(run.get('wall_time'), 1)} s "
-        f"of wall time (real-time factor {_fmt(run.get('real_time_factor'), 2)}), "
-        f"{run.get('sample_rate', 1000):g} Hz.",
+        f"Blade: `{summary.blade}`. Run: {run.mode}, "
+        f"{_fmt(run.simulated_time, 1)} s simulated in {_fmt(run.wall_time, 1)} s "
+        f"of wall time (real-time factor {_fmt(run.real_time_factor, 2)}), "
+        f"{run.sample_rate:g} Hz.",
         "",
     ]
-    pace = run.get("pace") or {}
+    pace = run.pace or {}
     if pace.get("requested"):
         held = pace.get("held")
         lines += [f"Pace: asked {pace['requested']:g}× real time, held "
                   f"{_fmt(pace.get('achieved'), 2)}× by the simulator, at worst "
                   f"{_fmt(pace.get('worst_lag_s'), 2)} s of simulated time behind it"
                   + ("" if held is None else " (held)" if held else " (**not held**)")
-                  + ("" if run.get("late_commands") is None
-                     else f"; {run['late_commands']} late commands") + ".", ""]
-    if run.get("stop_reason") and not run.get("interrupted"):
-        lines += [f"**Stopped early** ({run.get('stopped_by')}): {run['stop_reason']}"
-                  + (" — this campaign's expected end." if run.get("stop_expected") else "."),
+                  + ("" if run.late_commands is None
+                     else f"; {run.late_commands} late commands") + ".", ""]
+    if run.stop_reason and not run.interrupted:
+        lines += [f"**Stopped early** ({run.stopped_by}): {run.stop_reason}"
+                  + (" — this campaign's expected end." if run.stop_expected else "."),
                   ""]
-    stop = run.get("interrupted")
+    stop = run.interrupted
     if stop:
         point = stop.get("point")
         lines += [f"**Interrupted** by {stop.get('signal')} at point "
@@ -362,20 +346,20 @@ def _markdown(summary: Mapping[str, Any], figures: Sequence[tuple[str, str]],
         f"theory f, ζ | LC_u [{unit}] | LC_l [{unit}] | class | Z-W V_F [m/s] |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for r in summary["points"]:
-        crit = r.get("critical_mode") or {}
-        cls = r.get("classification") or "—"
-        if cls == "periodic" and r.get("period"):
-            cls = f"period-{r['period']}"
+    for r in summary.points:
+        crit = r.critical_mode or {}
+        cls = r.classification or "—"
+        if cls == "periodic" and r.period:
+            cls = f"period-{r.period}"
         lines.append(
-            f"| {r['point'] + 1} | {r['airspeed_m_s']:g} | {r['excitation']} | {r['status']} | "
-            f"{r.get('motion') or '—'} | {_fmt(r.get('dominant_frequency_hz'), 2)} | "
+            f"| {r.point + 1} | {r.airspeed_m_s:g} | {r.excitation} | {r.status} | "
+            f"{r.motion or '—'} | {_fmt(r.dominant_frequency_hz, 2)} | "
             f"{_fmt(crit.get('frequency_hz'), 2)} | {_fmt(crit.get('damping_ratio'), 4)} | "
-            + (f"{_fmt(r.get('theory_frequency_hz'), 2)}, {_fmt(r.get('theory_damping'), 4)} | "
-               if r.get("theory_frequency_hz") is not None else "— | ")
-            + f"{_fmt(r.get('lco_upper'), 3, scale)} | {_fmt(r.get('lco_lower'), 3, scale)} | "
-            f"{cls} | {_fmt(r.get('zw_speed_m_s'), 2)} |")
-    pred = summary.get("flutter_prediction") or {}
+            + (f"{_fmt(r.theory_frequency_hz, 2)}, {_fmt(r.theory_damping, 4)} | "
+               if r.theory_frequency_hz is not None else "— | ")
+            + f"{_fmt(r.lco_upper, 3, scale)} | {_fmt(r.lco_lower, 3, scale)} | "
+            f"{cls} | {_fmt(r.zw_speed_m_s, 2)} |")
+    pred = summary.flutter_prediction
     if pred:
         lines += ["", "## Flutter-speed prediction (after the last point)", "",
                   "| method | V_F [m/s] | ± [m/s] | confidence | note |", "|---|---|---|---|---|"]
@@ -391,44 +375,44 @@ def _markdown(summary: Mapping[str, Any], figures: Sequence[tuple[str, str]],
         lines += ["", "## Against the paper and the theory", "",
                   "| quantity | this run | theory (this model) | paper, theory | paper, test |",
                   "|---|---|---|---|---|"] + comparison
-    statics = [r for r in summary["points"] if r.get("means")]
-    theory_statics = summary["theory"].get("statics")
+    statics = [r for r in summary.points if r.means]
+    theory_statics = summary.theory.get("statics")
     if theory_statics:
         lines += ["", "## Static deflections (mean over the end of each point)", "",
                   "| # | U [m/s] | θ₀ [deg] | w_t [mm] | theory | v_t [mm] | theory | "
                   "φ_te [deg] | theory |", "|---|---|---|---|---|---|---|---|---|"]
         for r in statics:
-            th = theory_statics[r["point"]] if r["point"] < len(theory_statics) else {}
-            m = r["means"]
+            th = theory_statics[r.point] if r.point < len(theory_statics) else {}
+            m = r.means
             lines.append(
-                f"| {r['point'] + 1} | {r['airspeed_m_s']:g} | {_fmt(r.get('setting_angle_deg'), 1)} | "
+                f"| {r.point + 1} | {r.airspeed_m_s:g} | {_fmt(r.setting_angle_deg, 1)} | "
                 f"{_fmt(m.get('tip_flap'), 2, 1000)} | {_fmt(th.get('tip_flap'), 2, 1000)} | "
                 f"{_fmt(m.get('tip_lag'), 2, 1000)} | {_fmt(th.get('tip_lag'), 2, 1000)} | "
                 f"{_fmt(m.get('tip_elastic_twist'), 3, DEG)} | "
                 f"{_fmt(th.get('tip_elastic_twist'), 3, DEG)} |")
-    par = summary["live_vs_offline"]
+    par = summary.live_vs_offline
     lines += [
         "", "## Live against offline", "",
         f"The bag was re-analysed offline with the analyzer's code. Points: "
-        f"{par['points_offline']} offline, {par['points_live']} live; "
+        f"{par.points_offline} offline, {par.points_live} live; "
         + ("**every key of every point and of every flutter prediction is identical.**"
-           if par["points_identical"] and par["flutter_identical"]
-           else f"**they differ** (points identical: {par['points_identical']}, predictions "
-                f"identical: {par['flutter_identical']}, differing points: "
-                f"{par['differing_points']})."),
+           if par.identical
+           else f"**they differ** (points identical: {par.points_identical}, predictions "
+                f"identical: {par.flutter_identical}, differing points: "
+                f"{par.differing_points})."),
         "", "## Recording", "",
-        f"{run['samples_recorded']} measurement samples recorded"
-        + (f" of {run['samples_published']} published" if run.get("samples_published") else "")
-        + f"; {run['grid_gaps']} gaps and {run['duplicates']} duplicates in the sample grid; "
-        f"{run['bag_messages']} messages in the bag (`bag/`)."
-        + ("" if run.get("late_commands") is None else
-           f" Commands applied after their stamp (late): {run['late_commands']}.")
+        f"{run.samples_recorded} measurement samples recorded"
+        + (f" of {run.samples_published} published" if run.samples_published else "")
+        + f"; {run.grid_gaps} gaps and {run.duplicates} duplicates in the sample grid; "
+        f"{run.bag_messages} messages in the bag (`bag/`)."
+        + ("" if run.late_commands is None else
+           f" Commands applied after their stamp (late): {run.late_commands}.")
         + " `blade-tunnel bag rerun bag` re-simulates the run from the bag and compares it.", "",
         "| topic | messages |", "|---|---|"]
-    lines += [f"| `{t}` | {n} |" for t, n in sorted(run["bag_topics"].items())]
-    if summary["events"]:
+    lines += [f"| `{t}` | {n} |" for t, n in sorted(run.bag_topics.items())]
+    if summary.events:
         lines += ["", "## Test log: safety events", ""]
-        for e in summary["events"]:
+        for e in summary.events:
             point = e.get("point", "")
             lines.append(f"* t = {e.get('time', '?')} s, point "
                          f"{int(point) + 1 if point else '?'}: {e.get('message', '')} "
@@ -440,22 +424,22 @@ def _markdown(summary: Mapping[str, Any], figures: Sequence[tuple[str, str]],
     return "\n".join(lines) + "\n"
 
 
-def _comparison(summary: Mapping[str, Any]) -> list[str]:
-    paper = summary.get("paper") or {}
-    theory = summary.get("theory") or {}
-    pred = summary.get("flutter_prediction") or {}
+def _comparison(summary: RunSummary) -> list[str]:
+    paper = summary.paper
+    theory = summary.theory
+    pred = summary.flutter_prediction
     rows = []
     if "theory_flutter_speed" in paper or theory.get("flutter_speed"):
         zw = pred.get("zw.speed_m_s") or "—"
-        aborted = [r["airspeed_m_s"] for r in summary["points"]
-                   if str(r["status"]).startswith("aborted")]
+        aborted = [r.airspeed_m_s for r in summary.points
+                   if str(r.status).startswith("aborted")]
         rows.append(f"| flutter speed [m/s] | Z-W {zw}; first abort at "
                     f"{aborted[0] if aborted else '—'} | {_fmt(theory.get('flutter_speed'), 2)} | "
                     f"{paper.get('theory_flutter_speed', '—')} | {paper.get('test_flutter_speed', '—')} |")
     if "theory_flutter_frequency" in paper or theory.get("flutter_frequency"):
-        growing = [r for r in summary["points"] if r.get("motion") == "growing"]
-        ours = (f"{growing[0]['dominant_frequency_hz']:.2f} (growth at "
-                f"{growing[0]['airspeed_m_s']:g} m/s)" if growing else "—")
+        growing = [r for r in summary.points if r.motion == "growing"]
+        ours = (f"{growing[0].dominant_frequency_hz:.2f} (growth at "
+                f"{growing[0].airspeed_m_s:g} m/s)" if growing else "—")
         rows.append(f"| flutter frequency [Hz] | {ours} | {_fmt(theory.get('flutter_frequency'), 2)} | "
                     f"{paper.get('theory_flutter_frequency', '—')} | "
                     f"{paper.get('test_flutter_frequency', '—')} |")
@@ -470,26 +454,26 @@ def _comparison(summary: Mapping[str, Any]) -> list[str]:
     return rows
 
 
-def _ours(summary: Mapping[str, Any], rule: str) -> str:
+def _ours(summary: RunSummary, rule: str) -> str:
     """A this-run value for the comparison table: 'lco_onset', 'lco_frequency', 'psd_peaks'."""
-    points = [r for r in summary["points"] if r.get("motion")]
+    points = [r for r in summary.points if r.motion]
     if rule == "lco_onset":   # the lowest airspeed whose motion is sustained (not dying out)
-        lco = [r["airspeed_m_s"] for r in points if r["motion"] not in ("decaying", "quiet")]
+        lco = [r.airspeed_m_s for r in points if r.motion not in ("decaying", "quiet")]
         if not lco:
             return "no LCO"
         first = min(lco)
-        kind = next(r["motion"] for r in points if r["airspeed_m_s"] == first)
+        kind = next(r.motion for r in points if r.airspeed_m_s == first)
         return f"{first:g} m/s ({kind})"
     if rule == "lco_frequency":
-        f = [r["dominant_frequency_hz"] for r in points if str(r["motion"]).startswith("lco")]
+        f = [r.dominant_frequency_hz for r in points if str(r.motion).startswith("lco")]
         return ", ".join(f"{x:.2f} Hz" for x in f) or "—"
     if rule == "motions":
-        return "; ".join(f"{r['airspeed_m_s']:g} m/s: {r['motion']}" for r in points)
+        return "; ".join(f"{r.airspeed_m_s:g} m/s: {r.motion}" for r in points)
     if rule.startswith("psd_peaks"):
         channel = rule.partition(":")[2] or None
         out = []
         for r in points:
-            peaks = r.get("psd_peaks_hz", {})
+            peaks = r.psd_peaks_hz
             values: list[float] | None = peaks.get(channel) if channel else next(iter(peaks.values()), [])
             out.append(", ".join(f"{f:.2f}" for f in (values or [])) + " Hz")
         return "; ".join(out) or "—"

@@ -3,7 +3,7 @@ as bytes), laid out by job as rosbags' own ``rosbag2/`` package is:
 
 * :mod:`.writer` — :class:`BagWriter`;
 * :mod:`.reader` — :func:`bag_info`, :func:`read_measurements`, :func:`iter_measurements`, the
-  status records and the programme marks;
+  status records and the programme marks, :func:`read_recording` (all of it in one pass);
 * :mod:`.recover` — :func:`recover` a killed recording, :func:`check_chunks`;
 * :mod:`.schema` — the type store, topic names, QoS records and the JointState encoder;
 * :mod:`.errors` — :class:`BagError`.
@@ -12,9 +12,9 @@ The offline analysis of a bag is :mod:`blade_analysis.offline`, beside the strea
 """
 
 from .errors import BagError
-from .reader import (Measurements, StatusRecord, bag_info, iter_measurements, iter_messages,
-                     read_error, read_measurements, read_programme_marks, read_status_records,
-                     read_statuses)
+from .reader import (Measurements, Recording, StatusRecord, bag_info, iter_measurements,
+                     iter_messages, programme_marks, read_error, read_measurements,
+                     read_programme_marks, read_recording, read_status_records, read_statuses)
 from .recover import DamagedChunk, check_chunks, recover
 from .schema import (BLOCKS_TOPIC, FLOAT64_MULTI_ARRAY, JOINT_STATE, JOINT_STATE_TYPE,
                      MEASUREMENTS_TOPIC, PROGRAMME_TOPIC, TYPESTORE, JointStateEncoder,
@@ -23,7 +23,7 @@ from .writer import BagWriter
 
 __all__ = ["BLOCKS_TOPIC", "FLOAT64_MULTI_ARRAY", "JOINT_STATE", "JOINT_STATE_TYPE",
            "MEASUREMENTS_TOPIC", "PROGRAMME_TOPIC", "TYPESTORE", "BagError", "BagWriter",
-           "DamagedChunk", "JointStateEncoder", "Measurements", "StatusRecord", "absolute_topic",
+           "DamagedChunk", "JointStateEncoder", "Measurements", "Recording", "StatusRecord", "absolute_topic",
            "bag_info", "check_chunks", "iter_measurements", "iter_messages", "qos_from_profile",
-           "qos_record", "read_error", "read_measurements", "read_programme_marks",
-           "read_status_records", "read_statuses", "recover", "topic_connections"]
+           "programme_marks", "qos_record", "read_error", "read_measurements",
+           "read_programme_marks", "read_recording", "read_status_records", "read_statuses", "recover", "topic_connections"]

@@ -4,7 +4,7 @@ topic or the blocks), the status records and the programme marks."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -59,6 +59,59 @@ class Measurements:
         return self.values[:, self.channels.index(name)]
 
 
+def _measurement_source(path: str | Path, reader: Reader, topic: str) -> tuple[list, bool]:
+    """The connections the samples of ``topic`` are read from, and whether they are blocks: a
+    bag recorded from ``/blade/measurement_blocks`` is read from the blocks (they hold the same
+    samples, and read faster than the per-sample messages a recorder expands them into)."""
+    conns = topic_connections(reader, topic)
+    blocks = topic_connections(reader, BLOCKS_TOPIC)
+    if topic == MEASUREMENTS_TOPIC and blocks:
+        wrong = [c.msgtype for c in blocks if c.msgtype != FLOAT64_MULTI_ARRAY]
+        if wrong:
+            raise BagError(f"{path}: {BLOCKS_TOPIC} has type {wrong[0]}, "
+                           f"expected {FLOAT64_MULTI_ARRAY}")
+        return blocks, True
+    if not conns:
+        raise BagError(f"{path} has no {topic} topic")
+    wrong = [c.msgtype for c in conns if c.msgtype != JOINT_STATE]
+    if wrong:
+        raise BagError(f"{path}: {topic} has type {wrong[0]}, expected {JOINT_STATE}")
+    return conns, False
+
+
+class _SampleDecoder:
+    """The samples of one measurement message (a block or a JointState), as the live analyzer
+    takes them: what it would drop (invalid stamps or values) is skipped."""
+
+    def __init__(self, path: str | Path, blocks: bool) -> None:
+        self.path, self.blocks = path, blocks
+        self.names: list[str] = []
+
+    def samples(self, conn: Any, raw: bytes) -> Iterator[tuple[float, list[str], np.ndarray]]:
+        if self.blocks:
+            try:
+                names, rows = block_rows(TYPESTORE.deserialize_cdr(raw, conn.msgtype))
+            except ValueError as exc:
+                raise BagError(f"{self.path}: a malformed measurement block: {exc}") from exc
+            try:
+                check_samples(names, rows)
+            except ValueError:
+                return
+            for row in rows:
+                yield float(row[0]), names, row[1:]
+            return
+        msg: Any = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
+        if len(msg.name) != len(self.names) or list(msg.name) != self.names:
+            self.names = list(msg.name)
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        values = np.asarray(msg.position, dtype=float)
+        try:
+            check_samples(self.names, np.concatenate([[stamp], values])[None, :])
+        except ValueError:
+            return
+        yield stamp, self.names, values
+
+
 def iter_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC
                       ) -> Iterator[tuple[float, list[str], np.ndarray]]:
     """Stream (stamp [s], channel names, values) of every measurement sample, in bag order.
@@ -74,54 +127,18 @@ def iter_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC
     """
     try:
         with Reader(Path(path)) as reader:
-            conns = topic_connections(reader, topic)
-            blocks = topic_connections(reader, BLOCKS_TOPIC)
-            if topic == MEASUREMENTS_TOPIC and blocks:
-                # the blocks hold the same samples (a recorder expands them into per-sample
-                # messages for the viewers); they read faster
-                yield from _iter_blocks(path, reader, blocks)
-                return
-            if not conns:
-                raise BagError(f"{path} has no {topic} topic")
-            wrong = [c.msgtype for c in conns if c.msgtype != JOINT_STATE]
-            if wrong:
-                raise BagError(f"{path}: {topic} has type {wrong[0]}, expected {JOINT_STATE}")
-            names: list[str] = []
+            conns, blocks = _measurement_source(path, reader, topic)
+            decoder = _SampleDecoder(path, blocks)
             for conn, _t, raw in reader.messages(connections=conns):
-                msg: Any = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
-                if len(msg.name) != len(names) or list(msg.name) != names:
-                    names = list(msg.name)
-                stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-                values = np.asarray(msg.position, dtype=float)
-                try:     # what the live analyzer drops, the offline analysis skips
-                    check_samples(names, np.concatenate([[stamp], values])[None, :])
-                except ValueError:
-                    continue
-                yield stamp, names, values
+                yield from decoder.samples(conn, raw)
     except BagError:
         raise
     except Exception as exc:
         raise read_error(path, topic, exc) from exc
 
 
-def _iter_blocks(path: str | Path, reader: Reader, conns: list
-                 ) -> Iterator[tuple[float, list[str], np.ndarray]]:
-    """The rows of ``/blade/measurement_blocks`` (std_msgs/Float64MultiArray), one by one."""
-    wrong = [c.msgtype for c in conns if c.msgtype != FLOAT64_MULTI_ARRAY]
-    if wrong:
-        raise BagError(f"{path}: {BLOCKS_TOPIC} has type {wrong[0]}, "
-                       f"expected {FLOAT64_MULTI_ARRAY}")
-    for conn, _t, raw in reader.messages(connections=conns):
-        try:
-            names, rows = block_rows(TYPESTORE.deserialize_cdr(raw, conn.msgtype))
-        except ValueError as exc:
-            raise BagError(f"{path}: a malformed measurement block: {exc}") from exc
-        try:     # what the live analyzer drops, the offline analysis skips
-            check_samples(names, rows)
-        except ValueError:
-            continue
-        for row in rows:
-            yield float(row[0]), names, row[1:]
+def _measurements(stamps: list[float], names: list[str], rows: list[np.ndarray]) -> Measurements:
+    return Measurements(np.asarray(stamps), names, np.vstack(rows) if rows else np.zeros((0, 0)))
 
 
 def read_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC) -> Measurements:
@@ -132,7 +149,7 @@ def read_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC) -> Meas
         names = sample_names
         stamps.append(stamp)
         rows.append(values)
-    return Measurements(np.asarray(stamps), names, np.vstack(rows) if rows else np.zeros((0, 0)))
+    return _measurements(stamps, names, rows)
 
 
 @dataclass(frozen=True)
@@ -146,6 +163,12 @@ class StatusRecord:
     keys: dict[str, str]
 
 
+def _status_records(msg: Any) -> list[StatusRecord]:
+    stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+    return [StatusRecord(stamp, st.name, st.message, {kv.key: kv.value for kv in st.values})
+            for st in msg.status]
+
+
 def read_status_records(path: str | Path, topic: str) -> list[StatusRecord]:
     """Every DiagnosticStatus recorded on ``topic`` (a DiagnosticArray topic), in bag order;
     empty if the bag has no such topic."""
@@ -156,10 +179,7 @@ def read_status_records(path: str | Path, topic: str) -> list[StatusRecord]:
             if not conns:           # (an empty list would make rosbags read every topic)
                 return out
             for conn, _t, raw in reader.messages(connections=conns):
-                msg: Any = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
-                stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
-                out += [StatusRecord(stamp, st.name, st.message,
-                                     {kv.key: kv.value for kv in st.values}) for st in msg.status]
+                out += _status_records(TYPESTORE.deserialize_cdr(raw, conn.msgtype))
     except Exception as exc:
         raise read_error(path, topic, exc) from exc
     return out
@@ -188,15 +208,61 @@ def read_programme_marks(path: str | Path, topic: str = PROGRAMME_TOPIC
                          ) -> list[tuple[float, int | None]]:
     """(time, point index) of every valid programme status in the bag (empty without a
     programme); malformed ones are skipped, as the live analyzer drops them."""
+    return programme_marks(read_status_records(path, topic))
+
+
+def programme_marks(records: Iterable[StatusRecord]) -> list[tuple[float, int | None]]:
+    """(time, point index) of the valid programme marks among recorded programme statuses."""
     marks = []
-    for message, keys in read_statuses(path, topic):
+    for record in records:
         try:
-            item = decode_programme_keys(keys, message)
+            item = decode_programme_keys(record.keys, record.message)
         except ValueError:
             continue
         if isinstance(item, ProgrammeMark):
             marks.append((item.time, item.index))
     return marks
+
+
+@dataclass
+class Recording:
+    """A bag read in one pass: its measurement samples and the statuses of some topics."""
+
+    measurements: Measurements
+    statuses: dict[str, list[StatusRecord]]
+
+
+def read_recording(path: str | Path, status_topics: Sequence[str]) -> Recording:
+    """The measurement samples (as :func:`read_measurements`) and every status recorded on
+    ``status_topics`` (as :func:`read_status_records`, a topic absent from the bag giving none),
+    in one pass over the bag."""
+    try:
+        with Reader(Path(path)) as reader:
+            conns, blocks = _measurement_source(path, reader, MEASUREMENTS_TOPIC)
+            decoder = _SampleDecoder(path, blocks)
+            status_of: dict[int, str] = {}
+            for topic in status_topics:
+                for conn in topic_connections(reader, topic):
+                    status_of[conn.id] = topic
+            status_conns = [c for c in reader.connections if c.id in status_of]
+            statuses: dict[str, list[StatusRecord]] = {t: [] for t in status_topics}
+            stamps: list[float] = []
+            rows: list[np.ndarray] = []
+            names: list[str] = []
+            for conn, _t, raw in reader.messages(connections=[*conns, *status_conns]):
+                topic = status_of.get(conn.id)
+                if topic is not None:
+                    statuses[topic] += _status_records(TYPESTORE.deserialize_cdr(raw, conn.msgtype))
+                    continue
+                for stamp, sample_names, values in decoder.samples(conn, raw):
+                    names = sample_names
+                    stamps.append(stamp)
+                    rows.append(values)
+    except BagError:
+        raise
+    except Exception as exc:
+        raise read_error(path, MEASUREMENTS_TOPIC, exc) from exc
+    return Recording(_measurements(stamps, names, rows), statuses)
 
 
 def read_error(path: str | Path, topic: str, exc: Exception) -> BagError:

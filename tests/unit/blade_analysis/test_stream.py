@@ -12,8 +12,9 @@ import sys
 import numpy as np
 import pytest
 
-from blade_analysis.offline import analyze_bag
-from blade_analysis.bag import BagWriter, JointStateEncoder, iter_measurements, qos_record
+from blade_analysis.bag import (BagWriter, JointStateEncoder, iter_measurements, qos_record,
+                                read_measurements, read_programme_marks)
+from blade_analysis.offline import analyze_bag, analyze_offline
 from blade_analysis.points import FlutterSummary, PointSettings
 from blade_analysis.stream import StreamAnalyzer, StreamSettings
 from blade_sim.integrate import simulate
@@ -58,14 +59,21 @@ def test_the_stream_analyzer_fed_by_hand_gives_the_bag_analysis(pluck_bag):
         updates += step.update is not None
         results += [stream.analyze(p)[0] for p in step.points]
     results += [stream.analyze(p)[0] for p in stream.close()]
-    offline = analyze_bag(bag, channels=NAMES[:4], sample_rate=RATE, reference="tip_flap",
-                          modal_method="era", keep_monitor=True)
-    assert [r.as_dict() for r in results] == offline["point_results"]
-    assert updates == len(offline["updates"]) > 0
+    offline = analyze_offline(bag, channels=NAMES[:4], sample_rate=RATE, reference="tip_flap",
+                              modal_method="era")
+    assert [r.as_dict() for r in results] == [r.as_dict() for r in offline.results]
+    assert updates == len(offline.updates) > 0
     assert len(results) == 2 and all(r.motion == "decaying" for r in results)
     assert all(m.method == "era" for r in results for m in r.modes)
-    assert isinstance(offline["summaries"][-1], FlutterSummary)
-    assert stream.summary == offline["summaries"][-1]
+    assert isinstance(offline.summaries[-1], FlutterSummary)
+    assert stream.summary == offline.summaries[-1]
+    # the same from samples read once into memory (the run report's way)
+    again = analyze_offline(bag, channels=NAMES[:4], sample_rate=RATE, reference="tip_flap",
+                            modal_method="era", samples=read_measurements(bag),
+                            marks=read_programme_marks(bag))
+    assert again.as_report() == offline.as_report()
+    assert again.as_report() == analyze_bag(bag, channels=NAMES[:4], sample_rate=RATE,
+                                            reference="tip_flap", modal_method="era")
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
