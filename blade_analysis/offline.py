@@ -11,10 +11,10 @@ from pathlib import Path
 from typing import Any
 
 from .bag import BagError, Measurements, check_chunks, iter_measurements, read_programme_marks
-from .points import (FlutterMonitor, FlutterSummary, PointResult, PointSettings, TestPoint,
-                     point_keys, prediction_keys)
+from .points import FlutterMonitor, FlutterSummary, PointResult, PointSettings, TestPoint
 from .rolling import format_metrics
 from .stream import StreamAnalyzer, StreamSettings
+from .wire import point_keys, prediction_keys
 
 __all__ = ["OfflineAnalysis", "analyze_bag", "analyze_offline", "write_report"]
 

@@ -33,8 +33,7 @@ from numpy.typing import NDArray
 from . import classify, forced, lco, modal, prediction, spectra, tracking
 
 __all__ = ["PointSettings", "TestPoint", "PointResult", "PointSegmenter", "analyze_point",
-           "FlutterMonitor", "FlutterSummary", "analyze_and_predict", "point_keys",
-           "prediction_keys"]
+           "FlutterMonitor", "FlutterSummary", "analyze_and_predict"]
 
 FloatArray = NDArray[np.float64]
 
@@ -609,74 +608,6 @@ class FlutterSummary:
                 "alarm": list(self.alarm), "critical_track": self.critical_track,
                 "partner_track": self.partner_track,
                 "current_airspeed_m_s": self.current_airspeed}
-
-
-def _g(value: float | None, digits: int = 9) -> str:
-    return "" if value is None else f"{value:.{digits}g}"
-
-
-def point_keys(result: PointResult) -> dict[str, str]:
-    """The key/value strings of a point's status on ``/analysis/points`` (live and offline).
-
-    Keys: msg_docs/topics/analysis_points.md. Modes are listed as ``mode<i>_*`` (i = 1, 2, …
-    by frequency); LCO bounds per channel as ``lco_upper.<channel>`` / ``lco_lower.<channel>``.
-    """
-    keys = {"index": str(result.index), "airspeed_m_s": _g(result.airspeed),
-            "start_s": _g(result.start), "duration_s": _g(result.duration),
-            "motion": result.motion, "state": result.growth.state,
-            "growth_rate_per_s": _g(result.growth.rate, 6),
-            "dominant_frequency_hz": _g(result.dominant_frequency, 6),
-            "spectral_flatness": _g(result.flatness, 4), "modes": str(len(result.modes)),
-            "programme_point": "" if result.programme_point is None
-            else str(result.programme_point)}
-    if result.missing_samples:
-        keys["missing_samples"] = str(result.missing_samples)
-    for c, v in result.means.items():
-        keys[f"mean.{c}"] = _g(v)
-    for i, m in enumerate(result.modes, 1):
-        keys[f"mode{i}_frequency_hz"] = _g(m.frequency, 6)
-        keys[f"mode{i}_frequency_std_hz"] = _g(m.frequency_std, 3)
-        keys[f"mode{i}_damping_ratio"] = _g(m.damping_ratio, 5)
-        keys[f"mode{i}_damping_std"] = _g(m.damping_std, 3)
-    if result.envelope_margin is not None:
-        keys["envelope_margin_per_s"] = _g(result.envelope_margin, 6)
-    if result.lco is not None:
-        keys["lco_frequency_hz"] = _g(result.lco.frequency, 6)
-        for c, b in result.lco.bounds.items():
-            keys[f"lco_upper.{c}"] = _g(b.upper)
-            keys[f"lco_lower.{c}"] = _g(b.lower)
-            keys[f"lco_amplitude_cv.{c}"] = _g(b.amplitude_cv, 3)
-        for c, ph in result.lco.phase_deg.items():
-            if c != result.lco.reference:
-                keys[f"phase_deg.{c}"] = _g(ph, 4)
-    if result.classification is not None:
-        keys["classification"] = result.classification.description
-        if result.classification.k_statistic is not None:
-            keys["zero_one_k"] = _g(result.classification.k_statistic, 3)
-    if result.forced is not None:
-        keys["forced_frequency_hz"] = _g(result.forced.frequency, 6)
-        keys["forced_gain"] = _g(result.forced.gain, 6)
-        keys["forced_phase_deg"] = _g(result.forced.phase_deg, 4)
-    return keys
-
-
-def prediction_keys(summary: FlutterSummary) -> dict[str, str]:
-    """The key/value strings of ``/analysis/flutter`` for a :class:`FlutterSummary` (live and
-    offline)."""
-    keys = {"points": str(summary.points),
-            "current_airspeed_m_s": _g(summary.current_airspeed),
-            "critical_track": "" if summary.critical_track is None
-            else str(summary.critical_track),
-            "alarm": "; ".join(summary.alarm)}
-    slug = {"damping extrapolation": "damping", "Zimmerman-Weissenburger": "zw",
-            "envelope function": "envelope"}
-    for p in summary.predictions:
-        s = slug[p.method]
-        keys[f"{s}.speed_m_s"] = _g(p.speed, 6)
-        keys[f"{s}.speed_std_m_s"] = _g(p.speed_std, 3)
-        keys[f"{s}.confidence"] = p.confidence
-        keys[f"{s}.message"] = p.message
-    return keys
 
 
 def analyze_and_predict(point: TestPoint, settings: PointSettings,

@@ -16,7 +16,7 @@ same numbers live and offline by construction, not by keeping copies in step:
   and hands the result back with :meth:`StreamAnalyzer.record`).
 
 Results are typed (dataclasses); the key/value strings of the ROS topics are made from them at
-the edge (:func:`~blade_analysis.points.point_keys`, :func:`~blade_analysis.points.
+the edge (:func:`~blade_analysis.wire.point_keys`, :func:`~blade_analysis.wire.
 prediction_keys`, :func:`~blade_analysis.rolling.format_metrics`).
 """
 

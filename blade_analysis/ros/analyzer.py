@@ -45,9 +45,10 @@ from blade_sim.ros import interfaces as itf
 from blade_sim.threads import BLAS_THREAD_VARIABLES, one_thread_in_children
 
 from ..points import (FlutterSummary, PointResult, PointSettings, TestPoint,
-                      analyze_and_predict, point_keys, prediction_keys)
+                      analyze_and_predict)
 from ..rolling import format_metrics
 from ..stream import MetricsUpdate, StreamAnalyzer, StreamSettings
+from ..wire import flutter_message, point_message
 
 __all__ = ["AnalyzerNode", "STREAM_END", "main"]
 
@@ -413,34 +414,12 @@ class AnalyzerNode(Node):
 
     def _publish_point(self, result: PointResult, summary: FlutterSummary, stamp: float
                        ) -> None:
-        status = DiagnosticStatus(level=DiagnosticStatus.WARN if result.motion == "growing"
-                                  else DiagnosticStatus.OK,
-                                  name=f"blade_analysis: point {result.index}",
-                                  hardware_id="analyzer",
-                                  message=f"U = {result.airspeed:g} m/s: {result.motion}")
-        status.values = [KeyValue(key=k, value=v) for k, v in point_keys(result).items()]
-        array = DiagnosticArray()
-        itf.seconds_to_stamp(stamp, array.header.stamp)
-        array.header.frame_id = itf.FRAME_ID
-        array.status.append(status)
-        self.pub_points.publish(array)
-        keys = prediction_keys(summary)
-        flutter = DiagnosticStatus(level=DiagnosticStatus.ERROR if summary.alarm
-                                   else DiagnosticStatus.OK,
-                                   name="blade_analysis: flutter prediction",
-                                   hardware_id="analyzer",
-                                   message=("ALARM: " + keys["alarm"]) if summary.alarm else
-                                   f"{summary.points} modal points")
-        flutter.values = [KeyValue(key=k, value=v) for k, v in keys.items()]
-        array = DiagnosticArray()
-        itf.seconds_to_stamp(stamp, array.header.stamp)
-        array.header.frame_id = itf.FRAME_ID
-        array.status.append(flutter)
-        self.pub_flutter.publish(array)
+        self.pub_points.publish(point_message(result, stamp))
+        self.pub_flutter.publish(flutter_message(summary, stamp))
         self.points_published += 1
         if summary.alarm:
             self.get_logger().warning(f"flutter alarm at U = {result.airspeed:g} m/s: "
-                                      f"{keys['alarm']}")
+                                      f"{'; '.join(summary.alarm)}")
 
     def release(self) -> None:
         """End the analysis worker (the points queued are dropped); idempotent."""
@@ -453,7 +432,6 @@ class AnalyzerNode(Node):
     def destroy_node(self) -> None:
         self.release()
         super().destroy_node()
-
 
     def _publish(self, update: MetricsUpdate) -> None:
         stamp, metrics, freq, psds = update.stamp, update.metrics, update.frequency, update.psds

@@ -41,6 +41,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 
+from blade_analysis.wire import decode_flutter_status, decode_point_status
 from blade_sim.rig import Command
 from blade_sim.ros import interfaces as itf
 
@@ -176,31 +177,29 @@ class CampaignMonitor(Node):
             keys = _keys(status)
             self.points.append(keys)
             try:
-                modes = int(keys.get("modes", "0") or 0)
+                point = decode_point_status(status)
+            except ValueError:
                 detail = ""
-                if modes:
-                    detail = ", modes (Hz/ζ) " + "  ".join(
-                        f"{float(keys[f'mode{i}_frequency_hz']):.2f}/"
-                        f"{float(keys[f'mode{i}_damping_ratio']):.3f}"
-                        for i in range(1, modes + 1))
-                elif keys.get("lco_frequency_hz"):
-                    detail = f", {float(keys['lco_frequency_hz']):.2f} Hz"
-            except (KeyError, ValueError):
-                detail = ""
+            else:
+                detail = (", modes (Hz/ζ) " + "  ".join(f"{f:.2f}/{zeta:.3f}"
+                                                        for f, zeta in point.modes)
+                          if point.modes else f", {point.lco_frequency:.2f} Hz"
+                          if point.lco_frequency is not None else "")
             self.echo(f"[{self._when()}]   analysed U = {keys.get('airspeed_m_s')} m/s: "
                       f"{keys.get('motion')}{detail}")
 
     def _on_flutter(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
             self.flutter = _keys(status)
-            zw = self.flutter.get("zw.speed_m_s")
-            if zw:
-                alarm = f"  ALARM: {self.flutter['alarm']}" if self.flutter.get("alarm") else ""
-                try:
-                    self.echo(f"[{self._when()}]   flutter prediction (Z-W): {float(zw):.2f} m/s "
-                              f"({self.flutter.get('zw.confidence')}){alarm}")
-                except ValueError:
-                    pass
+            try:
+                report = decode_flutter_status(status)
+            except ValueError:
+                continue
+            zw = report.zimmerman_weissenburger
+            if zw is not None:
+                alarm = f"  ALARM: {report.alarm}" if report.alarm else ""
+                self.echo(f"[{self._when()}]   flutter prediction (Z-W): {zw:.2f} m/s "
+                          f"({report.confidences.get('zw')}){alarm}")
 
     def _on_metrics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:

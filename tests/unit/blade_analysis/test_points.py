@@ -197,7 +197,7 @@ def test_settings_are_validated():
 def test_a_record_with_missing_samples_is_reported_incomplete_not_identified(model_ii_points):
     """Samples lost on the way (a subscriber that fell behind) leave holes in the grid: the
     point says how many and is not identified as if it were whole; the monitor skips it."""
-    from blade_analysis.points import point_keys
+    from blade_analysis.wire import point_keys
 
     model = load_blade("model_II")
     point, _ = _pluck(model, 15.0, 1.0, 3.0, seed=3)
