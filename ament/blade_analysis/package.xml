@@ -6,6 +6,7 @@
   <description>Signal analyzer, flutter and limit-cycle metrics, rosbag2 recording, replay and offline analysis.</description>
   <maintainer email="maintainers@blade-tunnel.invalid">blade-tunnel maintainers</maintainer>
   <license>Apache-2.0</license>
+  <exec_depend>blade_sim</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

@@ -6,6 +6,7 @@
   <description>Pitch-cam and shake-table command source and the test programme of the Tang and Dowell (1993) rig.</description>
   <maintainer email="maintainers@blade-tunnel.invalid">blade-tunnel maintainers</maintainer>
   <license>Apache-2.0</license>
+  <exec_depend>blade_sim</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
