@@ -1,5 +1,5 @@
 """The wire formats of the analyzer's results, each encoder beside its decoder (round trips:
-tests/unit/blade_analysis/test_wire.py):
+tests/unit/blade_analysis/test_results_wire.py):
 
 * ``/analysis/points`` (``diagnostic_msgs/DiagnosticArray``, msg_docs/topics/
   analysis_points.md): :func:`point_keys` and :func:`point_message` ↔

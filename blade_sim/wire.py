@@ -1,5 +1,5 @@
 """The wire formats of the rig's messages: each encoder beside its decoder, in the lowest package
-every user of the message shares (round trips: tests/unit/blade_sim/test_wire.py).
+every user of the message shares (round trips: tests/unit/blade_sim/test_rig_wire.py).
 
 * ``/excitation/command`` (``trajectory_msgs/JointTrajectory``, msg_docs/topics/
   excitation_command.md): :func:`command_message`, :func:`segment_message`,
