@@ -85,7 +85,11 @@ def test_above_flutter_growing_then_safety_event_without_nan(ros, root):
 
 
 def test_sample_grid_is_exact_over_ten_seconds(ros):
-    ros.add(SimulatorNode, airspeed=12.0, rate_factor=2.0)
+    # at half real time, as every per-sample reader in the simulator's own process is tested:
+    # at 2x one worker's quarter of a core (tools/slow_machine.sh) could not take 2000
+    # messages a second and dropped some from its queue (the rig's grid was whole; the blocks
+    # carry it at any pace: test_blocks.py)
+    ros.add(SimulatorNode, airspeed=12.0, rate_factor=0.5)
     probe = ros.probe(sim_time=False)
     samples: list = []
     _collect(probe, itf.MEASUREMENTS, JointState, itf.MEASUREMENT_QOS, samples)
