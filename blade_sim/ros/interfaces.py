@@ -349,12 +349,20 @@ def _prepare(prepare: Callable[[], None], prog: str, debug: bool) -> int | None:
     def stop(signum: int, _frame: object) -> None:
         raise _Stopped(signum)
 
+    def said(signum: int) -> str:
+        return f"{prog}: {signal.Signals(signum).name} while loading the simulation kernels; stopped"
+
     previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    # Python runs a signal handler only between bytecodes of the main thread, and LLVM can
+    # compile one kernel for minutes on a slow machine: the C-level handler also writes the
+    # signal to a wakeup socket, where a thread waits to end the process itself if the main
+    # thread has not answered within STOP_GRACE s (numba writes its cache atomically)
+    watcher = _SignalWatcher(said)
     try:
         prepare()
     except _Stopped as exc:
-        print(f"{prog}: {signal.Signals(exc.args[0]).name} while loading the simulation "
-              "kernels; stopped", file=sys.stderr)
+        watcher.close()
+        print(said(exc.args[0]), file=sys.stderr)
         return 0
     except Exception as exc:
         if debug:
@@ -362,9 +370,70 @@ def _prepare(prepare: Callable[[], None], prog: str, debug: bool) -> int | None:
         print(f"{prog}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     finally:
+        watcher.close()
         for s, handler in previous.items():
             signal.signal(s, handler)
     return None
+
+
+#: Seconds the main thread has to answer a SIGINT or SIGTERM while it prepares before the
+#: signal watcher ends the process (the main thread may be inside LLVM for minutes).
+STOP_GRACE = 3.0
+
+
+class _SignalWatcher:
+    """While a node prepares: a thread woken by Python's signal wakeup fd (written by the
+    C-level handler even while the main thread is in native code) that, STOP_GRACE s after a
+    SIGINT or SIGTERM the main thread has not answered, prints the line and exits 0."""
+
+    def __init__(self, said: Callable[[int], str]) -> None:
+        import signal
+        import socket
+        import threading
+
+        self._reader, self._writer = socket.socketpair()
+        self._writer.setblocking(False)
+        self._done = threading.Event()
+        self._said = said
+        try:
+            self._previous_fd = signal.set_wakeup_fd(self._writer.fileno(),
+                                                     warn_on_full_buffer=False)
+        except ValueError:        # not the main thread (an embedding program): no watcher
+            self._previous_fd = None
+            self._done.set()
+            return
+        self._thread = threading.Thread(target=self._watch, name="signal watcher", daemon=True)
+        self._thread.start()
+
+    def _watch(self) -> None:
+        import os
+        import sys
+
+        try:
+            data = self._reader.recv(1)
+        except OSError:
+            return
+        if not data or self._done.wait(STOP_GRACE):
+            return
+        sys.stderr.write(self._said(data[0]) + "\n")
+        sys.stderr.flush()
+        os._exit(0)
+
+    def close(self) -> None:
+        import signal
+
+        if self._done.is_set():
+            return
+        self._done.set()
+        if self._previous_fd is not None:
+            signal.set_wakeup_fd(self._previous_fd)
+        try:
+            self._writer.send(b"\0")           # wake the watcher: it sees done and returns
+        except OSError:
+            pass
+        self._thread.join(timeout=STOP_GRACE)
+        for sock in (self._writer, self._reader):
+            sock.close()
 
 
 def _one_line(exc: BaseException) -> str:

@@ -17,7 +17,7 @@ from blade_sim import wire
 from blade_sim.errors import SimulationError
 from blade_sim.interface import (AIRSPEED_JOINT, CAM_JOINT, PLUCK_JOINT, SETTING_ANGLE_JOINT,
                                  STOP_JOINT, TABLE_JOINT, ns_to_seconds)
-from blade_sim.rig import Command, Segment
+from blade_sim.rig import MAX_STAMP_NS, Command, Segment
 
 
 def _as_in_a_bag(msg, type_name: str):
@@ -54,7 +54,8 @@ def test_event_commands_round_trip(command):
 
 
 @settings(max_examples=40, deadline=None)
-@given(joint=st.sampled_from([CAM_JOINT, TABLE_JOINT]), start=stamps,
+@given(joint=st.sampled_from([CAM_JOINT, TABLE_JOINT]),
+       start=st.integers(min_value=0, max_value=MAX_STAMP_NS - 30 * 10**9),   # all in range
        gaps=st.lists(st.integers(min_value=1, max_value=10**9), min_size=0, max_size=30),
        data=st.data())
 def test_trajectory_segments_round_trip(joint, start, gaps, data):
