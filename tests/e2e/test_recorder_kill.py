@@ -121,7 +121,7 @@ def _newest_recovered(bag: Path, out: Path) -> tuple[float, int]:
     return float(data.stamps[-1]), int(data.stamps.size)
 
 
-def test_sigkill_loses_at_most_a_second(tmp_path):
+def test_sigkill_loses_at_most_the_open_chunk(tmp_path):
     rng = random.Random(int(os.environ.get("BLADE_TUNNEL_KILL_SEED", "17")))
     sim = _start("blade_sim.ros.simulator", "-p", "airspeed:=12.0", "-p", "rate_factor:=1.0",
                  "-p", "publish_samples:=false")
