@@ -174,8 +174,8 @@ points:
 
 def test_an_unpaced_campaign_waits_for_a_stopped_analyzer_and_loses_nothing(tmp_path):
     """Unpaced, the rig outruns any consumer; its analyzer process stopped as the run begins,
-    until the rig is within a second of its lead (50 s of samples ahead of the analyzer, half
-    its block subscription) and then 3 s more: the rig waits (flow control on
+    until the rig has reached its lead (50 s of samples ahead of the analyzer, half its block
+    subscription): the rig waits (flow control on
     /blade/receipts) instead of overflowing it, and the 180 s run is whole: every sample
     recorded, live = offline, exit 0."""
     from blade_analysis.bag import read_statuses
@@ -203,14 +203,15 @@ def test_an_unpaced_campaign_waits_for_a_stopped_analyzer_and_loses_nothing(tmp_
                    "the analyzer's first receipts", progress=lambda: "".join(lines[-5:]))
         os.kill(analyzer, signal.SIGSTOP)
         try:
-            # a receipt can be in flight as it stops: read its newest once the lead has grown
-            wait_until(lambda: watch.sim_time - watch.receipt("analyzer") >= 49.0
+            # the rig at its bound (the stopped analyzer's newest receipt + 50 s, less the one
+            # sample it may not reach): from there it can only wait, which it counts at its
+            # next tick, milliseconds before a resumed analyzer can move the bound
+            wait_until(lambda: watch.sim_time - watch.receipt("analyzer") >= 50.0 - 0.002
                        or proc.poll() is not None,
-                       "the rig to run 49 s of samples ahead of the stopped analyzer",
-                       progress=lambda: f"t = {watch.sim_time:.1f} s, analyzer at "
-                                        f"{watch.receipt('analyzer'):.1f} s")
+                       "the rig to reach its lead of 50 s over the stopped analyzer",
+                       progress=lambda: f"t = {watch.sim_time:.3f} s, analyzer at "
+                                        f"{watch.receipt('analyzer'):.3f} s")
             assert proc.poll() is None, "".join(lines)      # the run waits, it does not end
-            deliberate_delay(3.0)    # the last second of lead, at any pace above 1/3 real time
         finally:
             if proc.poll() is None:
                 os.kill(analyzer, signal.SIGCONT)
