@@ -439,6 +439,20 @@ def _suspended(pid: int) -> bool:
         return False
 
 
+def _why_it_ended(outcome: RunOutcome, monitor: CampaignMonitor, state: _SignalState,
+                  stalled: bool, stall_limit: float,
+                  sim_time: float, echo: Callable[[str], None]) -> None:
+    """Record on ``outcome`` why a run's waiting ended early: the watchdog (no simulated time
+    gained) or a signal; the same for the in-process and the ``--processes`` runner."""
+    if stalled:
+        why = _stalled_line(monitor, stall_limit, "simulated time gained")
+        echo(f"[t = {sim_time:7.2f} s] {why}: stopping the run")
+        outcome.stop("watchdog", why)
+    if state.count > 0:
+        outcome.interrupted = _interrupted(state.first, monitor, echo)
+        outcome.stop("signal", f"interrupted ({outcome.interrupted['signal']})")
+
+
 def _stalled_line(monitor: CampaignMonitor, limit: float, what: str) -> str:
     return (f"no {what} for {limit:.0f} s of wall time (simulator at t = "
             f"{monitor.sim_time:.2f} s)")
@@ -474,13 +488,7 @@ def _run_in_process(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
         h.spin_until(lambda: sim.rig.finished or state.count > 0
                      or progress.stalled(sim.rig.index), math.inf)
         stalled = not sim.rig.finished and state.count == 0
-        if stalled:
-            why = _stalled_line(monitor, stall_limit, "simulated time gained")
-            echo(f"[t = {sim.rig.time:7.2f} s] {why}: stopping the run")
-            outcome.stop("watchdog", why)
-        if state.count > 0:
-            outcome.interrupted = _interrupted(state.first, monitor, echo)
-            outcome.stop("signal", f"interrupted ({outcome.interrupted['signal']})")
+        _why_it_ended(outcome, monitor, state, stalled, stall_limit, sim.rig.time, echo)
         if not sim.rig.finished:
             sim.rig.schedule(Command(itf.STOP_JOINT, 0.0))   # at the next sample
         if not sim.rig.finished and not stalled:   # (a rig that stands still will not ramp)
@@ -588,13 +596,7 @@ def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
         # a signal while the nodes started stops the run at once, as one during it does
         h.spin_until(lambda: done() or state.count > 0 or progress.stalled(moved()), math.inf)
         stalled = not done() and state.count == 0
-        if stalled:
-            why = _stalled_line(monitor, stall_limit, "simulated time gained")
-            echo(f"[t = {monitor.sim_time:7.2f} s] {why}: stopping the run")
-            outcome.stop("watchdog", why)
-        if state.count > 0:
-            outcome.interrupted = _interrupted(state.first, monitor, echo)
-            outcome.stop("signal", f"interrupted ({outcome.interrupted['signal']})")
+        _why_it_ended(outcome, monitor, state, stalled, stall_limit, monitor.sim_time, echo)
         if not done():
             monitor.pub_command.publish(_stop_command())
         if not done() and not stalled:        # (a rig that stands still will not ramp down)
