@@ -334,10 +334,6 @@ def run_node(node_class: Any, args: list[str] | None = None, *, sim_time: bool =
     return status
 
 
-class _Stopped(BaseException):
-    """SIGINT or SIGTERM while a node prepares (not an Exception: passes numba's handlers)."""
-
-
 def _prepare(prepare: Callable[[], None], prog: str, debug: bool) -> int | None:
     """Run the node class's ``prepare()`` (load or compile the kernels it needs, saying so)
     before ``rclpy.init``: a compilation can take a minute, and a SIGINT or SIGTERM meanwhile
@@ -346,24 +342,18 @@ def _prepare(prepare: Callable[[], None], prog: str, debug: bool) -> int | None:
     import signal
     import sys
 
-    def stop(signum: int, _frame: object) -> None:
-        raise _Stopped(signum)
-
     def said(signum: int) -> str:
         return f"{prog}: {signal.Signals(signum).name} while loading the simulation kernels; stopped"
 
-    previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
-    # Python runs a signal handler only between bytecodes of the main thread, and LLVM can
-    # compile one kernel for minutes on a slow machine: the C-level handler also writes the
-    # signal to a wakeup socket, where a thread waits to end the process itself if the main
-    # thread has not answered within STOP_GRACE s (numba writes its cache atomically)
+    # No exception is raised from the Python-level handler: the main thread may be running a
+    # ctypes callback of native code (numba's object-cache notification from LLVM), where an
+    # exception is printed as "Exception ignored ..." and swallowed. The C-level handler
+    # writes the signal to a wakeup socket; a thread waiting on it ends the process at once
+    # (nothing needs tearing down before rclpy.init; numba writes its cache atomically).
     watcher = _SignalWatcher(said)
+    previous = {s: signal.signal(s, watcher.note) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         prepare()
-    except _Stopped as exc:
-        watcher.close()
-        print(said(exc.args[0]), file=sys.stderr)
-        return 0
     except Exception as exc:
         if debug:
             raise
@@ -373,28 +363,29 @@ def _prepare(prepare: Callable[[], None], prog: str, debug: bool) -> int | None:
         watcher.close()
         for s, handler in previous.items():
             signal.signal(s, handler)
+    if watcher.signalled is not None:          # came as the preparation ended
+        print(said(watcher.signalled), file=sys.stderr)
+        return 0
     return None
-
-
-#: Seconds the main thread has to answer a SIGINT or SIGTERM while it prepares before the
-#: signal watcher ends the process (the main thread may be inside LLVM for minutes).
-STOP_GRACE = 3.0
 
 
 class _SignalWatcher:
     """While a node prepares: a thread woken by Python's signal wakeup fd (written by the
-    C-level handler even while the main thread is in native code) that, STOP_GRACE s after a
-    SIGINT or SIGTERM the main thread has not answered, prints the line and exits 0."""
+    C-level handler even while the main thread is in native code) that, on a SIGINT or
+    SIGTERM, writes the line and ends the process with status 0."""
 
     def __init__(self, said: Callable[[int], str]) -> None:
         import signal
         import socket
         import threading
 
+        self.signalled: int | None = None
         self._reader, self._writer = socket.socketpair()
         self._writer.setblocking(False)
         self._done = threading.Event()
+        self._exiting = threading.Lock()       # the watcher's exit or close(), not both
         self._said = said
+        self._thread: threading.Thread | None = None
         try:
             self._previous_fd = signal.set_wakeup_fd(self._writer.fileno(),
                                                      warn_on_full_buffer=False)
@@ -405,6 +396,10 @@ class _SignalWatcher:
         self._thread = threading.Thread(target=self._watch, name="signal watcher", daemon=True)
         self._thread.start()
 
+    def note(self, signum: int, _frame: object) -> None:
+        """The Python-level handler: only remembers the signal (never raises)."""
+        self.signalled = signum
+
     def _watch(self) -> None:
         import os
         import sys
@@ -413,25 +408,32 @@ class _SignalWatcher:
             data = self._reader.recv(1)
         except OSError:
             return
-        if not data or self._done.wait(STOP_GRACE):
-            return
-        sys.stderr.write(self._said(data[0]) + "\n")
-        sys.stderr.flush()
-        os._exit(0)
+        with self._exiting:
+            if not data or self._done.is_set():
+                return
+            for stream in (sys.stdout, sys.stderr):
+                try:
+                    stream.flush()
+                except Exception:  # noqa: BLE001  (a closed or busy stream: the line still goes)
+                    pass
+            os.write(2, (self._said(data[0]) + "\n").encode())
+            os._exit(0)
 
     def close(self) -> None:
         import signal
 
-        if self._done.is_set():
-            return
-        self._done.set()
+        with self._exiting:                    # blocks for good if the watcher is exiting
+            if self._done.is_set():
+                return
+            self._done.set()
         if self._previous_fd is not None:
             signal.set_wakeup_fd(self._previous_fd)
         try:
             self._writer.send(b"\0")           # wake the watcher: it sees done and returns
         except OSError:
             pass
-        self._thread.join(timeout=STOP_GRACE)
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
         for sock in (self._writer, self._reader):
             sock.close()
 
