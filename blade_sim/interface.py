@@ -21,7 +21,7 @@ import numpy as np
 __all__ = [
     "FRAME_ID", "MEASUREMENTS", "MEASUREMENT_BLOCKS", "EVENTS", "AIRSPEED", "AIRSPEED_SETPOINT",
     "EXCITATION_COMMAND", "PROGRAMME_STATUS", "METRICS", "PSD", "POINTS", "FLUTTER", "CLOCK",
-    "RECORDER_STATUS", "RECEIPTS",
+    "RECORDER_STATUS", "RECEIPTS", "rig_clock",
     "TOPICS", "matches_topic", "CAM_JOINT", "TABLE_JOINT", "PLUCK_JOINT", "AIRSPEED_JOINT", "SETTING_ANGLE_JOINT",
     "STOP_JOINT", "HORIZON_JOINT", "TRAJECTORY_JOINTS", "EVENT_JOINTS", "COMMAND_JOINTS",
     "RIG_CHANNELS", "DEFAULT_ANALYSIS_CHANNELS", "EVENT_NAMES", "PROGRAMME_STATUS_NAME",
@@ -33,9 +33,10 @@ __all__ = [
 FRAME_ID = "blade_root"
 
 # ---------------------------------------------------------------------------------- topics
-# Relative names: they resolve in the node's namespace, so `-r __ns:=/rig1` moves a whole rig
-# (its /clock too with `-r /clock:=/rig1/clock`; msg_docs/README.md). /clock is global, as ROS
-# time sources expect it. In a bag the names are recorded resolved (/blade/measurements, or
+# Relative names: they resolve in the node's namespace, so `-r __ns:=/rig1` moves a whole rig.
+# /clock is absolute, as ROS time sources expect it; a node of this suite started in a
+# namespace remaps it to the namespace's own clock (`rig_clock`: /rig1/clock) unless told
+# otherwise (msg_docs/README.md). In a bag the names are recorded resolved (/blade/measurements, or
 # /rig1/blade/measurements); the offline readers find a relative name in any one namespace.
 MEASUREMENTS = "blade/measurements"              # sensor_msgs/JointState, one per sample
 MEASUREMENT_BLOCKS = "blade/measurement_blocks"  # std_msgs/Float64MultiArray, fixed-size blocks
@@ -55,6 +56,13 @@ RECEIPTS = "blade/receipts"                      # std_msgs/Header: a consumer's
 TOPICS = (MEASUREMENTS, MEASUREMENT_BLOCKS, EVENTS, AIRSPEED, AIRSPEED_SETPOINT,
           EXCITATION_COMMAND, PROGRAMME_STATUS, METRICS, PSD, POINTS, FLUTTER, CLOCK,
           RECORDER_STATUS, RECEIPTS)
+
+
+def rig_clock(namespace: str) -> str:
+    """The clock topic of a rig in ``namespace``: ``/clock`` in the root namespace, else
+    ``<namespace>/clock`` (each namespaced rig has its own simulated time)."""
+    namespace = namespace.rstrip("/")
+    return f"{namespace}/clock" if namespace else CLOCK
 
 
 def matches_topic(recorded: str, name: str) -> bool:

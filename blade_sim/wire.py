@@ -37,7 +37,7 @@ from .rig import MAX_POINTS, MAX_STAMP_NS, Command, Segment, validate_command
 __all__ = ["ProgrammeHorizon", "ProgrammeMark", "block_layout", "block_message", "block_rows",
            "check_samples", "command_message", "commands_from_trajectory",
            "decode_programme_keys", "decode_programme_status", "horizon_message", "programme_horizon_message",
-           "programme_mark_message", "segment_message"]
+           "programme_mark_message", "programme_of", "segment_message", "PROGRAMME_TAG"]
 
 
 def _time_ns(t: Any) -> int:
@@ -50,12 +50,16 @@ def _fill_stamp(ns: int, msg_time: Any) -> None:
 
 
 # ------------------------------------------------- /excitation/command: JointTrajectory
-def _trajectory(joint: str, stamp_ns: int) -> Any:
+#: ``header.frame_id`` of a command that belongs to a programme: ``blade_root;programme=<id>``.
+PROGRAMME_TAG = ";programme="
+
+
+def _trajectory(joint: str, stamp_ns: int, programme: str = "") -> Any:
     from trajectory_msgs.msg import JointTrajectory
 
     msg = JointTrajectory()
     _fill_stamp(stamp_ns, msg.header.stamp)
-    msg.header.frame_id = FRAME_ID
+    msg.header.frame_id = FRAME_ID + (PROGRAMME_TAG + programme if programme else "")
     msg.joint_names = [joint]
     return msg
 
@@ -74,10 +78,10 @@ def _point(offset_ns: int, position: float, velocity: float | None = None,
     return point
 
 
-def segment_message(segment: Segment) -> Any:
+def segment_message(segment: Segment, programme: str = "") -> Any:
     """A cam or table trajectory segment as a ``JointTrajectory`` (header stamp = its first
-    point; each point's time from it)."""
-    msg = _trajectory(segment.joint, segment.start_ns)
+    point; each point's time from it), of ``programme`` (:func:`programme_of`)."""
+    msg = _trajectory(segment.joint, segment.start_ns, programme)
     start = segment.start_ns
     msg.points = [_point(int(t) - start, x, v, a) for t, x, v, a in zip(
         segment.times_ns.tolist(), segment.position.tolist(), segment.velocity.tolist(),
@@ -85,20 +89,29 @@ def segment_message(segment: Segment) -> Any:
     return msg
 
 
-def command_message(command: Command) -> Any:
+def command_message(command: Command, programme: str = "") -> Any:
     """A stamped event command (setpoint, θ₀, pluck, stop): one point at its stamp."""
     if command.stamp_ns is None:
         raise SimulationError(f"{command.kind}: a command on the wire needs a stamp")
-    msg = _trajectory(command.kind, int(command.stamp_ns))
+    msg = _trajectory(command.kind, int(command.stamp_ns), programme)
     msg.points = [_point(0, float(command.value))]
     return msg
 
 
-def horizon_message(horizon_ns: int) -> Any:
+def horizon_message(horizon_ns: int, programme: str = "") -> Any:
     """The schedule horizon: every command stamped before ``horizon_ns`` has been sent."""
-    msg = _trajectory(HORIZON_JOINT, horizon_ns)
+    msg = _trajectory(HORIZON_JOINT, horizon_ns, programme)
     msg.points = [_point(0, 0.0)]
     return msg
+
+
+def programme_of(msg: Any) -> str:
+    """The programme a ``/excitation/command`` message belongs to ("" for none: an operator's
+    command by hand). A rig bound to a programme (the simulator's ``programme_id``) obeys its
+    own and the operator's, and ignores another programme's."""
+    frame = str(msg.header.frame_id)
+    _, tag, programme = frame.partition(PROGRAMME_TAG)
+    return programme if tag else ""
 
 
 def commands_from_trajectory(msg: Any) -> tuple[list[Command | Segment], int | None]:

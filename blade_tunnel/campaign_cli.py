@@ -35,6 +35,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                       help="fast mode at RATE x real time (overrides the campaign's)")
     run.add_argument("--processes", action="store_true",
                      help="run each node as its own process, talking over DDS")
+    run.add_argument("--namespace", default="", metavar="NS",
+                     help="run every node in this ROS namespace, with the rig's own clock "
+                          "(NS/clock): several campaigns side by side in one domain")
+    run.add_argument("--discovery-time", type=float, default=None, metavar="SECONDS",
+                     help="listen this long to the ROS graph for other nodes on the rig's "
+                          "topics before starting (default 4; 0: only during the run)")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     run.add_argument("--quiet", action="store_true", help="no progress lines")
     run.add_argument("--stall-limit", type=float, default=None, metavar="SECONDS",
@@ -111,6 +117,9 @@ def _run_command(args: argparse.Namespace, signals: _Signals) -> int:
 
     # a bad file or request raises: one line and exit 2 in blade_tunnel.cli.main
     campaign = load_campaign(args.campaign)
+    from blade_tunnel.ros.campaign import check_namespace
+
+    namespace = check_namespace(args.namespace)
     if args.real_time:
         campaign = dataclasses.replace(campaign, mode="real_time")
     elif args.fast is not None:
@@ -136,8 +145,13 @@ def _run_command(args: argparse.Namespace, signals: _Signals) -> int:
     stall = STALL_LIMIT if args.stall_limit is None else args.stall_limit
     if not (math.isfinite(stall) and stall > 0):
         raise BladeTunnelError(f"--stall-limit {stall!r} must be a positive number of seconds")
+    from blade_tunnel.ros.campaign import DISCOVERY_TIME
+
+    listen = DISCOVERY_TIME if args.discovery_time is None else args.discovery_time
+    if not (math.isfinite(listen) and listen >= 0):
+        raise BladeTunnelError(f"--discovery-time {listen!r} must be a number of seconds >= 0")
     outcome = run_campaign(campaign, run_dir, processes=args.processes, echo=echo,
-                           stall_limit=stall)
+                           stall_limit=stall, namespace=namespace, discovery_time=listen)
     signals.defer = True
     aborts = dict(outcome.aborts)
     if outcome.interrupted is not None and outcome.interrupted.get("point") is not None:
@@ -156,7 +170,8 @@ def _run_command(args: argparse.Namespace, signals: _Signals) -> int:
         stopped_by=outcome.stopped_by, stop_reason=outcome.stop_reason,
         stop_expected=expected_stop, interrupted=outcome.interrupted,
         pace={"requested": campaign.pace, **outcome.pace,
-              "held": _pace_held(campaign.pace, outcome.pace)})
+              "held": _pace_held(campaign.pace, outcome.pace)},
+        namespace=namespace, watchers=outcome.watchers)
     summary = build_report(run_dir, campaign=campaign_info(campaign), bag=outcome.bag,
                            settings=settings, aborts=aborts, events=outcome.events,
                            run=run, theory=theory, plots=not args.no_plots)

@@ -325,6 +325,12 @@ def _markdown(summary: RunSummary, figures: Sequence[tuple[str, str]],
                   + ("" if held is None else " (held)" if held else " (**not held**)")
                   + ("" if run.late_commands is None
                      else f"; {run.late_commands} late commands") + ".", ""]
+    if run.namespace:
+        lines += [f"ROS namespace: `{run.namespace}` (the rig's clock: `{run.namespace}/clock`).",
+                  ""]
+    if run.watchers:
+        lines += ["Other nodes listened to the rig (harmless): "
+                  + "; ".join(run.watchers) + ".", ""]
     if run.stop_reason and not run.interrupted:
         lines += [f"**Stopped early** ({run.stopped_by}): {run.stop_reason}"
                   + (" — this campaign's expected end." if run.stop_expected else "."),

@@ -30,7 +30,7 @@ from blade_sim.errors import BladeSimError
 from blade_sim.interface import EVENT_NAMES, EVENTS, EXCITATION_COMMAND, TRAJECTORY_JOINTS
 from blade_sim.params import shipped_blade_path
 from blade_sim.rig import NOISE, Command, NoiseLevels, Rig, Segment, rig_config_from_parameters
-from blade_sim.wire import commands_from_trajectory
+from blade_sim.wire import commands_from_trajectory, programme_of
 
 from blade_analysis.bag import BagError, iter_measurements, iter_messages, read_status_records
 
@@ -133,7 +133,10 @@ def rerun_bag(path: str | Path) -> RerunResult:
     try:
         for command in _applied_commands(events):
             rig.schedule(command)
+        own = keys.get("programme_id", "")
         for _t, msg in iter_messages(bag, EXCITATION_COMMAND):
+            if own and programme_of(msg) not in ("", own):
+                continue                        # another programme's: the rig ignored it
             items, _horizon = commands_from_trajectory(msg)
             for item in items:
                 if not isinstance(item, Segment) or item.joint not in TRAJECTORY_JOINTS:

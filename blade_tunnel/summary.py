@@ -36,6 +36,9 @@ class RunStats:
     duplicates: int = 0
     bag_messages: int = 0
     bag_topics: dict[str, int] = field(default_factory=dict)
+    namespace: str = ""                     # the run's ROS namespace ("" = the root)
+    #: foreign subscribers seen on the rig's topics (harmless: a ``ros2 topic echo``)
+    watchers: list[str] = field(default_factory=list)
 
     def as_json(self) -> dict[str, Any]:
         return {"mode": self.mode, "wall_time": self.wall_time,
@@ -47,7 +50,8 @@ class RunStats:
                 "stop_expected": self.stop_expected, "interrupted": self.interrupted,
                 "pace": self.pace, "samples_recorded": self.samples_recorded,
                 "grid_gaps": self.grid_gaps, "duplicates": self.duplicates,
-                "bag_messages": self.bag_messages, "bag_topics": self.bag_topics}
+                "bag_messages": self.bag_messages, "bag_topics": self.bag_topics,
+                "namespace": self.namespace, "watchers": self.watchers}
 
 
 @dataclass

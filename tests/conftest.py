@@ -33,6 +33,14 @@ os.environ["ROS_DOMAIN_ID"] = str((_domain_base() + _index) % 100)
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from hypothesis import settings  # noqa: E402
+
+# The property tests draw the same examples on every run and machine ("ci", the default): a
+# suite that passed passes again, and CI cannot fail on a first-time draw. A search for new
+# counterexamples: `./test.sh --hypothesis-profile=explore` (random draws, more of them).
+settings.register_profile("ci", derandomize=True, database=None)
+settings.register_profile("explore", max_examples=500, database=None)
+settings.load_profile(os.environ.get("BLADE_TUNNEL_HYPOTHESIS", "ci"))
 
 from blade_sim.params import BladeModel, load_blade  # noqa: E402
 

@@ -42,6 +42,10 @@ _SPEC_FLOATS = ("amplitude", "frequency", "f_start", "f_stop", "duration", "cycl
                 "step_duration", "start", "stop", "ramp")   # the order of _SPEC_FIELDS
 #: Wall seconds between two top-ups of the schedule.
 TICK_PERIOD = 0.02
+#: A programme that starts "now" (``start_time`` -1) starts this long after the first reading
+#: of the rig's clock [s of sim time], so that its first commands reach a rig running in real
+#: time before their stamps (not late).
+START_MARGIN = 0.25
 
 
 #: The waveform fields: (name, default, description, low, high); times are from the node's
@@ -89,12 +93,19 @@ class ExcitationNode(Node):
         node.declare_parameter("programme_file", "", d(
             description="test programme YAML (points of airspeed, dwell, excitation); empty: "
                         "the waveform of the parameters", read_only=True))
+        node.declare_parameter("programme_id", "", d(
+            description="the identity every command carries (header.frame_id "
+                        "blade_root;programme=<id>), so that a rig bound to it (the simulator's "
+                        "programme_id) ignores any other programme; empty: the programme "
+                        "file's name and a hash of its text (of the waveform for none)",
+            read_only=True))
         node.declare_parameter("stop_at_end", False, d(
             description="end the programme with rig_stop (the rig ramps the tunnel down and "
                         "ends the run) instead of a setpoint of 0", read_only=True))
         for name, default, text, low, high in (
                 ("start_time", -1.0, "sim time at which the programme (or waveform) starts [s]; "
-                 "-1 = the node's first tick", -1.0, 1e6),
+                 f"-1 = now: {START_MARGIN:g} s after the first reading of the rig's clock",
+                 -1.0, 1e6),
                 ("segment_period", 0.1, "sim seconds covered by one trajectory segment", 0.005,
                  10.0),
                 ("lead_time", 2.0, "how far ahead of its clock the schedule is sent [s]", 0.01,
@@ -131,9 +142,11 @@ class ExcitationNode(Node):
             self.get_logger().info(f"programme {path}: {len(self.programme.points)} points, "
                                    f"{self.programme.duration:g} s")
         self.spec = self._spec_from_parameters()
+        self.programme_id = str(self._p("programme_id")) or _default_programme_id(path, self.spec)
         self.get_logger().info(
             f"{'programme ' + path if path else 'waveform ' + self.spec.type}: stamped commands "
-            f"on {self.pub_command.topic_name}, {self._p('lead_time'):g} s ahead of the clock")
+            f"on {self.pub_command.topic_name}, {self._p('lead_time'):g} s ahead of the clock "
+            f"(programme {self.programme_id})")
         self.schedule: CommandSchedule | None = None
         self.sent_until_ns = 0          # the horizon published so far
         self.finished = False           # the whole programme has been sent
@@ -141,11 +154,19 @@ class ExcitationNode(Node):
         self._clock_ns: int | None = None   # the last plausible clock reading
         self.clock_readings = 0               # clock readings a tick has judged
         self.clock_readings_ignored = 0
+        self._clock_heard = not self._p("use_sim_time")   # (sim time: not before /clock)
+        if not self._clock_heard:
+            from rosgraph_msgs.msg import Clock as ClockMessage
+
+            self.create_subscription(ClockMessage, itf.CLOCK, self._on_clock, itf.CLOCK_QOS)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.timer = self.create_timer(TICK_PERIOD, self._tick, clock=self._steady)
 
     def _p(self, name: str):
         return self.get_parameter(name).value
+
+    def _on_clock(self, _msg: object) -> None:
+        self._clock_heard = True
 
     # ------------------------------------------------------------------ parameters
     def _spec_from_parameters(self, changes: dict[str, object] | None = None) -> ExcitationSpec:
@@ -220,7 +241,14 @@ class ExcitationNode(Node):
             return
         if self.schedule is None:
             start = self._p("start_time")
-            origin = now if start < 0 else itf.seconds_to_ns(start)
+            if start < 0 and not self._clock_heard:
+                return                  # "now" is the rig's time: wait until it is known
+            if start < 0:
+                spacing = itf.seconds_to_ns(self._p("point_spacing"))
+                soon = now + itf.seconds_to_ns(START_MARGIN)
+                origin = -(-soon // spacing) * spacing
+            else:
+                origin = itf.seconds_to_ns(start)
             self.schedule = self._make_schedule(origin)
             self.sent_until_ns = origin
             if self.programme is not None:
@@ -275,13 +303,13 @@ class ExcitationNode(Node):
 
     # ------------------------------------------------------------------ messages
     def _publish_segment(self, segment: Segment) -> None:
-        self.pub_command.publish(segment_message(segment))
+        self.pub_command.publish(segment_message(segment, self.programme_id))
 
     def _publish_command(self, command: Command) -> None:
-        self.pub_command.publish(command_message(command))
+        self.pub_command.publish(command_message(command, self.programme_id))
 
     def _publish_horizon(self, horizon_ns: int) -> None:
-        self.pub_command.publish(horizon_message(horizon_ns))
+        self.pub_command.publish(horizon_message(horizon_ns, self.programme_id))
 
     def _publish_programme_horizon(self, horizon_ns: int) -> None:
         """After the marks up to ``horizon_ns``, on the same topic (so after them in order)."""
@@ -289,6 +317,18 @@ class ExcitationNode(Node):
 
     def _publish_mark(self, mark: ProgrammeMark) -> None:
         self.pub_status.publish(programme_mark_message(mark))
+
+
+def _default_programme_id(path: str, spec: object) -> str:
+    """``<file stem>-<8 hex of its text's SHA-256>``, or ``<waveform>-<8 hex of its spec>``."""
+    import hashlib
+    from pathlib import Path
+
+    if path:
+        text = Path(path).read_bytes()
+        return f"{Path(path).stem}-{hashlib.sha256(text).hexdigest()[:8]}"
+    kind = getattr(spec, "type", "waveform")
+    return f"{kind}-{hashlib.sha256(repr(spec).encode()).hexdigest()[:8]}"
 
 
 def main(args: list[str] | None = None) -> int:

@@ -26,6 +26,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
+from ..interface import CLOCK, rig_clock
+
 NodeT = TypeVar("NodeT", bound=Node)
 
 __all__ = ["FAILSAFE", "RosHarness", "WaitTimeout"]
@@ -56,12 +58,14 @@ class RosHarness:
             remap: dict[str, str] | None = None, **parameters: object) -> NodeT:
         """Create a node in this context with parameter overrides, and add it to the executor.
 
-        ``namespace`` puts it in a namespace (like ``-r __ns:=/rig1``); ``remap`` adds remapping
-        rules (like ``-r /clock:=/rig1/clock``)."""
+        ``namespace`` puts it in a namespace (like ``-r __ns:=/rig1``), with the namespace's own
+        clock (``/rig1/clock``, as ``run_node`` does) unless ``remap`` says otherwise; ``remap``
+        adds remapping rules (like ``-r /clock:=/clock``)."""
         overrides = [Parameter(k, value=v) for k, v in parameters.items()]
         extra: dict[str, Any] = {}
-        if namespace:
+        if namespace and namespace.rstrip("/"):
             extra["namespace"] = namespace
+            remap = {CLOCK: rig_clock(namespace), **(remap or {})}
         if remap:
             extra["cli_args"] = ["--ros-args", *[a for old, new in remap.items()
                                                  for a in ("-r", f"{old}:={new}")]]
@@ -72,9 +76,12 @@ class RosHarness:
 
     def probe(self, name: str = "probe", *, sim_time: bool = True,
               namespace: str | None = None) -> Node:
-        """A plain node for test subscriptions and clients."""
+        """A plain node for test subscriptions and clients (on the namespace's own clock)."""
+        extra: dict[str, Any] = {}
+        if namespace and namespace.rstrip("/"):
+            extra["cli_args"] = ["--ros-args", "-r", f"{CLOCK}:={rig_clock(namespace)}"]
         node = Node(name, context=self.context, namespace=namespace or "",
-                    parameter_overrides=[Parameter("use_sim_time", value=sim_time)])
+                    parameter_overrides=[Parameter("use_sim_time", value=sim_time)], **extra)
         self.executor.add_node(node)
         self.nodes.append(node)
         return node

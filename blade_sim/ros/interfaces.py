@@ -13,7 +13,7 @@ from typing import Any
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 
 from ..interface import *  # noqa: F403  (the shared names, pure: blade_sim/interface.py)
-from ..interface import RECEIPTS, seconds_to_ns
+from ..interface import RECEIPTS, rig_clock, seconds_to_ns
 
 #: Measurement streams: reliable so that recorders and tools receive them, and deep: a reliable
 #: KEEP_LAST *writer* drops its oldest samples once `depth` are unacknowledged, and then no reader
@@ -178,6 +178,43 @@ def _parent_death_signal() -> None:
         os.kill(os.getpid(), signal.SIGTERM)
 
 
+def namespace_argument(argv: list[str]) -> str | None:
+    """The namespace a command line's ROS arguments give (``-r __ns:=/rig1``, ``--remap
+    __ns:=/rig1`` or ``-r <node>:__ns:=/rig1``), None if none."""
+    found = None
+    for rule in _remap_rules(argv):
+        old, _, new = rule.partition(":=")
+        if old == "__ns" or old.endswith(":__ns"):
+            found = new
+    return found
+
+
+def _remap_rules(argv: list[str]) -> list[str]:
+    rules: list[str] = []
+    in_ros = False
+    for i, arg in enumerate(argv):
+        if arg == "--ros-args":
+            in_ros = True
+        elif arg == "--":
+            in_ros = False
+        elif in_ros and arg in ("-r", "--remap") and i + 1 < len(argv):
+            rules.append(argv[i + 1])
+    return rules
+
+
+def with_rig_clock(argv: list[str]) -> list[str]:
+    """``argv`` with ``-r /clock:=<ns>/clock`` added when it puts the node in a namespace and
+    does not remap ``/clock`` itself: a namespaced rig keeps its simulated time to itself
+    (``-r /clock:=/clock`` keeps the global clock)."""
+    namespace = namespace_argument(argv)
+    if not namespace or namespace.rstrip("/") == "":
+        return argv
+    if any(rule.partition(":=")[0] in ("/clock", "clock") or rule.partition(":=")[0]
+           .endswith(":/clock") for rule in _remap_rules(argv)):
+        return argv
+    return [*argv, "--ros-args", "-r", f"/clock:={rig_clock(namespace)}"]
+
+
 def usage(node_class: Any, package: str, executable: str) -> str:
     """``--help``: what the node is, how to run it, and every parameter with its type,
     default, range and description (from the node's declarations)."""
@@ -257,6 +294,7 @@ def run_node(node_class: Any, args: list[str] | None = None, *, sim_time: bool =
         return 2
     if sim_time and not any(a.startswith("use_sim_time:=") for a in argv):
         argv += ["--ros-args", "-p", "use_sim_time:=true"]
+    argv = with_rig_clock(argv)
     _parent_death_signal()
     debug = bool(os.environ.get("BLADE_TUNNEL_DEBUG"))
     prepare = getattr(node_class, "prepare", None)

@@ -108,6 +108,7 @@ class SimulatorNode(Node):
         self.horizon_ns: int | None = None
         self.horizon_waits = 0
         self.rejected_messages = 0          # command messages refused (malformed, out of range)
+        self.foreign_commands = 0           # command messages of another programme, ignored
         self.ticks = 0                      # timer ticks so far (started or not)
         self._block_samples = int(p("block_samples"))
         self._pending: list[tuple[np.ndarray, np.ndarray]] = []
@@ -221,6 +222,11 @@ class SimulatorNode(Node):
         node.declare_parameter("on_trip", "continue", desc(
             description="after a safety trip: continue (latched until a new airspeed setpoint) "
                         "or stop (the run ends once the tunnel is at rest)", read_only=True))
+        node.declare_parameter("programme_id", "", desc(
+            description="obey only this programme's commands (and an operator's, which carry "
+                        "none): another programme's on excitation/command are ignored and "
+                        "counted (foreign_commands); empty = obey every command source",
+            read_only=True))
         node.declare_parameter("wait_for_horizon", False, desc(
             description="follow the command source's schedule horizon: start at its first "
                         "horizon and, in fast and unpaced modes, never integrate past the latest "
@@ -322,6 +328,14 @@ class SimulatorNode(Node):
         return slowest + self._max_ahead_ns
 
     def _on_command(self, msg: JointTrajectory) -> None:
+        own = self._param("programme_id")
+        if own and wire.programme_of(msg) not in ("", own):
+            self.foreign_commands += 1
+            self.get_logger().warning(
+                f"ignored a command of programme {wire.programme_of(msg)!r} (this rig follows "
+                f"{own!r}; {self.foreign_commands} so far): another command source on "
+                f"{self.resolve_topic_name(itf.EXCITATION_COMMAND)}?", throttle_duration_sec=5.0)
+            return
         try:
             commands, horizon = wire.commands_from_trajectory(msg)
         except BladeSimError as exc:
@@ -522,6 +536,7 @@ class SimulatorNode(Node):
                 self._finished_wall = time.monotonic()
                 values.update({f"pace_{k}": f"{v:.6g}" for k, v in self.pace().items()})
                 values["consumer_waits"] = str(self.consumer_waits)
+                values["foreign_commands"] = str(self.foreign_commands)
             status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
             array_msg = DiagnosticArray(status=[status])
             itf.ns_to_stamp(event.stamp_ns, array_msg.header.stamp)
@@ -533,6 +548,8 @@ class SimulatorNode(Node):
                 self.get_logger().warning(event.message, throttle_duration_sec=2.0)
             if event.kind == "command" and event.values.get("command") == itf.AIRSPEED_JOINT:
                 self._sync_airspeed_parameter(float(event.values["value"]))
+            elif event.kind == "command" and event.values.get("command") == itf.STOP_JOINT:
+                self._sync_airspeed_parameter(0.0)     # the stop ramps the tunnel to rest
 
     def _sync_airspeed_parameter(self, value: float) -> None:
         """Keep ``airspeed`` (as ``ros2 param get`` shows it) at the setpoint in force."""
@@ -561,7 +578,8 @@ class SimulatorNode(Node):
                          KeyValue(key="blade_text", value=blade_text),
                          KeyValue(key="blade_dir", value=blade_dir),
                          KeyValue(key="channels", value="|".join(self.channels)),
-                         KeyValue(key="block_samples", value=str(self._block_samples))]
+                         KeyValue(key="block_samples", value=str(self._block_samples)),
+                         KeyValue(key="programme_id", value=str(self._param("programme_id")))]
         msg = DiagnosticArray(status=[status])
         itf.ns_to_stamp(self.rig.stamp_ns, msg.header.stamp)
         msg.header.frame_id = itf.FRAME_ID

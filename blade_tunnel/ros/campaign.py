@@ -46,8 +46,82 @@ from blade_sim.rig import Command
 from blade_sim.ros import interfaces as itf
 
 from blade_tunnel.campaign import Campaign, CampaignInterrupted
+from blade_tunnel.errors import BladeTunnelError
+from blade_tunnel.ros import guard
 
-__all__ = ["CampaignInterrupted", "CampaignMonitor", "RunOutcome", "run_campaign"]
+__all__ = ["CampaignInterrupted", "CampaignMonitor", "ForeignNodeError", "RunOutcome",
+           "check_namespace", "run_campaign"]
+
+#: Wall seconds between two looks at the ROS graph for foreign nodes during a run.
+GRAPH_CHECK_PERIOD = 1.0
+#: Wall seconds the runner listens to the ROS graph before it starts: DDS discovery of the
+#: participants already there (measured on a 2-core VM: most at once, some only at their next
+#: announcement, up to 2.3 s; Fast DDS announces every 3 s). One found later, during the run,
+#: stops it.
+DISCOVERY_TIME = 4.0
+
+
+class ForeignNodeError(BladeTunnelError):
+    """Another node on the campaign's rig topics: the run does not start (exit 2)."""
+
+
+def _domain() -> int:
+    try:
+        return int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
+    except ValueError:
+        return 0
+
+
+def check_namespace(namespace: str) -> str:
+    """A campaign's ROS namespace, absolute (``rig1`` → ``/rig1``; "" or "/" = the root)."""
+    from rclpy.exceptions import InvalidNamespaceException
+    from rclpy.validate_namespace import validate_namespace
+
+    namespace = namespace.strip()
+    if namespace in ("", "/"):
+        return ""
+    if not namespace.startswith("/"):
+        namespace = "/" + namespace
+    namespace = namespace.rstrip("/")
+    try:
+        validate_namespace(namespace)
+    except InvalidNamespaceException as exc:
+        why = " ".join(str(exc).split())
+        raise BladeTunnelError(f"--namespace {namespace!r} is not a ROS namespace: {why}") \
+            from None
+    return namespace
+
+
+class _GraphCheck:
+    """Before anything starts: a probe node listens to the ROS graph while the runner gets
+    ready, for at least :data:`DISCOVERY_TIME` in all; :meth:`refuse` then raises
+    :class:`ForeignNodeError` if another node publishes on the rig's topics or would be counted
+    as one of its subscribers, and lists the harmless watchers."""
+
+    def __init__(self, namespace: str, listen: float) -> None:
+        from blade_sim.ros.harness import RosHarness
+
+        self.namespace, self.listen = namespace, listen
+        self._h = RosHarness()
+        self._probe = self._h.probe("campaign", sim_time=False, namespace=namespace or None)
+        self._since = time.monotonic()
+
+    def refuse(self, echo: Callable[[str], None]) -> None:
+        try:
+            deadline = self._since + self.listen
+            self._h.spin_until(lambda: time.monotonic() >= deadline, self.listen + 1.0)
+            domain = _domain()
+            found = guard.intruders(self._probe, self.namespace, {os.getpid()})
+            if found:
+                raise ForeignNodeError(f"{found[0].line(domain)}: use --namespace or another "
+                                       "ROS_DOMAIN_ID (nothing was started or recorded)")
+            for endpoint in guard.watchers(self._probe, self.namespace, {os.getpid()}):
+                echo(f"note: {endpoint.line(domain)} (it only listens)")
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        self._h.close()
 
 RECORDED_TOPICS = [itf.PROGRAMME_STATUS, itf.EVENTS, itf.POINTS, itf.FLUTTER, itf.METRICS,
                    itf.AIRSPEED, itf.AIRSPEED_SETPOINT, itf.EXCITATION_COMMAND]
@@ -79,6 +153,9 @@ class CampaignMonitor(Node):
         self.analysis_end: dict[str, str] | None = None   # the analyzer's "stream end" keys
         self.recorder_counts: dict[str, str] = {}         # the recorder's recorder/status keys
         self.pace_source: Callable[[], dict[str, float]] | None = None   # in one process
+        self.own_pids: set[int] = {os.getpid()}   # and the node processes (--processes)
+        self.intruder: str | None = None          # a foreign node that would corrupt the run
+        self.watchers: list[str] = []             # foreign subscribers that do not
         self._marks: list[tuple[float, int]] = []
         self._wall0 = time.monotonic()
         self._sim0: float | None = None
@@ -94,10 +171,26 @@ class CampaignMonitor(Node):
         self.pub_command = self.create_publisher(JointTrajectory, itf.EXCITATION_COMMAND,
                                                  itf.COMMAND_QOS)
         self.create_timer(2.0, self._progress, clock=self._wall_clock())
+        self.create_timer(GRAPH_CHECK_PERIOD, self._check_graph, clock=self._wall_clock())
 
     def _wall_clock(self) -> Any:
         from rclpy.clock import Clock, ClockType
         return Clock(clock_type=ClockType.STEADY_TIME)
+
+    def _check_graph(self) -> None:
+        """Another node publishing on the rig's topics (or counted as one of its subscribers)
+        stops the run (:mod:`blade_tunnel.ros.guard`); a mere watcher is listed."""
+        if self.intruder is not None or self.finished:
+            return
+        namespace, domain = self.get_namespace(), _domain()
+        found = guard.intruders(self, namespace, self.own_pids)
+        if found:
+            self.intruder = found[0].line(domain)
+            return
+        for endpoint in guard.watchers(self, namespace, self.own_pids):
+            line = endpoint.line(domain)
+            if line not in self.watchers:
+                self.watchers.append(line)
 
     def point_at(self, t: float) -> int | None:
         """The programme point in progress at sim time ``t``."""
@@ -274,7 +367,8 @@ class RunOutcome:
     events: list[dict[str, str]] = field(default_factory=list)
     stopped_early: bool = False
     stop_reason: str | None = None   # why the run stopped before its programme's end
-    stopped_by: str | None = None    # "interlock", "watchdog", "node exit" or "signal"
+    stopped_by: str | None = None    # "interlock", "watchdog", "node exit", "foreign node",
+    #                                  or "signal"
     wall_time: float = 0.0
     simulated_time: float = 0.0
     samples_published: int | None = None
@@ -283,6 +377,7 @@ class RunOutcome:
     mode: str = "one process"
     interrupted: dict[str, Any] | None = None   # {"signal": "SIGINT", "point": k} on Ctrl-C
     late_signal: str | None = None   # a signal after the run had finished (not acted on)
+    watchers: list[str] = field(default_factory=list)   # foreign subscribers (harmless)
 
     def stop(self, by: str, reason: str) -> None:
         """The run stops before its programme's end (the first reason given is kept)."""
@@ -328,12 +423,20 @@ def _recording_signals(state: _SignalState) -> Iterator[None]:
             signal.signal(s, old)
 
 
-def _stop_command() -> Any:
-    """An immediate ``rig_stop`` (stamp 0: applied at the next sample, reported as late)."""
-    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+def _stop_command(programme: str) -> Any:
+    """An immediate ``rig_stop`` of the run's programme (stamp 0: applied at the next sample,
+    reported as late)."""
+    from blade_sim.wire import command_message
 
-    return JointTrajectory(joint_names=[itf.STOP_JOINT],
-                           points=[JointTrajectoryPoint(positions=[0.0])])
+    return command_message(Command(itf.STOP_JOINT, 0.0, 0), programme)
+
+
+def programme_id(campaign: Campaign, programme_text: str) -> str:
+    """The identity of a campaign's programme on the wire: its slug and 8 hex digits of the
+    programme's SHA-256 (the same campaign file gives the same commands, bit for bit)."""
+    import hashlib
+
+    return f"{campaign.slug}-{hashlib.sha256(programme_text.encode()).hexdigest()[:8]}"
 
 
 def _interrupted(signum: int, monitor: CampaignMonitor,
@@ -378,30 +481,48 @@ class _Progress:
 
 def run_campaign(campaign: Campaign, run_dir: Path, *, processes: bool = False,
                  echo: Callable[[str], None] = print, horizon: bool = True,
-                 stall_limit: float = STALL_LIMIT) -> RunOutcome:
+                 stall_limit: float = STALL_LIMIT, namespace: str = "",
+                 discovery_time: float = DISCOVERY_TIME) -> RunOutcome:
     """Run the campaign's programme through the nodes and record it into ``run_dir/bag``.
 
     ``horizon=False`` lets the simulator run ahead of the schedule horizon (commands may then
     be late): only for measuring what following the horizon costs (benchmarks/bench_campaign.py).
     ``stall_limit``: wall seconds without progress after which the run is stopped
     (:data:`STALL_LIMIT`; the outcome then says so, and the command exits non-zero).
+    ``namespace``: every node of the run, and the rig's clock, in this ROS namespace (several
+    campaigns side by side in one domain). Raises :class:`ForeignNodeError` before anything
+    starts if another node is on the rig's topics, as found within ``discovery_time`` wall
+    seconds (:class:`_GraphCheck`; 0: no look before the start, only during the run).
     """
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     from blade_sim.warmup import load
 
-    load("single")   # the rig's kernels, compiled now if need be (saying so), not in a node
+    namespace = check_namespace(namespace)
+    graph = _GraphCheck(namespace, discovery_time) if discovery_time > 0 else None
+    try:
+        load("single")   # the rig's kernels, compiled now if need be (saying so), not in a node
+    except BaseException:
+        if graph is not None:
+            graph.close()
+        raise
+    if graph is not None:         # (discovery went on meanwhile)
+        graph.refuse(echo)
     run_dir.mkdir(parents=True, exist_ok=True)
     programme_file = run_dir / "programme.yaml"
-    programme_file.write_text(yaml.safe_dump(campaign.programme_dict(), sort_keys=False),
-                              encoding="utf-8")
+    programme_text = yaml.safe_dump(campaign.programme_dict(), sort_keys=False)
+    programme_file.write_text(programme_text, encoding="utf-8")
+    # the rig obeys its own programme only (and an operator's commands, which carry none)
+    programme = programme_id(campaign, programme_text)
     bag = run_dir / "bag"
     params = {
         # the analyzer and the recorder must take every block: in fast mode the rig never runs
         # further ahead of the slower of them than their subscriptions hold (flow control)
-        "simulator": {**campaign.simulator_parameters(), "wait_for_subscribers": 2,
+        "simulator": {**campaign.simulator_parameters(), "programme_id": programme,
+                      "wait_for_subscribers": 2,
                       "wait_for_horizon": horizon, "wait_for_consumers": 2},
         # the simulator and the recorder must hear every command (the bag can then be rerun)
         "excitation": {"use_sim_time": True, "programme_file": str(programme_file),
+                       "programme_id": programme,
                        "sample_rate": campaign.sample_rate, "wait_for_subscribers": 2,
                        "start_time": 0.0, "stop_at_end": True},
         "analyzer": {"use_sim_time": True, **campaign.analyzer_parameters()},
@@ -413,19 +534,22 @@ def run_campaign(campaign: Campaign, run_dir: Path, *, processes: bool = False,
                      "metadata": json.dumps({"campaign": campaign.name,
                                              "file": str(campaign.path)})},
     }
+    # (a node in a namespace reads its section under its fully qualified name)
     (run_dir / "parameters.yaml").write_text(yaml.safe_dump(
-        {node: {"ros__parameters": values} for node, values in params.items()},
-        sort_keys=False), encoding="utf-8")
+        {guard.qualified(namespace, node) if namespace else node: {"ros__parameters": values}
+         for node, values in params.items()}, sort_keys=False), encoding="utf-8")
     echo(f"campaign: {campaign.name} ({len(campaign.programme.points)} points, "
          f"{campaign.programme.duration:g} s of dwell, "
          f"{'real time' if campaign.mode == 'real_time' else f'fast mode, {campaign.pace:g}x'})")
-    echo(f"run folder: {run_dir}")
+    echo(f"run folder: {run_dir}" + (f"   ROS namespace: {namespace}" if namespace else ""))
     state = _SignalState()
     with _recording_signals(state):
         if processes:
-            outcome = _run_processes(campaign, run_dir, bag, params, echo, state, stall_limit)
+            outcome = _run_processes(campaign, run_dir, bag, params, echo, state, stall_limit,
+                                     namespace)
         else:
-            outcome = _run_in_process(campaign, run_dir, bag, params, echo, state, stall_limit)
+            outcome = _run_in_process(campaign, run_dir, bag, params, echo, state, stall_limit,
+                                      namespace)
     if outcome.interrupted is None and state.first is not None:
         outcome.late_signal = signal.Signals(state.first).name
     return outcome
@@ -443,7 +567,12 @@ def _why_it_ended(outcome: RunOutcome, monitor: CampaignMonitor, state: _SignalS
                   stalled: bool, stall_limit: float,
                   sim_time: float, echo: Callable[[str], None]) -> None:
     """Record on ``outcome`` why a run's waiting ended early: the watchdog (no simulated time
-    gained) or a signal; the same for the in-process and the ``--processes`` runner."""
+    gained), a foreign node on the rig's topics, or a signal; the same for the in-process and
+    the ``--processes`` runner."""
+    if monitor.intruder is not None:
+        echo(f"[t = {sim_time:7.2f} s] {monitor.intruder}: stopping the run")
+        outcome.stop("foreign node", f"{monitor.intruder} (it appeared during the run; use "
+                     "--namespace or another ROS_DOMAIN_ID)")
     if stalled:
         why = _stalled_line(monitor, stall_limit, "simulated time gained")
         echo(f"[t = {sim_time:7.2f} s] {why}: stopping the run")
@@ -460,7 +589,7 @@ def _stalled_line(monitor: CampaignMonitor, limit: float, what: str) -> str:
 
 def _run_in_process(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
                     echo: Callable[[str], None], state: _SignalState,
-                    stall_limit: float) -> RunOutcome:
+                    stall_limit: float, namespace: str = "") -> RunOutcome:
     from blade_analysis.ros.analyzer import AnalyzerNode
     from blade_analysis.ros.recorder import RecorderNode
     from blade_sim.ros.harness import RosHarness
@@ -476,18 +605,20 @@ def _run_in_process(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
         set_logger_level(name, LoggingSeverity.WARN)
     set_logger_level("analyzer", LoggingSeverity.ERROR)   # its alarms: the monitor prints them
     try:
-        monitor = h.add(lambda **kw: CampaignMonitor(campaign, echo, **kw), use_sim_time=True)
-        analyzer = h.add(AnalyzerNode, **params["analyzer"])
-        recorder = h.add(RecorderNode, **params["recorder"])
-        sim = h.add(SimulatorNode, **params["simulator"])
-        h.add(ExcitationNode, **params["excitation"])
+        ns = namespace or None                   # (each node on the namespace's clock)
+        monitor = h.add(lambda **kw: CampaignMonitor(campaign, echo, **kw), namespace=ns,
+                        use_sim_time=True)
+        analyzer = h.add(AnalyzerNode, namespace=ns, **params["analyzer"])
+        recorder = h.add(RecorderNode, namespace=ns, **params["recorder"])
+        sim = h.add(SimulatorNode, namespace=ns, **params["simulator"])
+        h.add(ExcitationNode, namespace=ns, **params["excitation"])
         monitor.pace_source = sim.pace
         progress = _Progress(stall_limit)
 
         # a signal while the nodes started stops the run at once, as one during it does
-        h.spin_until(lambda: sim.rig.finished or state.count > 0
+        h.spin_until(lambda: sim.rig.finished or state.count > 0 or monitor.intruder is not None
                      or progress.stalled(sim.rig.index), math.inf)
-        stalled = not sim.rig.finished and state.count == 0
+        stalled = not sim.rig.finished and state.count == 0 and monitor.intruder is None
         _why_it_ended(outcome, monitor, state, stalled, stall_limit, sim.rig.time, echo)
         if not sim.rig.finished:
             sim.rig.schedule(Command(itf.STOP_JOINT, 0.0))   # at the next sample
@@ -541,6 +672,7 @@ def _run_in_process(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
         h.remove(recorder)
         outcome.aborts = dict(monitor.aborts)
         outcome.events = list(monitor.events)
+        outcome.watchers = list(monitor.watchers)
     finally:
         h.close()
     outcome.wall_time = time.monotonic() - start
@@ -549,7 +681,7 @@ def _run_in_process(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
 
 def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
                    echo: Callable[[str], None], state: _SignalState,
-                   stall_limit: float) -> RunOutcome:
+                   stall_limit: float, namespace: str = "") -> RunOutcome:
     """Each node in its own process (``python -m``), talking over DDS on this host."""
     from blade_sim.ros.harness import RosHarness
 
@@ -565,7 +697,10 @@ def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
     outcome = RunOutcome(run_dir, bag, mode="separate processes")
     h = RosHarness()
     try:
-        monitor = h.add(lambda **kw: CampaignMonitor(campaign, echo, **kw), use_sim_time=True)
+        monitor = h.add(lambda **kw: CampaignMonitor(campaign, echo, **kw),
+                        namespace=namespace or None, use_sim_time=True)
+        # (run_node gives a namespaced node the namespace's clock)
+        where = ["-r", f"__ns:={namespace}"] if namespace else []
         for name, module in modules.items():
             log = open(logs / f"{name}.log", "w", encoding="utf-8")
             # -P: the installed package, not a checkout in the current directory; the node
@@ -574,8 +709,9 @@ def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
             # stops the nodes in order (the recorder last, its bag closed)
             procs[name] = subprocess.Popen(
                 [sys.executable, "-P", "-m", module, "--ros-args", "--params-file",
-                 str(params_file)], stdout=log, stderr=subprocess.STDOUT,
+                 str(params_file), *where], stdout=log, stderr=subprocess.STDOUT,
                 env={**os.environ, itf.EXIT_WITH_PARENT: "1"}, start_new_session=True)
+            monitor.own_pids.add(procs[name].pid)
         progress = _Progress(stall_limit)
 
         def dead() -> list[str]:
@@ -594,11 +730,12 @@ def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
             return 0.0, len(monitor.get_node_names())
 
         # a signal while the nodes started stops the run at once, as one during it does
-        h.spin_until(lambda: done() or state.count > 0 or progress.stalled(moved()), math.inf)
-        stalled = not done() and state.count == 0
+        h.spin_until(lambda: done() or state.count > 0 or monitor.intruder is not None
+                     or progress.stalled(moved()), math.inf)
+        stalled = not done() and state.count == 0 and monitor.intruder is None
         _why_it_ended(outcome, monitor, state, stalled, stall_limit, monitor.sim_time, echo)
         if not done():
-            monitor.pub_command.publish(_stop_command())
+            monitor.pub_command.publish(_stop_command(params["simulator"]["programme_id"]))
         if not done() and not stalled:        # (a rig that stands still will not ramp down)
             ramp = _Progress(stall_limit)
             h.spin_until(lambda: done() or state.count > 1 or ramp.stalled(moved()), math.inf)
@@ -663,6 +800,7 @@ def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
                     proc.kill()
         outcome.aborts = dict(monitor.aborts)
         outcome.events = list(monitor.events)
+        outcome.watchers = list(monitor.watchers)
     finally:
         for proc in procs.values():
             if proc.poll() is None:

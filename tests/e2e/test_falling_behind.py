@@ -335,9 +335,11 @@ def test_a_real_time_run_whose_readers_stall_is_recorded_whole_and_reported_inco
     # what the analyzer misses depends on how far Fast-DDS's reliable writers let the rig run
     # past its stopped readers (0 to several thousand samples here): whatever it is, a point
     # that misses samples says how many and is not identified, and one that misses none is
-    print("samples the analyzer missed:", keys.get("missing_samples", "0"))
-    assert (int(keys.get("missing_samples", "0")) > 0) == (keys["motion"] == "incomplete"), keys
-    assert keys["modes"] == "0"
+    missing = int(keys.get("missing_samples", "0"))
+    print("samples the analyzer missed:", missing)
+    assert (missing > 0) == (keys["motion"] == "incomplete"), keys
+    if missing:
+        assert keys["modes"] == "0", keys           # an incomplete record is never identified
 
 
 def test_a_node_on_a_cold_kernel_cache_says_it_compiles_and_stops_cleanly_on_sigint(tmp_path):

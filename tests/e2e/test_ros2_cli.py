@@ -11,6 +11,7 @@ import math
 import os
 import re
 import signal
+import subprocess
 
 import pytest
 
@@ -184,7 +185,7 @@ def test_a_namespace_moves_the_whole_rig_and_late_subscribers_get_the_results(ro
     programme.write_text("points:\n"
                          "  - {airspeed: 15.0, dwell: 1.5, excitation: {type: pluck, "
                          "amplitude: 0.0175, start: 0.3}}\n")
-    ns = ["-r", "__ns:=/rig7", "-r", "/clock:=/rig7/clock"]
+    ns = ["-r", "__ns:=/rig7"]                 # the rig's clock follows: /rig7/clock
     nodes = [ros2.start("run", "blade_sim", "simulator", "--ros-args", *ns, "-p",
                         "airspeed:=15.0", "-p", "airspeed_ramp_rate:=10.0", "-p",
                         "rate_factor:=3.0", "-p", "wait_for_horizon:=true", "-p",
@@ -200,6 +201,7 @@ def test_a_namespace_moves_the_whole_rig_and_late_subscribers_get_the_results(ro
                                 "topic", "list").stdout.split()), "the rig's topics", period=0.3)
         topics = ros2.run("topic", "list").stdout.split()
         assert "/blade/measurement_blocks" not in topics and "/rig7/clock" in topics
+        assert "/clock" not in topics, topics
         # the point, once published (an echo --once waits for it); and a subscriber that
         # starts after that still gets it (transient local)
         first = ros2.run("topic", "echo", "--once", "/rig7/analysis/points", timeout=FAILSAFE)
@@ -234,3 +236,34 @@ def test_replay_exits_when_the_bag_is_played(ros2, tmp_path):
                       timeout=FAILSAFE)         # (a failsafe: it exits by itself, in seconds)
     assert result.returncode == 0, result
     assert "replay finished: 500 messages" in result.stdout + result.stderr
+
+
+def test_a_campaign_is_refused_beside_a_simulator_a_colleague_left_running(ros2, tmp_path):
+    """Issue 27's case: `ros2 run blade_sim simulator -p airspeed:=20.0` in the root namespace
+    of the domain; `blade-tunnel run` refuses to start beside it, naming it (it used to obey
+    the campaign's commands and corrupt the run), and runs with --namespace."""
+    campaign = tmp_path / "beside.yaml"
+    campaign.write_text("campaign: Beside a stray\nblade: model_II\naerodynamics: {stall: false}\n"
+                        "rate_factor: 3.0\ntunnel: {ramp_rate: 20.0}\ntheory: none\n"
+                        "points:\n  - airspeed: 15\n    dwell: 1.0\n")
+    stray = ros2.start("run", "blade_sim", "simulator", "--ros-args", "-p", "airspeed:=20.0")
+    tool = str(ros2.venv / "bin" / "blade-tunnel")
+    try:
+        wait_until(lambda: "/blade/measurement_blocks" in ros2.run("topic", "list").stdout,
+                   "the stray simulator's topics", period=0.3)
+        refused = subprocess.run([tool, "run", str(campaign), "--output", str(tmp_path / "a"),
+                                  "--quiet", "--no-plots"], env=ros2.env, cwd=tmp_path,
+                                 capture_output=True, text=True, timeout=FAILSAFE)
+        pids = children(stray.pid)
+        isolated = subprocess.run([tool, "run", str(campaign), "--output", str(tmp_path / "b"),
+                                   "--quiet", "--no-plots", "--namespace", "bench2"],
+                                  env=ros2.env, cwd=tmp_path, capture_output=True, text=True,
+                                  timeout=FAILSAFE)
+    finally:
+        Ros2.stop(stray)
+    assert refused.returncode == 2, refused
+    line = _stderr_line(refused)
+    assert "another node (/simulator, pid " in line and "in ROS domain" in line, refused
+    assert any(f"pid {pid})" in line for pid in pids), (line, pids)
+    assert not (tmp_path / "a").exists()
+    assert isolated.returncode == 0, isolated

@@ -1,6 +1,6 @@
 """Two complete rigs (simulator, excitation, analyzer, recorder) on one domain, in /rig1 and
-/rig2: a namespace moves every topic of a rig (and `-r /clock:=/rigN/clock` its clock), so each
-rig runs its own programme on its own time and records only its own data."""
+/rig2: a namespace moves every topic of a rig and its clock (/rigN/clock, with no remapping by
+hand), so each rig runs its own programme on its own time and records only its own data."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ def test_two_rigs_in_two_namespaces_record_only_their_own_data(ros, tmp_path):
         programme = tmp_path / f"{rig}.yaml"
         programme.write_text(f"points:\n  - {{airspeed: {speed}, dwell: 2.0, excitation: "
                              "{type: pluck, amplitude: 0.0175, start: 0.3}}\n")
-        where = {"namespace": rig, "remap": {"/clock": f"/{rig}/clock"}}
+        where = {"namespace": f"/{rig}"}          # (its clock follows: /rigN/clock)
         recorder = ros.add(RecorderNode, **where, use_sim_time=True,
                            output=str(tmp_path / f"{rig}_bag"), discovery_period=0.1,
                            topics=[itf.MEASUREMENT_BLOCKS, itf.POINTS, itf.EVENTS,
@@ -34,6 +34,7 @@ def test_two_rigs_in_two_namespaces_record_only_their_own_data(ros, tmp_path):
         ros.add(ExcitationNode, **where, use_sim_time=True, programme_file=str(programme),
                 start_time=0.0, stop_at_end=True, wait_for_subscribers=2)
         rigs[rig] = (sim, analyzer, recorder)
+    assert sim.pub_clock.topic_name == f"/{rig}/clock"
     ros.wait_for(lambda: all(s.rig.finished for s, _, _ in rigs.values()), "both runs to end")
     ros.wait_for(lambda: all(a.points_published == 1 for _, a, _ in rigs.values()),
                  "each analyzer's point")

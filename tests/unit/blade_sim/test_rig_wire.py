@@ -93,7 +93,8 @@ def test_a_bad_trajectory_is_refused_whole():
 
 @given(stamp=st.integers(min_value=0, max_value=10**15),
        index=st.one_of(st.none(), st.integers(min_value=0, max_value=10**6)),
-       text=st.text(st.characters(blacklist_characters="\x00"), max_size=40))  # C strings
+       text=st.text(st.characters(blacklist_characters="\x00", blacklist_categories=("Cs",)),
+                    max_size=40))  # C strings of UTF-8: no NUL, no lone surrogate
 def test_programme_marks_round_trip(stamp, index, text):
     mark = wire.ProgrammeMark(stamp, index, text)
     for msg in _both(wire.programme_mark_message(mark), DIAGNOSTICS):
@@ -151,3 +152,26 @@ def test_a_malformed_block_is_refused():
     msg = wire.block_message(["a"], np.array([5, 5]), np.zeros((2, 1)))
     with pytest.raises(ValueError, match="stamps must increase"):
         wire.check_samples(*wire.block_rows(msg))
+
+
+# ------------------------------------------------- the programme a command belongs to
+@pytest.mark.parametrize("programme", ["", "short-check-1a2b3c4d", "x"])
+def test_a_command_carries_its_programme_and_keeps_its_frame(programme):
+    messages = [wire.command_message(Command(AIRSPEED_JOINT, 12.0, 3_000_000_000), programme),
+                wire.horizon_message(5_000_000_000, programme),
+                wire.segment_message(Segment(CAM_JOINT, np.array([0, 2_000_000], np.int64),
+                                             np.zeros(2), np.zeros(2), np.zeros(2)), programme)]
+    for msg in messages:
+        for received in _both(msg, TRAJECTORY):
+            assert wire.programme_of(received) == programme
+            assert received.header.frame_id.split(";")[0] == "blade_root"
+            commands, _horizon = wire.commands_from_trajectory(received)   # still decodes
+
+
+def test_a_command_by_hand_belongs_to_no_programme():
+    from trajectory_msgs.msg import JointTrajectory
+
+    assert wire.programme_of(JointTrajectory()) == ""
+    msg = JointTrajectory()
+    msg.header.frame_id = "blade_root"
+    assert wire.programme_of(msg) == ""
