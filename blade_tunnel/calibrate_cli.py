@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import argparse
 
+from blade_tunnel.arguments import output_folder
+
 __all__ = ["add_parser"]
 
 
@@ -37,6 +39,6 @@ def _calibrate(args: argparse.Namespace) -> int:
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("calibrate", help="fit blade parameters to targets, check held-out ones")
     p.add_argument("calfile", help="the calibration file (YAML, msg_docs/calibration_file.md)")
-    p.add_argument("--output", required=True, help="folder for the report")
+    p.add_argument("--output", required=True, type=output_folder, help="folder for the report")
     p.add_argument("--no-plots", action="store_true")
     p.set_defaults(func=_calibrate)

@@ -16,6 +16,7 @@ import sys
 import time
 from pathlib import Path
 
+from blade_tunnel.arguments import check_output_folder, output_folder
 from blade_tunnel.errors import BladeTunnelError
 from blade_tunnel.summary import RunStats, RunSummary
 from blade_tunnel.campaign import (CampaignError, CampaignInterrupted, campaign_info, load_campaign,
@@ -28,7 +29,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     run = sub.add_parser("run", help="run a tunnel campaign (a campaign YAML or a shipped name)")
     run.add_argument("campaign", help="campaign file, or the name of a shipped campaign "
                                       "(see `blade-tunnel campaigns`)")
-    run.add_argument("--output", type=Path, help="run folder (default runs/<name>-<time>)")
+    run.add_argument("--output", type=output_folder,
+                     help="run folder (default runs/<name>-<time>)")
     pace = run.add_mutually_exclusive_group()
     pace.add_argument("--real-time", action="store_true", help="run at 1x real time")
     pace.add_argument("--fast", type=float, metavar="RATE",
@@ -126,6 +128,7 @@ def _run_command(args: argparse.Namespace, signals: _Signals) -> int:
         campaign = dataclasses.replace(campaign, mode="fast", rate_factor=args.fast)
     settings = point_settings(campaign)
     run_dir = args.output or Path("runs") / f"{campaign.slug}-{time.strftime('%Y%m%d-%H%M%S')}"
+    check_output_folder(run_dir)        # (the default one too, before anything starts)
     if (run_dir / "bag").exists():
         raise BladeTunnelError(f"{run_dir}/bag exists; choose another --output")
     echo = (lambda _line: None) if args.quiet else (lambda line: print(line, flush=True))

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from blade_tunnel.arguments import bounded_int
+from blade_tunnel.arguments import bounded_int, output_folder
 
 __all__ = ["add_parser"]
 
@@ -43,7 +43,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """The ``map`` command."""
     p = sub.add_parser("map", help="a bifurcation / basin map over a grid of settings (Dask)")
     p.add_argument("mapfile", help="the map file (YAML, msg_docs/map_file.md)")
-    p.add_argument("--output", required=True,
+    p.add_argument("--output", required=True, type=output_folder,
                    help="the map's folder (an interrupted map started again resumes there)")
     p.add_argument("--workers", type=bounded_int(0, 4096), default=None,
                    help="local Dask worker processes (default: one per core; 0: run here, "

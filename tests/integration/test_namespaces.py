@@ -18,6 +18,7 @@ SPEEDS = {"rig1": 12.0, "rig2": 16.0}
 
 def test_two_rigs_in_two_namespaces_record_only_their_own_data(ros, tmp_path):
     rigs = {}
+    excitations = {}
     for rig, speed in SPEEDS.items():
         programme = tmp_path / f"{rig}.yaml"
         programme.write_text(f"points:\n  - {{airspeed: {speed}, dwell: 2.0, excitation: "
@@ -31,9 +32,11 @@ def test_two_rigs_in_two_namespaces_record_only_their_own_data(ros, tmp_path):
                            min_dwell=0.5)
         sim = ros.add(SimulatorNode, **where, airspeed=speed, rate_factor=3.0,
                       wait_for_horizon=True, wait_for_subscribers=2, publish_samples=False)
-        ros.add(ExcitationNode, **where, use_sim_time=True, programme_file=str(programme),
-                start_time=0.0, stop_at_end=True, wait_for_subscribers=2)
+        excitation = ros.add(ExcitationNode, **where, use_sim_time=True,
+                             programme_file=str(programme), start_time=0.0, stop_at_end=True,
+                             wait_for_subscribers=2)
         rigs[rig] = (sim, analyzer, recorder)
+        excitations[rig] = excitation
     assert sim.pub_clock.topic_name == f"/{rig}/clock"
     ros.wait_for(lambda: all(s.rig.finished for s, _, _ in rigs.values()), "both runs to end")
     ros.wait_for(lambda: all(a.points_published == 1 for _, a, _ in rigs.values()),
@@ -45,6 +48,9 @@ def test_two_rigs_in_two_namespaces_record_only_their_own_data(ros, tmp_path):
         ros.wait_for(lambda a=analyzer, s=sim: a.get_clock().now().nanoseconds
                      == s.rig.stamp_ns, "the analyzer's clock to read its own rig's last time")
         ros.remove(recorder)
+    # each excitation heard one clock only: its own rig's (no "a second /clock source?")
+    assert all(e.clock_readings > 0 and e.clock_readings_ignored == 0
+               for e in excitations.values())
     assert rigs["rig1"][0].rig.time == 2.0 + 12.0 / 2.0 and rigs["rig2"][0].rig.time == 10.0
     for rig, speed in SPEEDS.items():
         bag = tmp_path / f"{rig}_bag"
