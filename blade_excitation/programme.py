@@ -35,6 +35,12 @@ TYPES = ("none", "sine", "stepped_sine", "linear_sweep", "log_sweep", "burst", "
 CHANNELS = ("cam_pitch", "table_lateral")
 #: Rig limits (defined by the rig, blade_sim.rig): the cam cannot exceed 5° of pitch, the table
 #: 10 mm of travel.
+#: Points of one programme at most (a campaign's expanded airspeed lists included): a flutter
+#: search has tens; a fine map belongs in ``blade-tunnel map``.
+MAX_PROGRAMME_POINTS = 10_000
+#: Simulated seconds of one programme's dwell at most (24 h: one tunnel entry; a bag of 24 h
+#: at 1 kHz is already ~10 GB).
+MAX_TOTAL_DWELL = 86_400.0
 MAX_CAM_AMPLITUDE = CAM_LIMIT
 MAX_TABLE_AMPLITUDE = TABLE_LIMIT
 
@@ -202,7 +208,10 @@ def parse_programme(data: Any, *, max_airspeed: float = 293 * 0.3048,
         data = data.get("points")
     if not isinstance(data, Sequence) or isinstance(data, (str, bytes)) or not data:
         raise ProgrammeError("points: must be a non-empty list of test points")
+    if len(data) > MAX_PROGRAMME_POINTS:
+        raise ProgrammeError(f"points: {len(data)} test points; at most {MAX_PROGRAMME_POINTS}")
     points = []
+    total = 0.0
     for i, entry in enumerate(data):
         where = f"points[{i}]"
         if not isinstance(entry, Mapping):
@@ -218,6 +227,10 @@ def parse_programme(data: Any, *, max_airspeed: float = 293 * 0.3048,
             raise ProgrammeError(f"{where}.airspeed: {speed:g} m/s exceeds the tunnel maximum "
                                  f"{max_airspeed:.1f} m/s")
         dwell = _num(where, "dwell", entry["dwell"], positive=True)
+        total += dwell
+        if total > MAX_TOTAL_DWELL:
+            raise ProgrammeError(f"{where}.dwell: the programme's dwell reaches {total:g} s "
+                                 f"here; at most {MAX_TOTAL_DWELL:g} s (24 h) in all")
         angle = entry.get("setting_angle")
         if angle is not None:
             angle = _num(where, "setting_angle", angle)

@@ -24,12 +24,18 @@ from typing import Any
 
 import yaml
 
-__all__ = ["InputFileError", "MAX_FILE_BYTES", "MAX_YAML_NODES", "load_yaml", "read_text_file"]
+__all__ = ["InputFileError", "MAX_FILE_BYTES", "MAX_LIST_ITEMS", "MAX_TEXT_CHARS", "MAX_YAML_NODES",
+           "load_yaml", "read_text_file"]
 
 #: A blade, campaign or programme file, or a polar table, is far smaller than this.
 MAX_FILE_BYTES = 4 * 1024 * 1024
 #: Nodes a YAML document may expand to (aliases counted each time they are used).
 MAX_YAML_NODES = 200_000
+#: Characters of one text value in a YAML file (a name, a path, a choice): a campaign name,
+#: a file path or a label is far shorter; a longer one is a mistake (or an attack on the logs).
+MAX_TEXT_CHARS = 4096
+#: Items of one list in a YAML file (programme points, map grid values, calibration targets).
+MAX_LIST_ITEMS = 20_000
 
 
 class InputFileError(ValueError):
@@ -114,6 +120,7 @@ def load_yaml(text: str, *, max_nodes: int = MAX_YAML_NODES
         if _expanded_size(root, max_nodes) > max_nodes:
             raise InputFileError(f"the YAML expands to more than {max_nodes} nodes "
                                  "(aliases used over and over); refused")
+        _check_sizes(root)
         try:
             data = loader.construct_document(root)
         except RecursionError as exc:
@@ -124,6 +131,31 @@ def load_yaml(text: str, *, max_nodes: int = MAX_YAML_NODES
         return data, _line_map(root)
     except RecursionError as exc:
         raise InputFileError("the YAML is nested too deeply") from exc
+
+
+def _check_sizes(root: yaml.Node) -> None:
+    """No text value longer than :data:`MAX_TEXT_CHARS`, no list longer than
+    :data:`MAX_LIST_ITEMS` (the error names the line, not the value)."""
+    seen: set[int] = set()
+    stack = [root]
+    while stack:
+        node = stack.pop()
+        if id(node) in seen:
+            continue
+        seen.add(id(node))
+        line = node.start_mark.line + 1
+        if isinstance(node, yaml.ScalarNode):
+            if len(node.value) > MAX_TEXT_CHARS:
+                raise InputFileError(f"line {line}: a value of {len(node.value)} characters; "
+                                     f"at most {MAX_TEXT_CHARS}")
+        elif isinstance(node, yaml.SequenceNode):
+            if len(node.value) > MAX_LIST_ITEMS:
+                raise InputFileError(f"line {line}: a list of {len(node.value)} items; at most "
+                                     f"{MAX_LIST_ITEMS}")
+            stack.extend(node.value)
+        elif isinstance(node, yaml.MappingNode):
+            for key, value in node.value:
+                stack.extend((key, value))
 
 
 def _line_map(root: yaml.Node) -> dict[tuple, int]:

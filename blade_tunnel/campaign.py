@@ -44,6 +44,8 @@ SAFETY_KEYS = {"twist_limit_deg", "tip_deflection_limit_mm", "on_abort", "abort_
 ANALYSIS_KEYS = {"reference_channel", "channels", "modal_method", "min_dwell",
                  "airspeed_tolerance", "max_frequency", "lco_window", "flutter_margin",
                  "min_damping"}
+#: Characters of a campaign's name (it names the run folder and the report).
+MAX_NAME_CHARS = 200
 POINT_KEYS = {"airspeed", "airspeeds", "dwell", "excitation", "setting_angle_deg", "label"}
 THEORY = ("none", "flutter", "statics")
 
@@ -277,6 +279,8 @@ def parse_campaign(text: str, path: str | Path = "<campaign>") -> Campaign:
     name = top["campaign"]
     if not isinstance(name, str) or not name.strip():
         raise ctx.error("campaign", "must be a non-empty name")
+    if len(name) > MAX_NAME_CHARS:
+        raise ctx.error("campaign", f"a name of {len(name)} characters; at most {MAX_NAME_CHARS}")
 
     # blade: a shipped name or a file relative to the campaign file
     blade = top["blade"]

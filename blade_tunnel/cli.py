@@ -41,7 +41,7 @@ import numpy as np
 
 from blade_tunnel.arguments import bounded_float, new_file
 from blade_tunnel.errors import USER_ERRORS
-from blade_sim.errors import SimulationError
+from blade_sim.errors import SimulationError, shorten
 from blade_sim.excitation import Excitation
 from blade_sim.integrate import SimulationResult, simulate
 from blade_sim.params import load_blade
@@ -230,7 +230,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except USER_ERRORS as exc:       # the one place a user's error becomes a line
-        print(f"blade-tunnel: error: {exc}", file=sys.stderr)
+        print(f"blade-tunnel: error: {shorten(' '.join(str(exc).split()))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:     # Ctrl-C in a command without its own handler (e.g. while
         print("blade-tunnel: interrupted", file=sys.stderr)   # the kernels compile)

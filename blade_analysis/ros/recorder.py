@@ -30,6 +30,7 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from blade_sim import wire
+from blade_sim.errors import shorten
 from blade_sim.ros import interfaces as itf
 
 from ..bag import FLOAT64_MULTI_ARRAY, JOINT_STATE_TYPE, TYPESTORE, BagError, BagWriter, JointStateEncoder, qos_from_profile
@@ -175,7 +176,7 @@ class RecorderNode(Node):
                 self._writer.set_metadata("blade_tunnel.blade_file", path_blade.read_text())
                 load_blade(path_blade)  # validate, so that the bag names a usable blade
             except (OSError, ValueError) as exc:
-                self.get_logger().error(f"blade_file {blade!r} not stored: {exc}")
+                self.get_logger().error(shorten(f"blade_file {blade!r} not stored: {exc}"))
         for topic, (type_name, qos) in self._subscribed.items():
             if topic not in self._source_only:
                 self._writer.add_topic(topic, type_name, qos)
@@ -350,7 +351,7 @@ class RecorderNode(Node):
             names, rows = wire.block_rows(TYPESTORE.deserialize_cdr(raw, FLOAT64_MULTI_ARRAY))
             wire.check_samples(names, rows)   # what the analyzer would drop is not expanded
         except Exception as exc:  # noqa: BLE001  (the block itself is recorded as it came)
-            self.get_logger().warning(f"a measurement block not expanded: {exc}",
+            self.get_logger().warning(shorten(f"a measurement block not expanded: {exc}"),
                                       throttle_duration_sec=5.0)
             return
         key = tuple(names)

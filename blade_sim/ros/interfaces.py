@@ -13,6 +13,7 @@ from typing import Any
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 
 from ..interface import *  # noqa: F403  (the shared names, pure: blade_sim/interface.py)
+from ..errors import shorten
 from ..interface import RECEIPTS, rig_clock, seconds_to_ns
 
 #: Measurement streams: reliable so that recorders and tools receive them, and deep: a reliable
@@ -484,6 +485,6 @@ def _one_line(exc: BaseException) -> str:
     if isinstance(exc, ParameterException):       # rclpy's text is "<why>: <name>"
         why, _, name = " ".join(str(exc).split()).rpartition(": ")
         why = why.split("Reason: ", 1)[-1]
-        return f"parameter {name}: {why}" if why else f"parameter {name}"
-    text = " ".join(str(exc).split())
+        return shorten(f"parameter {name}: {why}" if why else f"parameter {name}")
+    text = shorten(" ".join(str(exc).split()))
     return text or type(exc).__name__

@@ -34,7 +34,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, Header
 from trajectory_msgs.msg import JointTrajectory
 
-from ..errors import BladeSimError
+from ..errors import BladeSimError, shorten
 from ..params import shipped_blade_path
 from ..rig import (NOISE, RAMP_RATE, Command, NoiseLevels, Rig, RigEvent,
                    rig_config_from_parameters)
@@ -302,7 +302,7 @@ class SimulatorNode(Node):
             self.rig.schedule(command)
         except BladeSimError as exc:
             self.rejected_messages += 1
-            self.get_logger().error(f"rejected command: {exc}")
+            self.get_logger().error(shorten(f"rejected command: {exc}"))
             return False
         return True
 
@@ -340,7 +340,7 @@ class SimulatorNode(Node):
             commands, horizon = wire.commands_from_trajectory(msg)
         except BladeSimError as exc:
             self.rejected_messages += 1
-            self.get_logger().error(f"rejected command message: {exc}")
+            self.get_logger().error(shorten(f"rejected command message: {exc}"))
             return
         for command in commands:
             if not self._schedule(command):
