@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import os
 import signal
 import threading
 from collections import deque
@@ -41,6 +42,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from blade_sim import wire
+from blade_sim.lifetime import exit_with_parent
 from blade_sim.ros import interfaces as itf
 from blade_sim.threads import BLAS_THREAD_VARIABLES, one_thread_in_children
 
@@ -168,11 +170,11 @@ class AnalyzerNode(Node):
             # worker: a multi-threaded SVD would take every core from the nodes meanwhile.
             with one_thread_in_children(BLAS_THREAD_VARIABLES):
                 self._worker = ProcessPoolExecutor(
-                    max_workers=1, initializer=_ignore_sigint,
+                    max_workers=1, initializer=_worker_init, initargs=(os.getpid(),),
                     mp_context=multiprocessing.get_context("spawn"))
                 # start it now (no time limit: a slow, busy machine takes long to spawn and
                 # import; a worker that cannot start raises BrokenProcessPool)
-                self._worker.submit(_ignore_sigint).result()
+                self._worker.submit(_worker_ready).result()
         if p("input") not in ("samples", "blocks"):
             raise ValueError(f"input={p('input')!r}: choose samples or blocks")
         if p("input") == "blocks":
@@ -466,16 +468,16 @@ class AnalyzerNode(Node):
             self.pub_psd.publish(msg)
 
 
-def _ignore_sigint() -> None:
+def _worker_init(parent: int) -> None:
     """Worker initialiser: Ctrl-C goes to the node, which shuts the worker down in order; and
-    the worker ends with its parent (a killed node or campaign leaves no worker behind)."""
+    the worker ends with its parent, also one killed while the worker was still starting (a
+    killed node or campaign leaves no worker behind)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        import ctypes
+    exit_with_parent(parent)
 
-        ctypes.CDLL(None).prctl(1, int(signal.SIGTERM), 0, 0, 0)   # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
+
+def _worker_ready() -> None:
+    """The first task: the worker has started and run its initialiser."""
 
 
 def main(args: list[str] | None = None) -> int:

@@ -14,6 +14,7 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 
 from ..interface import *  # noqa: F403  (the shared names, pure: blade_sim/interface.py)
 from ..errors import shorten
+from ..lifetime import PARENT_ENV, exit_with_parent
 from ..interface import RECEIPTS, rig_clock, seconds_to_ns
 
 #: Measurement streams: reliable so that recorders and tools receive them, and deep: a reliable
@@ -149,18 +150,21 @@ SIGNAL_SETTLE_TIME = 1.0
 
 #: Set to 1 in a node's environment to make it exit when its parent process dies (the campaign
 #: runner sets it for --processes); a node started by `ros2 run` does so in any case.
-EXIT_WITH_PARENT = "BLADE_TUNNEL_EXIT_WITH_PARENT"
+EXIT_WITH_PARENT = PARENT_ENV
 
 
 def _parent_death_signal() -> None:
     """SIGTERM when the parent dies (Linux), for a node started by ``ros2 run`` — which does not
     forward SIGTERM to the node it started, so a SIGTERM to ``ros2 run`` would orphan it — or
-    by a parent that asks for it (``BLADE_TUNNEL_EXIT_WITH_PARENT=1``: the campaign runner). A
-    node started from a shell keeps running when the shell exits, as any process does."""
-    import ctypes
+    by a parent that asks for it (``BLADE_TUNNEL_EXIT_WITH_PARENT=<its pid>``: the campaign
+    runner; a parent killed while this node was still importing is found too). A node started
+    from a shell keeps running when the shell exits, as any process does."""
     import os
-    import signal
 
+    asked = os.environ.get(EXIT_WITH_PARENT, "")
+    if asked.isdigit() and asked != "1":
+        exit_with_parent(int(asked))
+        return
     parent = os.getppid()
     try:
         with open(f"/proc/{parent}/cmdline", "rb") as f:
@@ -168,15 +172,8 @@ def _parent_death_signal() -> None:
     except OSError:
         words = []
     by_ros2_run = any(os.path.basename(w) == "ros2" for w in words) and "run" in words
-    if not (by_ros2_run or os.environ.get(EXIT_WITH_PARENT) == "1"):
-        return
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)   # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        return
-    if os.getppid() != parent:                         # the parent died before prctl
-        os.kill(os.getpid(), signal.SIGTERM)
+    if by_ros2_run or asked == "1":
+        exit_with_parent(parent)
 
 
 def namespace_argument(argv: list[str]) -> str | None:

@@ -710,7 +710,8 @@ def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
             procs[name] = subprocess.Popen(
                 [sys.executable, "-P", "-m", module, "--ros-args", "--params-file",
                  str(params_file), *where], stdout=log, stderr=subprocess.STDOUT,
-                env={**os.environ, itf.EXIT_WITH_PARENT: "1"}, start_new_session=True)
+                env={**os.environ, itf.EXIT_WITH_PARENT: str(os.getpid())},
+                start_new_session=True)
             monitor.own_pids.add(procs[name].pid)
         progress = _Progress(stall_limit)
 
