@@ -1,6 +1,7 @@
 """No orphan, ever (issue 28): SIGKILL of `blade-tunnel run` at a random moment, in one process
-and with `--processes`, leaves no process behind: the node processes, the analyzer's worker and
-multiprocessing's resource tracker all end with it (a parent-death signal, and a child whose
+and with `--processes`, and of `blade-tunnel map` on a local Dask cluster, leaves no process
+behind: the node processes, the analyzer's worker, multiprocessing's resource tracker and the
+Dask workers all end with it (a parent-death signal, and a child whose
 parent died while it was still starting ends itself: blade_sim/lifetime.py).
 
 Every process of a run carries a token in its environment, so that one reparented to init (its
@@ -67,18 +68,42 @@ def _describe(pids: list[int]) -> str:
     return "; ".join(out) or "none"
 
 
-@pytest.mark.parametrize("layout", ["one process", "processes"])
-def test_sigkill_of_the_runner_at_random_moments_leaves_no_process(tmp_path, layout):
+MAP = """\
+map: killed on purpose
+blade: model_II
+overrides: {root.freeplay_half_width: 0.0131}
+axes:
+  airspeed: [9.5, 10.5, 11.5, 12.5]
+  initial_root_pitch_deg: [1.0, 3.0]
+duration: 300.0
+settle: 1.0
+channel: root_pitch
+batch_size: 1
+"""
+
+
+def _command(layout: str, tmp_path: Path, k: int) -> list[str]:
+    if layout == "map":
+        path = tmp_path / "killed_map.yaml"
+        path.write_text(MAP)
+        return ["map", str(path), "--output", str(tmp_path / f"map{k}"), "--workers", "2"]
     path = tmp_path / "killed.yaml"
     path.write_text(CAMPAIGN)
+    return ["run", str(path), "--output", str(tmp_path / f"run{k}"), "--quiet", "--no-plots",
+            "--discovery-time", "0", *(["--processes"] if layout == "processes" else [])]
+
+
+@pytest.mark.parametrize("layout", ["one process", "processes", "map"])
+def test_sigkill_of_the_runner_at_random_moments_leaves_no_process(tmp_path, layout):
+    """A campaign in one process (the analyzer's worker, the resource tracker), with
+    --processes (the four node processes, their workers), and a map on a local Dask cluster
+    (its worker processes)."""
     rng = random.Random()
-    extra = ["--processes"] if layout == "processes" else []
     for k in range(KILLS):
         token = f"{os.getpid()}-{layout.replace(' ', '_')}-{k}"
         proc = subprocess.Popen(
-            [sys.executable, "-P", "-m", "blade_tunnel.cli", "run", str(path), "--output",
-             str(tmp_path / f"run{k}"), "--quiet", "--no-plots", "--discovery-time", "0",
-             *extra], env={**os.environ, TOKEN: token},
+            [sys.executable, "-P", "-m", "blade_tunnel.cli", *_command(layout, tmp_path, k)],
+            env={**os.environ, TOKEN: token},
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         try:
             # a random moment after the runner has started its first child (a node process
