@@ -131,7 +131,7 @@ def _fuzz(node: object, examples: int) -> dict[str, int]:
 
                 blocks = blocks.map(serialize_message)
             strategy = st.one_of(strategy, blocks)
-        if topic == "/clock":
+        if sub.msg_type.__name__ == "Clock":       # /clock, or a namespace's /samples/clock
             # rclpy's own time source: it raises for a negative time (rclpy.time.Time), which
             # the nodes' spin loop (run_node, the harness) logs and skips; here the readings
             # it accepts, with their leaps back and forth (a second /clock source)
