@@ -35,6 +35,8 @@ def _info(args: argparse.Namespace) -> int:
         first = value.splitlines()[0] if value else ""
         more = " …" if value and len(value.splitlines()) > 1 else ""
         print(f"  {key}: {first}{more}")
+    for note in info["notes"]:
+        print(f"  note: {note} (counts and times above are the data's)")
     return 0
 
 

@@ -21,20 +21,42 @@ from .schema import (BLOCKS_TOPIC, FLOAT64_MULTI_ARRAY, JOINT_STATE, MEASUREMENT
 
 
 def bag_info(path: str | Path) -> dict[str, Any]:
-    """Topics with types and counts, duration, start/end and custom metadata of a bag."""
+    """Topics with types and counts, duration, start/end and custom metadata of a bag. The
+    counts and times are the data's (:func:`~blade_analysis.bag.inventory.data_inventory`),
+    not metadata.yaml's; ``notes`` says where metadata.yaml disagrees."""
+    from .inventory import data_inventory
+
     try:
         with Reader(Path(path)) as reader:
-            topics = {c.topic: {"type": c.msgtype, "count": c.msgcount}
-                      for c in reader.connections}
+            listed = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
+            listed_messages = reader.message_count
+            # (rosbags' end_time is one past the last message's)
+            listed_range = (None, None) if listed_messages == 0 else (reader.start_time,
+                                                                      reader.end_time - 1)
             custom = _custom_data(Path(path))
-            empty = reader.message_count == 0   # (rosbags reports start 2^63 - 1, end 0)
-            return {"path": str(path), "topics": topics, "messages": reader.message_count,
-                    "start_ns": None if empty else reader.start_time,
-                    "end_ns": None if empty else reader.end_time,
-                    "duration_s": 0.0 if empty else (reader.end_time - reader.start_time) * 1e-9,
-                    "custom_data": custom}
+        data = data_inventory(path)
+    except BagError:
+        raise
     except Exception as exc:
         raise BagError(f"cannot read bag {path}: {exc}") from exc
+    topics = {topic: {"type": msgtype, "count": data.counts.get(topic, 0)}
+              for topic, (msgtype, _count) in listed.items()}
+    notes = [f"metadata.yaml lists {count} messages on {topic}; the data holds "
+             f"{data.counts.get(topic, 0)}" for topic, (_type, count) in listed.items()
+             if count != data.counts.get(topic, 0)]
+    notes += [f"the data holds {n} messages on {topic}, which metadata.yaml does not list"
+              for topic, n in data.counts.items() if topic not in listed and n]
+    if listed_messages != data.messages:
+        notes.insert(0, f"metadata.yaml says {listed_messages} messages; the data holds "
+                        f"{data.messages}")
+    if data.messages and listed_range != (data.start_ns, data.end_ns):
+        notes.append("metadata.yaml's time range differs from the data's")
+    empty = data.messages == 0
+    return {"path": str(path), "topics": topics, "messages": data.messages,
+            "start_ns": None if empty else data.start_ns,
+            "end_ns": None if empty else data.end_ns,
+            "duration_s": 0.0 if empty else ((data.end_ns or 0) - (data.start_ns or 0)) * 1e-9,
+            "custom_data": custom, "notes": notes}
 
 
 def _custom_data(path: Path) -> dict[str, str]:

@@ -72,3 +72,38 @@ def test_a_bag_with_no_messages_has_zero_duration(tmp_path):
         writer.add_topic("/x", "std_msgs/msg/Float64")
     info = bag_info(tmp_path / "empty")
     assert info["messages"] == 0 and info["duration_s"] == 0.0 and info["start_ns"] is None
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_bag_info_reports_the_data_not_a_lying_metadata_file(tmp_path, capsys, storage):
+    """Issue 28: a metadata.yaml that says 1 534 007 messages over 10⁶ s, over a bag of 500
+    samples: `bag info` counts the data (mcap: chunk headers and message indexes; sqlite3: the
+    messages table) and says where metadata.yaml disagrees."""
+    import yaml
+
+    path = tmp_path / "lying"
+    stamps = np.arange(1, 501, dtype=np.int64) * 1_000_000
+    rows = np.zeros((stamps.size, 1))
+    encoder = JointStateEncoder(["root_pitch"])
+    with BagWriter(path, storage=storage) as writer:
+        writer.add_topic("/blade/measurements", "sensor_msgs/msg/JointState")
+        writer.write_many("/blade/measurements", stamps, encoder.encode_array(stamps, rows))
+    meta_file = path / "metadata.yaml"
+    meta = yaml.safe_load(meta_file.read_text())
+    info = meta["rosbag2_bagfile_information"]
+    info["message_count"] = 1534007
+    info["duration"]["nanoseconds"] = 1_000_000 * 10**9
+    for topic in info["topics_with_message_count"]:
+        topic["message_count"] = 1534007
+    meta_file.write_text(yaml.safe_dump(meta))
+    assert main(["bag", "info", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert f"{path}: 500 messages, 0.499 s" in out, out
+    assert "note: metadata.yaml says 1534007 messages; the data holds 500" in out, out
+    found = bag_info(path)
+    assert found["topics"]["/blade/measurements"]["count"] == 500
+    assert (found["start_ns"], found["end_ns"]) == (1_000_000, 500_000_000)
+
+
+def test_bag_info_of_a_sound_bag_has_no_note(bag):
+    assert bag_info(bag)["notes"] == [] and bag_info(bag)["messages"] == 3000
