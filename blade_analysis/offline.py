@@ -6,11 +6,12 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .bag import BagError, Measurements, check_chunks, iter_measurements, read_programme_marks
+from .bag import (BagError, Measurements, Skipped, check_chunks, iter_measurements,
+                  read_programme_marks)
 from .points import FlutterMonitor, FlutterSummary, PointResult, PointSettings, TestPoint
 from .rolling import format_metrics
 from .stream import StreamAnalyzer, StreamSettings
@@ -38,17 +39,21 @@ class OfflineAnalysis:
     results: list[PointResult]
     summaries: list[FlutterSummary]
     monitor: FlutterMonitor
+    #: measurement messages skipped as the live analyzer drops them (malformed, NaN)
+    skipped: Skipped = field(default_factory=Skipped)
 
     def as_report(self) -> dict[str, Any]:
         """The JSON report: ``updates`` (one per analyzer update: ``stamp`` and, per channel,
         the keys and string formats of ``/analysis/metrics``), ``points`` (the keys of
         ``/analysis/points``), ``flutter`` (after each point, the keys of
         ``/analysis/flutter``), ``point_results`` (the full per-point results), ``received``,
-        ``missing``."""
+        ``missing``, ``skipped`` (measurement messages dropped as the live analyzer drops
+        them, and the first one's reason)."""
         return {"bag": self.bag, "window_s": self.window_s,
                 "update_period_s": self.update_period_s, "received": self.received,
                 "missing": self.missing, "updates": self.updates, "points": self.points,
-                "flutter": self.flutter, "point_results": [r.as_dict() for r in self.results]}
+                "flutter": self.flutter, "point_results": [r.as_dict() for r in self.results],
+                "skipped": {"count": self.skipped.count, "first": self.skipped.first}}
 
 
 def analyze_offline(path: str | Path, *, channels: Iterable[str] = ("root_pitch", "tip_twist",
@@ -57,7 +62,8 @@ def analyze_offline(path: str | Path, *, channels: Iterable[str] = ("root_pitch"
                     noise_floor: float = 1e-7, growth_threshold: float = 0.2,
                     point_settings: PointSettings | None = None, reference: str | None = None,
                     modal_method: str = "mp", samples: Measurements | None = None,
-                    marks: Sequence[tuple[float, int | None]] | None = None) -> OfflineAnalysis:
+                    marks: Sequence[tuple[float, int | None]] | None = None,
+                    skipped: Skipped | None = None) -> OfflineAnalysis:
     """The analyzer node's pipeline (:class:`~blade_analysis.stream.StreamAnalyzer`) over a
     bag; the same numbers the live node published.
 
@@ -65,8 +71,11 @@ def analyze_offline(path: str | Path, *, channels: Iterable[str] = ("root_pitch"
     them, else the first — ``modal_method`` and ``noise_floor``) are the per-point settings.
     The samples are streamed from the bag (bounded memory) unless ``samples`` (the bag's
     :func:`~blade_analysis.bag.read_measurements`) and the programme ``marks`` (its
-    :func:`~blade_analysis.bag.read_programme_marks`) are given, read already by the caller.
+    :func:`~blade_analysis.bag.read_programme_marks`) are given, read already by the caller
+    (with what that read ``skipped``). A measurement message the live analyzer drops (a
+    malformed block, NaN values) is skipped and counted, as the analyzer counts it.
     """
+    skipped = Skipped() if skipped is None else skipped
     # a bag read already (``samples``) passed rosbags' chunk checks; else name a damaged chunk
     damaged = check_chunks(path) if samples is None and Path(path).exists() else []
     if damaged:
@@ -102,7 +111,7 @@ def analyze_offline(path: str | Path, *, channels: Iterable[str] = ("root_pitch"
 
     def rows() -> Iterator[tuple[float, list[str], list[float]]]:
         if samples is None:
-            for stamp, names, row in iter_measurements(path):      # streamed: bounded memory
+            for stamp, names, row in iter_measurements(path, skipped=skipped):   # streamed
                 yield float(stamp), names, row.tolist()
         else:
             names = samples.channels
@@ -126,7 +135,7 @@ def analyze_offline(path: str | Path, *, channels: Iterable[str] = ("root_pitch"
     analyse(stream.close())
     return OfflineAnalysis(str(path), window, update_period, stream.rolling.received,
                            stream.rolling.gaps, updates, points, flutter, results, summaries,
-                           stream.monitor)
+                           stream.monitor, skipped)
 
 
 def analyze_bag(path: str | Path, **settings: Any) -> dict[str, Any]:

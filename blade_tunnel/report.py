@@ -88,7 +88,8 @@ def build_report(run_dir: str | Path, *, campaign: Mapping[str, Any], bag: str |
     fs = float(run.sample_rate)
     offline = analyze_offline(bag, channels=settings.channels, sample_rate=fs,
                               point_settings=settings, samples=data,
-                              marks=programme_marks(recording.statuses[PROGRAMME_STATUS]))
+                              marks=programme_marks(recording.statuses[PROGRAMME_STATUS]),
+                              skipped=recording.skipped)
     live_points = [r.keys for r in recording.statuses[POINTS]]
     live_flutter = [r.keys for r in recording.statuses[FLUTTER]]
     differing = [i for i, (a, b) in enumerate(zip(offline.points, live_points)) if a != b]

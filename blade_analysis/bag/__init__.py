@@ -12,7 +12,7 @@ The offline analysis of a bag is :mod:`blade_analysis.offline`, beside the strea
 """
 
 from .errors import BagError
-from .reader import (Measurements, Recording, StatusRecord, bag_info, iter_measurements,
+from .reader import (Measurements, Recording, Skipped, StatusRecord, bag_info, iter_measurements,
                      iter_messages, programme_marks, read_error, read_measurements,
                      read_programme_marks, read_recording, read_status_records, read_statuses)
 from .recover import DamagedChunk, check_chunks, recover
@@ -23,7 +23,7 @@ from .writer import BagWriter
 
 __all__ = ["BLOCKS_TOPIC", "FLOAT64_MULTI_ARRAY", "JOINT_STATE", "JOINT_STATE_TYPE",
            "MEASUREMENTS_TOPIC", "PROGRAMME_TOPIC", "TYPESTORE", "BagError", "BagWriter",
-           "DamagedChunk", "JointStateEncoder", "Measurements", "Recording", "StatusRecord", "absolute_topic",
+           "DamagedChunk", "JointStateEncoder", "Measurements", "Recording", "Skipped", "StatusRecord", "absolute_topic",
            "bag_info", "check_chunks", "iter_measurements", "iter_messages", "qos_from_profile",
            "programme_marks", "qos_record", "read_error", "read_measurements",
            "read_programme_marks", "read_recording", "read_status_records", "read_statuses", "recover", "topic_connections"]

@@ -5,13 +5,14 @@ topic or the blocks), the status records and the programme marks."""
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from rosbags.rosbag2 import Reader
 
+from blade_sim.errors import shorten
 from blade_sim.wire import ProgrammeMark, block_rows, check_samples, decode_programme_keys
 
 from .errors import BagError
@@ -101,23 +102,41 @@ def _measurement_source(path: str | Path, reader: Reader, topic: str) -> tuple[l
     return conns, False
 
 
+@dataclass
+class Skipped:
+    """Measurement messages a reader skipped as the live analyzer drops them (a malformed
+    block, NaN values, a bad stamp): how many, and the first one's reason."""
+
+    count: int = 0
+    first: str = ""
+
+    def add(self, why: object) -> None:
+        self.count += 1
+        if not self.first:
+            self.first = shorten(str(why))
+
+
 class _SampleDecoder:
     """The samples of one measurement message (a block or a JointState), as the live analyzer
-    takes them: what it would drop (invalid stamps or values) is skipped."""
+    takes them: what it would drop (a malformed block, invalid stamps or values) is skipped
+    and counted in ``skipped``, as the analyzer counts what it drops."""
 
-    def __init__(self, path: str | Path, blocks: bool) -> None:
+    def __init__(self, path: str | Path, blocks: bool, skipped: Skipped | None = None) -> None:
         self.path, self.blocks = path, blocks
         self.names: list[str] = []
+        self.skipped = Skipped() if skipped is None else skipped
 
     def samples(self, conn: Any, raw: bytes) -> Iterator[tuple[float, list[str], np.ndarray]]:
         if self.blocks:
             try:
                 names, rows = block_rows(TYPESTORE.deserialize_cdr(raw, conn.msgtype))
-            except ValueError as exc:
-                raise BagError(f"{self.path}: a malformed measurement block: {exc}") from exc
+            except ValueError as exc:               # the live analyzer's rule: drop, count
+                self.skipped.add(f"a malformed measurement block: {exc}")
+                return
             try:
                 check_samples(names, rows)
-            except ValueError:
+            except ValueError as exc:
+                self.skipped.add(f"a measurement block with bad samples: {exc}")
                 return
             for row in rows:
                 yield float(row[0]), names, row[1:]
@@ -129,18 +148,22 @@ class _SampleDecoder:
         values = np.asarray(msg.position, dtype=float)
         try:
             check_samples(self.names, np.concatenate([[stamp], values])[None, :])
-        except ValueError:
+        except ValueError as exc:
+            self.skipped.add(f"a bad measurement sample: {exc}")
             return
         yield stamp, self.names, values
 
 
-def iter_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC
+def iter_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC, *,
+                      skipped: Skipped | None = None
                       ) -> Iterator[tuple[float, list[str], np.ndarray]]:
     """Stream (stamp [s], channel names, values) of every measurement sample, in bag order.
 
     One message at a time: memory does not grow with the bag (offline analysis of a long run).
     A bag recorded from ``/blade/measurement_blocks`` only (fast runs) is read block by block,
-    row by row; its stamps equal the per-sample header stamps bit for bit.
+    row by row; its stamps equal the per-sample header stamps bit for bit. A message the live
+    analyzer drops (malformed, NaN, a bad stamp) is skipped here too, and counted in
+    ``skipped``.
 
     Raises
     ------
@@ -150,7 +173,7 @@ def iter_measurements(path: str | Path, topic: str = MEASUREMENTS_TOPIC
     try:
         with Reader(Path(path)) as reader:
             conns, blocks = _measurement_source(path, reader, topic)
-            decoder = _SampleDecoder(path, blocks)
+            decoder = _SampleDecoder(path, blocks, skipped)
             for conn, _t, raw in reader.messages(connections=conns):
                 yield from decoder.samples(conn, raw)
     except BagError:
@@ -252,6 +275,7 @@ class Recording:
 
     measurements: Measurements
     statuses: dict[str, list[StatusRecord]]
+    skipped: Skipped = field(default_factory=Skipped)   # measurement messages dropped
 
 
 def read_recording(path: str | Path, status_topics: Sequence[str]) -> Recording:
@@ -284,7 +308,7 @@ def read_recording(path: str | Path, status_topics: Sequence[str]) -> Recording:
         raise
     except Exception as exc:
         raise read_error(path, MEASUREMENTS_TOPIC, exc) from exc
-    return Recording(_measurements(stamps, names, rows), statuses)
+    return Recording(_measurements(stamps, names, rows), statuses, decoder.skipped)
 
 
 def read_error(path: str | Path, topic: str, exc: Exception) -> BagError:
