@@ -57,18 +57,29 @@ points:
 
 
 def _campaign(path: Path, out: Path, *options: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-P", "-m", "blade_tunnel.cli", "run", str(path),
+    """`blade-tunnel run` as a process; what it prints goes to ``<out>.log``."""
+    log = open(f"{out}.log", "w", encoding="utf-8")
+    proc = subprocess.Popen([sys.executable, "-P", "-m", "blade_tunnel.cli", "run", str(path),
                              "--output", str(out), "--quiet", "--no-plots", *options],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                            stdout=log, stderr=subprocess.STDOUT, text=True)
+    proc.log_path = f"{out}.log"             # type: ignore[attr-defined]
+    log.close()
+    return proc
 
 
-def _finish(proc: subprocess.Popen) -> tuple[int, str]:
+def _finish(ros: RosHarness, *procs: subprocess.Popen) -> list[tuple[int, str]]:
+    """Wait for the processes to end, spinning this test's nodes meanwhile (a node of the test
+    that listens must take its messages, as any listener does)."""
     try:
-        out, _ = proc.communicate(timeout=FAILSAFE * 2)
+        ros.wait_for(lambda: all(p.poll() is not None for p in procs), "the campaigns to end",
+                     failsafe=FAILSAFE * 2, progress=lambda: "still running: " + ", ".join(
+                         str(p.args[6]) for p in procs if p.poll() is None))
     finally:
-        if proc.poll() is None:
-            proc.kill()
-    return proc.returncode, out
+        for proc in procs:
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait(timeout=FAILSAFE)
+    return [(p.returncode, Path(p.log_path).read_text(encoding="utf-8")) for p in procs]
 
 
 def _stray(*ros_args: str) -> subprocess.Popen:
@@ -117,19 +128,19 @@ def test_a_campaign_beside_a_stray_simulator_is_refused_and_records_nothing(ros,
         probe = ros.probe(sim_time=False)
         ros.wait_for(lambda: probe.count_publishers("/blade/measurement_blocks") >= 1,
                      "the stray simulator to be in the ROS graph")
-        status, out = _finish(_campaign(path, tmp_path / "refused"))
+        [(status, out)] = _finish(ros, _campaign(path, tmp_path / "refused"))
     finally:
         _stop(stray)
     assert status == 2, out
     assert f"another node (/simulator, pid {stray.pid}) publishes /" in out, out
     assert "use --namespace or another ROS_DOMAIN_ID" in out and "Traceback" not in out, out
-    assert not (tmp_path / "refused").exists()
+    assert not (tmp_path / "refused").is_dir()
 
 
 def test_three_namespaced_campaigns_share_a_domain_each_as_if_alone(ros, tmp_path):
     path = tmp_path / "shared.yaml"
     path.write_text(CAMPAIGN)
-    status, out = _finish(_campaign(path, tmp_path / "solo", "--fast", "0"))
+    [(status, out)] = _finish(ros, _campaign(path, tmp_path / "solo", "--fast", "0"))
     assert status == 0, out
     solo = _records(tmp_path / "solo" / "bag")
     assert len(solo[MEASUREMENT_BLOCKS]) > 40 and len(solo[POINTS]) == 2
@@ -142,7 +153,7 @@ def test_three_namespaced_campaigns_share_a_domain_each_as_if_alone(ros, tmp_pat
         probe.create_subscription(Float64, "/rig1/tunnel/airspeed", lambda _m: None, 10)
         runs = {f"rig{k}": _campaign(path, tmp_path / f"rig{k}", "--fast", "0", "--namespace",
                                      f"rig{k}") for k in (1, 2, 3)}
-        results = {name: _finish(proc) for name, proc in runs.items()}
+        results = dict(zip(runs, _finish(ros, *runs.values())))
     finally:
         _stop(stray)
     for name, (status, out) in results.items():
@@ -174,9 +185,9 @@ def test_a_foreign_node_appearing_mid_run_stops_it_cleanly(ros, tmp_path):
         watch = ros.probe("watch", sim_time=True, namespace="/rigM")
         ros.wait_for(lambda: watch.get_clock().now().nanoseconds > 1_000_000_000
                      or run.poll() is not None, "the campaign's rig to run for 1 s")
-        assert run.poll() is None, run.communicate()[0]
+        assert run.poll() is None, Path(run.log_path).read_text()  # type: ignore[attr-defined]
         stray = _stray("-r", "__ns:=/rigM")
-        status, out = _finish(run)
+        [(status, out)] = _finish(ros, run)
     finally:
         _stop(run)
         if stray is not None:
