@@ -232,6 +232,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except USER_ERRORS as exc:       # the one place a user's error becomes a line
         print(f"blade-tunnel: error: {shorten(' '.join(str(exc).split()))}", file=sys.stderr)
         return 2
+    except OSError as exc:        # a full disk, an I/O error, a folder gone while writing
+        print(f"blade-tunnel: error: {shorten(' '.join(str(exc).split()))}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:     # Ctrl-C in a command without its own handler (e.g. while
         print("blade-tunnel: interrupted", file=sys.stderr)   # the kernels compile)
         return 130

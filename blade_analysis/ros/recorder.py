@@ -133,6 +133,8 @@ class RecorderNode(Node):
         self._encoders: dict[tuple[str, ...], JointStateEncoder] = {}
         self.expand_blocks = bool(p("expand_blocks"))
         self.received = 0
+        self.failed: str | None = None        # why recording stopped (a full disk), if it did
+        self.exit_status = 0
         self._clock_ns: int | None = None    # the last plausible clock reading
         self.clock_readings_ignored = 0
         self._max_jump_ns = itf.seconds_to_ns(float(self.get_parameter("max_clock_jump").value))
@@ -194,8 +196,37 @@ class RecorderNode(Node):
         self._bag_start_ns = None
 
     def _flush(self) -> None:
-        if self._writer is not None:
-            self._writer.flush()
+        if self._writer is not None and not self._writer.closed:
+            try:
+                self._writer.flush()
+            except OSError as exc:
+                self._fail(exc)
+
+    def _fail(self, exc: OSError) -> None:
+        """A write failed (a full disk, an I/O error): say so once, in one line, close what the
+        bag holds (or say how to recover it), and end: a node of its own exits with status 1,
+        the campaign runner stops the run (``failed``, and the ``error`` key of
+        recorder/status)."""
+        import errno
+
+        if self.failed is not None:
+            return
+        why = {errno.ENOSPC: "disk full", errno.EDQUOT: "disk quota exceeded",
+               errno.EIO: "I/O error", errno.EROFS: "read-only file system"}.get(
+                   exc.errno or 0, exc.strerror or str(exc))
+        when = (self._clock_ns or 0) * 1e-9
+        try:
+            if self._writer is not None:
+                self._writer.close()
+            kept = "the bag so far is closed and readable"
+        except Exception:  # noqa: BLE001  (the disk takes nothing more: metadata.yaml too)
+            kept = "`blade-tunnel bag recover` restores what reached the disk"
+        self.failed = (f"{why} writing {self.bags[-1] if self.bags else self.output}: recording "
+                       f"stopped at t = {when:.3f} s; {kept}")
+        self.get_logger().error(self.failed)
+        self.publish_status()
+        self.exit_status = 1
+        self.exit_requested = True
 
     def _rotate(self) -> None:
         assert self._writer is not None
@@ -307,6 +338,12 @@ class RecorderNode(Node):
         self._writer.add_topic(topic, JOINT_STATE_TYPE, [qos_from_profile(itf.MEASUREMENT_QOS)])
 
     def _on_message(self, topic: str, raw: bytes) -> None:
+        try:
+            self._take(topic, raw)
+        except OSError as exc:
+            self._fail(exc)
+
+    def _take(self, topic: str, raw: bytes) -> None:
         if self._writer is None or self._writer.closed:
             return
         now = self._log_time()
@@ -405,11 +442,13 @@ class RecorderNode(Node):
     def publish_status(self) -> None:
         """``recorder/status``: the bag, the messages received and, per topic (resolved), the
         messages written (keys ``count.<topic>``)."""
-        status = DiagnosticStatus(level=DiagnosticStatus.OK, name="blade_analysis: recorder",
+        status = DiagnosticStatus(level=DiagnosticStatus.OK if self.failed is None
+                                  else DiagnosticStatus.ERROR, name="blade_analysis: recorder",
                                   hardware_id="recorder", message=str(self.bags[-1]))
         status.values = [KeyValue(key="received", value=str(self.received)),
                          *[KeyValue(key=f"count.{t}", value=str(n))
-                           for t, n in sorted(self._counts.items())]]
+                           for t, n in sorted(self._counts.items())],
+                         *([KeyValue(key="error", value=self.failed)] if self.failed else [])]
         self.pub_status.publish(DiagnosticArray(status=[status]))
 
     def latest_sample_ns(self, topic: str = itf.MEASUREMENTS) -> int:
@@ -432,7 +471,10 @@ class RecorderNode(Node):
 
     def release(self) -> None:
         """Close the bag (run_node calls it before rclpy's teardown); idempotent."""
-        self.close()
+        try:
+            self.close()
+        except OSError as exc:
+            self._fail(exc)
 
     def destroy_node(self) -> None:
         self.close()

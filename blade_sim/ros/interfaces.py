@@ -267,7 +267,8 @@ def run_node(node_class: Any, args: list[str] | None = None, *, sim_time: bool =
       ``BLADE_TUNNEL_DEBUG=1`` for one).
     * While running, an exception in a callback is logged (at most once a second) and the node
       goes on: no message kills a node.
-    * A node that sets ``exit_requested`` (the replay at the end of its bag) exits with 0.
+    * A node that sets ``exit_requested`` (the replay at the end of its bag) exits with 0, or
+      with its ``exit_status`` (the recorder on a full disk: 1).
     * The node gets SIGTERM when its parent process dies (``ros2 run`` does not forward it).
 
     ``sim_time=True`` defaults ``use_sim_time`` to true (``-p use_sim_time:=false`` on the
@@ -336,6 +337,7 @@ def run_node(node_class: Any, args: list[str] | None = None, *, sim_time: bool =
                     break  # a callback was running when SIGINT/SIGTERM shut the context down
                 logger.error(f"a callback failed and was skipped: {_one_line(exc)}",
                              throttle_duration_sec=1.0)
+        status = int(getattr(node, "exit_status", 0) or 0)   # a node that ended on a failure
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -368,7 +368,7 @@ class RunOutcome:
     stopped_early: bool = False
     stop_reason: str | None = None   # why the run stopped before its programme's end
     stopped_by: str | None = None    # "interlock", "watchdog", "node exit", "foreign node",
-    #                                  or "signal"
+    #                                  "recorder" (a full disk) or "signal"
     wall_time: float = 0.0
     simulated_time: float = 0.0
     samples_published: int | None = None
@@ -617,8 +617,14 @@ def _run_in_process(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
 
         # a signal while the nodes started stops the run at once, as one during it does
         h.spin_until(lambda: sim.rig.finished or state.count > 0 or monitor.intruder is not None
-                     or progress.stalled(sim.rig.index), math.inf)
-        stalled = not sim.rig.finished and state.count == 0 and monitor.intruder is None
+                     or recorder.failed is not None or progress.stalled(sim.rig.index),
+                     math.inf)
+        stalled = (not sim.rig.finished and state.count == 0 and monitor.intruder is None
+                   and recorder.failed is None)
+        if recorder.failed is not None:
+            echo(f"[t = {sim.rig.time:7.2f} s] the recorder stopped: {recorder.failed}; "
+                 "stopping the run")
+            outcome.stop("recorder", recorder.failed)
         _why_it_ended(outcome, monitor, state, stalled, stall_limit, sim.rig.time, echo)
         if not sim.rig.finished:
             sim.rig.schedule(Command(itf.STOP_JOINT, 0.0))   # at the next sample
@@ -653,7 +659,8 @@ def _run_in_process(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
             moved = (analyzer.received, analyzer.points_published)
             return (working.stalled(moved) if busy else taken.stalled(moved))
 
-        h.spin_until(lambda: cut() or analysed() or analyzer_stuck(), math.inf)
+        h.spin_until(lambda: cut() or analysed() or analyzer_stuck()
+                     or recorder.failed is not None, math.inf)
         if not (cut() or analysed()):
             echo(f"the analyzer stopped making progress (it took {analyzer.received} of "
                  f"{sim.samples_published} samples, published {analyzer.points_published} "
@@ -665,8 +672,11 @@ def _run_in_process(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
                     and recorder.count(itf.POINTS) >= analyzer.points_published
                     and recorder.count(itf.FLUTTER) >= analyzer.points_published)
 
-        h.spin_until(lambda: cut() or recorded() or written.stalled(recorder.received),
-                     math.inf)
+        h.spin_until(lambda: cut() or recorded() or recorder.failed is not None
+                     or written.stalled(recorder.received), math.inf)
+        if recorder.failed is not None and outcome.stopped_by != "recorder":
+            echo(f"the recorder stopped: {recorder.failed}")
+            outcome.stop("recorder", recorder.failed)
         if cut():
             echo("interrupted again: closing the bag now")
         h.remove(recorder)
@@ -742,6 +752,9 @@ def _run_processes(campaign: Campaign, run_dir: Path, bag: Path, params: dict,
             h.spin_until(lambda: done() or state.count > 1 or ramp.stalled(moved()), math.inf)
             if state.count > 1:
                 echo("interrupted again: stopping the nodes without waiting for the tunnel")
+        if monitor.recorder_counts.get("error"):
+            outcome.stop("recorder", monitor.recorder_counts["error"])
+            echo(f"the recorder stopped: {monitor.recorder_counts['error']}")
         if dead():
             echo(f"node process(es) {dead()} exited early; see {logs}")
             outcome.stop("node exit", f"node process(es) {', '.join(dead())} exited early")
