@@ -31,6 +31,9 @@ class Inventory:
     counts: dict[str, int] = field(default_factory=dict)
     start_ns: int | None = None
     end_ns: int | None = None
+    #: mcap files whose chunks carry no message index (another writer's): their messages are
+    #: not counted here (the caller falls back on metadata.yaml for them, and says so)
+    unindexed: list[str] = field(default_factory=list)
 
     @property
     def messages(self) -> int:
@@ -98,6 +101,9 @@ def _mcap(file: Path, inventory: Inventory) -> None:
                 offset += 9 + length
     except (OSError, struct.error) as exc:
         raise BagError(f"cannot read {file}: {exc}") from exc
+    if chunk_times and not per_channel:
+        inventory.unindexed.append(file.name)
+        return
     for channel, topic in channels.items():
         count = per_channel.get(channel, 0)
         times = [(s, e) for s, e, used in chunk_times if channel in used]

@@ -36,6 +36,16 @@ def bag_info(path: str | Path) -> dict[str, Any]:
                                                                       reader.end_time - 1)
             custom = _custom_data(Path(path))
         data = data_inventory(path)
+        if data.unindexed:                  # (another writer's mcap: no message index)
+            return {"path": str(path), "topics": {t: {"type": m, "count": n}
+                                                  for t, (m, n) in listed.items()},
+                    "messages": listed_messages, "start_ns": listed_range[0],
+                    "end_ns": listed_range[1],
+                    "duration_s": 0.0 if listed_messages == 0
+                    else ((listed_range[1] or 0) - (listed_range[0] or 0)) * 1e-9,
+                    "custom_data": custom,
+                    "notes": [f"{', '.join(data.unindexed)} has no message index: the counts "
+                              "and times are metadata.yaml's"]}
     except BagError:
         raise
     except Exception as exc:
