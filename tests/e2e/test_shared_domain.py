@@ -3,9 +3,9 @@ beside other nodes, as a lab would have them:
 
 * beside a stray simulator in the root namespace, a campaign is refused before anything starts
   (exit 2, one line naming the node and its process, no run folder);
-* three campaigns in their own namespaces (``--namespace``) run side by side in that domain,
-  each on its own clock, and each bag's measurement data, points and predictions are bit for
-  bit those of the same campaign run alone;
+* three campaigns in their own namespaces (``--namespace``; one with ``--processes``) run side
+  by side in that domain, each on its own clock, and each bag's measurement data are bit for
+  bit, its points and predictions key for key, those of the same campaign run alone;
 * a foreign node that appears in a campaign's namespace mid-run stops the run cleanly, the
   reason in its report; a node that only listens (a ``ros2 topic echo``) does not.
 """
@@ -23,7 +23,7 @@ import pytest
 from rosbags.rosbag2 import Reader
 from std_msgs.msg import Float64
 
-from blade_analysis.bag import TYPESTORE, bag_info
+from blade_analysis.bag import TYPESTORE, bag_info, read_statuses
 from blade_sim.interface import FLUTTER, MEASUREMENT_BLOCKS, POINTS, matches_topic
 from blade_sim.ros.harness import RosHarness
 from waiting import FAILSAFE
@@ -95,7 +95,8 @@ def _stop(proc: subprocess.Popen) -> None:
 
 
 def _records(bag: Path) -> dict[str, list[bytes]]:
-    """The raw CDR of the measurement blocks, points and predictions, by relative topic."""
+    """The raw CDR of the measurement blocks (and of the points and predictions), by relative
+    topic."""
     out: dict[str, list[bytes]] = {MEASUREMENT_BLOCKS: [], POINTS: [], FLUTTER: []}
     with Reader(bag) as reader:
         for conn, _t, raw in reader.messages():
@@ -151,8 +152,11 @@ def test_three_namespaced_campaigns_share_a_domain_each_as_if_alone(ros, tmp_pat
                      "the stray simulator to be in the ROS graph")
         # a node that only listens to one of the rigs (as `ros2 topic echo` would)
         probe.create_subscription(Float64, "/rig1/tunnel/airspeed", lambda _m: None, 10)
+        # (rig3 with each node in its own process: the namespace and the fully qualified
+        # sections of its parameters.yaml reach every node process)
         runs = {f"rig{k}": _campaign(path, tmp_path / f"rig{k}", "--fast", "0", "--namespace",
-                                     f"rig{k}") for k in (1, 2, 3)}
+                                     f"rig{k}", *(["--processes"] if k == 3 else []))
+                for k in (1, 2, 3)}
         results = dict(zip(runs, _finish(ros, *runs.values())))
     finally:
         _stop(stray)
@@ -167,7 +171,11 @@ def test_three_namespaced_campaigns_share_a_domain_each_as_if_alone(ros, tmp_pat
         assert len(blocks) == len(reference) and all(
             np.array_equal(a.view(np.uint64), b.view(np.uint64))
             for a, b in zip(blocks, reference)), name
-        assert records[POINTS] == solo[POINTS] and records[FLUTTER] == solo[FLUTTER], name
+        # the results, key for key (their header stamps are the analyzer's clock when it
+        # published, which in another process can be a tick later)
+        for topic in (POINTS, FLUTTER):
+            assert read_statuses(bag, topic) == read_statuses(tmp_path / "solo" / "bag",
+                                                              topic), (name, topic)
         summary = json.loads((tmp_path / name / "summary.json").read_text())
         assert summary["run"]["namespace"] == f"/{name}"
         assert summary["run"]["late_commands"] == 0
