@@ -167,13 +167,19 @@ def test_a_running_rig_through_the_ros2_command_line(ros2, tmp_path):
     assert _numba_caches() == before     # nothing of the checkout was imported or compiled
 
 
-def test_sigterm_to_ros2_run_does_not_orphan_the_node(ros2):
+@pytest.mark.parametrize("when", ["up", "still importing"])
+def test_sigterm_to_ros2_run_does_not_orphan_the_node(ros2, when):
+    """Also when `ros2 run` dies before the node has asked for a parent-death signal (it is
+    still importing): the launcher names `ros2 run` as the parent at once, and the node ends
+    itself when it finds that parent gone. (An orphan here once fed the next tests of its
+    worker's domain: a graph listing from the daemon said "up" for a node still importing.)"""
     run = ros2.start("run", "blade_sim", "simulator")
     try:
         wait_until(lambda: children(run.pid), "the node under `ros2 run`")
         node = children(run.pid)[0]
-        wait_until(lambda: "/simulator" in ros2.run("node", "list").stdout,
-                   "the node to be up", period=0.3)
+        if when == "up":
+            wait_until(lambda: "/simulator" in ros2.run("node", "list").stdout,
+                       "the node to be up", period=0.3)
         os.kill(run.pid, signal.SIGTERM)           # to ros2 run only, not its process group
         wait_until(lambda: not alive(node), "the node to follow its parent")
     finally:
