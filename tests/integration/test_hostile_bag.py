@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
@@ -57,20 +58,26 @@ def test_hostile_messages_in_the_bag_are_skipped_offline_as_live(ros, tmp_path):
                                       itf.MEASUREMENT_QOS)
     clock = hostile.create_publisher(Clock, itf.CLOCK, itf.CLOCK_QOS)
     ros.wait_for_sim_time(sim, 1.0)
+    # the rig stands still (it publishes no clock then), a second clock leaps to 2e9 s, and
+    # the bad blocks arrive while every node's clock reads it
+    sim.set_parameters([Parameter("rate_factor", value=1e-9)])
+    leap = Clock()
+    leap.clock.sec = 2_000_000_000
+    clock.publish(leap)
+    ros.wait_for(lambda: recorder.get_clock().now().nanoseconds >= leap.clock.sec * 10**9,
+                 "the recorder's clock to read the leap")
     for msg in _bad_blocks(sim.channels, sim.rig.time):
         blocks.publish(msg)
-    for _ in range(3):                                  # a second clock, 2e9 s ahead
-        leap = Clock()
-        leap.clock.sec = 2_000_000_000
-        clock.publish(leap)
     ros.wait_for(lambda: analyzer.rejected >= 2 * BAD_BLOCKS, "the analyzer to drop the bad "
                  "blocks", progress=lambda: f"{analyzer.rejected} dropped")
+    ros.wait_for(lambda: recorder.clock_readings_ignored >= 2 * BAD_BLOCKS,
+                 "the recorder to log the bad blocks (at the rig's time, not at the leap)")
+    sim.set_parameters([Parameter("rate_factor", value=2.0)])
     ros.wait_for(lambda: sim.rig.finished, "the run to end")
     ros.wait_for(lambda: analyzer.points_published == 1, "the analyzer's point")
     ros.wait_for(lambda: recorder.count(itf.MEASUREMENT_BLOCKS) >= sim.blocks_published
                  + 2 * BAD_BLOCKS and recorder.count(itf.POINTS) >= 1
                  and recorder.count(itf.FLUTTER) >= 1, "the recorder to write everything")
-    assert recorder.clock_readings_ignored >= 1       # (the leap came between its messages)
     ros.remove(recorder)
 
     info = bag_info(bag)
