@@ -83,12 +83,6 @@ class RecorderNode(Node):
         node.declare_parameter("discovery_period", 0.5, d(
             description="wall seconds between topic discovery", read_only=True,
             floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0, step=0.0)]))
-        node.declare_parameter("max_clock_jump", 30.0, d(
-            description="a clock reading that leaps further than this from the last one (or "
-                        "goes back) is ignored, with a warning: the message is logged at the "
-                        "last plausible time, so a second /clock source does not become the "
-                        "bag's time range [s]", read_only=True,
-            floating_point_range=[FloatingPointRange(from_value=0.1, to_value=1e6, step=0.0)]))
         node.declare_parameter("chunk_duration", 0.5, d(
             description="seconds of bag time per chunk (mcap) or transaction (sqlite3): "
                         "what a SIGKILL can lose at most; also flushed every this many wall "
@@ -135,9 +129,7 @@ class RecorderNode(Node):
         self.received = 0
         self.failed: str | None = None        # why recording stopped (a full disk), if it did
         self.exit_status = 0
-        self._clock_ns: int | None = None    # the last plausible clock reading
-        self.clock_readings_ignored = 0
-        self._max_jump_ns = itf.seconds_to_ns(float(self.get_parameter("max_clock_jump").value))
+        self._clock_ns: int | None = None    # the last clock reading a message was logged at
         self._counts: dict[str, int] = {}
         self.run_parameters: dict[str, dict[str, object]] = {}
         self._parameter_clients = {
@@ -374,22 +366,13 @@ class RecorderNode(Node):
             self._write_samples(derived, raw)
 
     def _log_time(self) -> int:
-        """The bag time of a message received now: the node's clock, unless that reading
-        leaps beyond ``max_clock_jump`` from the last plausible one or goes back (another node
-        publishing /clock: a replay, a hostile or second simulator); then the last plausible
-        time, with a warning. (0, no clock heard yet, is taken as it is.)"""
+        """The bag time of a message received now: the node's clock. (A second /clock source
+        still moves it: a filter that rejected leaps froze the log time for good after one
+        legitimate leap of a fast rig, so it was taken out; see the closing note of issue 28.)"""
         now = self.get_clock().now().nanoseconds
-        last = self._clock_ns
-        if now == 0 or last is None or 0 <= now - last <= self._max_jump_ns:
-            if now:
-                self._clock_ns = now
-            return now
-        self.clock_readings_ignored += 1
-        self.get_logger().warning(
-            f"ignored a clock reading of t = {now * 1e-9:.3f} s after t = {last * 1e-9:.3f} s "
-            f"(a second /clock source?); messages are logged at t = {last * 1e-9:.3f} s "
-            f"({self.clock_readings_ignored} so far)", throttle_duration_sec=5.0)
-        return last
+        if now:
+            self._clock_ns = now
+        return now
 
     def _receipt_of_block(self, raw: bytes) -> None:
         """The newest sample of a block recorded as it came (not expanded), for the receipts."""

@@ -1,10 +1,9 @@
-"""Hostile messages kept out of the bag's meaning (issue 28): malformed measurement blocks and
-a second /clock source going to t = 2·10⁹ s, published over DDS into a running rig while the
-recorder records. The live analyzer drops and counts the bad blocks; the recorder records them
-(the bag keeps what was sent) but logs every message at the rig's time; offline, `bag analyze`
+"""Hostile messages kept out of the bag's meaning (issue 28): malformed measurement blocks
+published over DDS into a running rig while the recorder records. The live analyzer drops and
+counts them; the recorder records them (the bag keeps what was sent); offline, `bag analyze`
 applies the live rule: it skips and counts the same messages and finds the same points, key
-for key (it used to refuse the whole bag: "a malformed measurement block"), and the bag's time
-range is the rig's (it used to be 2·10⁹ s)."""
+for key (it used to refuse the whole bag: "a malformed measurement block"). (A second /clock
+source is not handled in the recorder: see the closing note of issue 28.)"""
 
 from __future__ import annotations
 
@@ -12,7 +11,6 @@ import math
 
 import numpy as np
 from rclpy.parameter import Parameter
-from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
 from blade_analysis.bag import bag_info, read_statuses
@@ -56,22 +54,14 @@ def test_hostile_messages_in_the_bag_are_skipped_offline_as_live(ros, tmp_path):
     hostile = ros.probe("hostile", sim_time=False)
     blocks = hostile.create_publisher(Float64MultiArray, itf.MEASUREMENT_BLOCKS,
                                       itf.MEASUREMENT_QOS)
-    clock = hostile.create_publisher(Clock, itf.CLOCK, itf.CLOCK_QOS)
     ros.wait_for_sim_time(sim, 1.0)
-    # the rig stands still (it publishes no clock then), a second clock leaps to 2e9 s, and
-    # the bad blocks arrive while every node's clock reads it
-    sim.set_parameters([Parameter("rate_factor", value=1e-9)])
-    leap = Clock()
-    leap.clock.sec = 2_000_000_000
-    clock.publish(leap)
-    ros.wait_for(lambda: recorder.get_clock().now().nanoseconds >= leap.clock.sec * 10**9,
-                 "the recorder's clock to read the leap")
+    sim.set_parameters([Parameter("rate_factor", value=1e-9)])   # (the rig stands still)
     for msg in _bad_blocks(sim.channels, sim.rig.time):
         blocks.publish(msg)
     ros.wait_for(lambda: analyzer.rejected >= 2 * BAD_BLOCKS, "the analyzer to drop the bad "
                  "blocks", progress=lambda: f"{analyzer.rejected} dropped")
-    ros.wait_for(lambda: recorder.clock_readings_ignored >= 2 * BAD_BLOCKS,
-                 "the recorder to log the bad blocks (at the rig's time, not at the leap)")
+    ros.wait_for(lambda: recorder.count(itf.MEASUREMENT_BLOCKS) >= sim.blocks_published
+                 + 2 * BAD_BLOCKS, "the recorder to record the bad blocks")
     sim.set_parameters([Parameter("rate_factor", value=2.0)])
     ros.wait_for(lambda: sim.rig.finished, "the run to end")
     ros.wait_for(lambda: analyzer.points_published == 1, "the analyzer's point")
@@ -81,7 +71,6 @@ def test_hostile_messages_in_the_bag_are_skipped_offline_as_live(ros, tmp_path):
     ros.remove(recorder)
 
     info = bag_info(bag)
-    assert info["end_ns"] <= sim.rig.stamp_ns, info          # the rig's time range, not 2e9 s
     assert info["topics"]["/" + itf.MEASUREMENT_BLOCKS]["count"] == (sim.blocks_published
                                                                      + 2 * BAD_BLOCKS)
     offline = analyze_offline(bag, channels=analyzer.point_settings.channels,
