@@ -18,7 +18,7 @@ that name on the topic.
 from __future__ import annotations
 
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -67,9 +67,11 @@ def _endpoints(node: Any, topics: list[str]) -> list[tuple[Endpoint, int | None]
         for kind, infos in (("publishes", node.get_publishers_info_by_topic(topic)),
                             ("subscribes to", node.get_subscriptions_info_by_topic(topic))):
             for info in infos:
-                fqn = qualified(info.node_namespace, info.node_name)
+                # (DDS can list an endpoint before its node's name: rmw says "_NODE_NAME_UNKNOWN_")
+                fqn = ("a node not yet named" if "UNKNOWN" in info.node_name
+                       else qualified(info.node_namespace, info.node_name))
                 low = _fastdds_pid_bits(bytes(info.endpoint_gid))
-                found.append((Endpoint(fqn, topic, kind, _live_pid(low)), low))
+                found.append((Endpoint(fqn, topic, kind), low))
     return found
 
 
@@ -84,8 +86,8 @@ def _foreign(node: Any, namespace: str, own_pids: set[int]) -> list[Endpoint]:
     out = []
     for endpoint, low in found:
         if low is not None:
-            if low not in lows:
-                out.append(endpoint)
+            if low not in lows:      # (its process looked up only for a foreign endpoint)
+                out.append(replace(endpoint, pid=_live_pid(low)))
         elif endpoint.node not in names or per_name[(endpoint.node, endpoint.topic,
                                                      endpoint.kind)] > 1:
             out.append(endpoint)

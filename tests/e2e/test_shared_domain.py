@@ -133,7 +133,7 @@ def test_a_campaign_beside_a_stray_simulator_is_refused_and_records_nothing(ros,
     finally:
         _stop(stray)
     assert status == 2, out
-    assert f"another node (/simulator, pid {stray.pid}) publishes /" in out, out
+    assert f"pid {stray.pid}) publishes /" in out and "another node (" in out, out
     assert "use --namespace or another ROS_DOMAIN_ID" in out and "Traceback" not in out, out
     assert not (tmp_path / "refused").is_dir()
 
@@ -201,7 +201,8 @@ def test_a_foreign_node_appearing_mid_run_stops_it_cleanly(ros, tmp_path):
         if stray is not None:
             _stop(stray)
     assert status == 1, out
-    assert f"another node (/rigM/simulator, pid {stray.pid}) publishes /rigM/" in out, out
+    # (its name, /rigM/simulator, unless DDS listed the endpoint before the node's name)
+    assert f"pid {stray.pid}) publishes /rigM/" in out and "another node (" in out, out
     assert "Traceback" not in out, out
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["run"]["stopped_by"] == "foreign node", summary["run"]
